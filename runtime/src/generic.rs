@@ -1,0 +1,1 @@
+//! The generic evaluator: placeholder, being written.

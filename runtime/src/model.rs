@@ -1,0 +1,305 @@
+//! The vocabulary shared by generated models, the generic evaluator and the tools that
+//! call them: strain fields, bases, coordinates, poses and the `Kinematics` trait.
+
+use std::borrow::Cow;
+use std::fmt;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::chebyshev;
+
+/// A strain field of the Timoshenko beam, in cross-section components.
+///
+/// The declaration order is the coordinate order: generalised coordinates are
+/// field-major (`K1, K2, K3, phi12, phi13`, then mode).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Field {
+    /// Torsion `K1`.
+    K1,
+    /// Bending about `e2`, `K2`.
+    K2,
+    /// Bending about `e3`, `K3`.
+    K3,
+    /// Shear angle `φ12` (tangent tilts towards `e2`).
+    Phi12,
+    /// Shear angle `φ13` (tangent tilts towards `e3`).
+    Phi13,
+}
+
+impl Field {
+    /// All fields in coordinate order.
+    pub const ALL: [Field; 5] = [Field::K1, Field::K2, Field::K3, Field::Phi12, Field::Phi13];
+
+    /// The name used in scene files, JSON and generated code (`"K3"`, `"phi12"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::K1 => "K1",
+            Field::K2 => "K2",
+            Field::K3 => "K3",
+            Field::Phi12 => "phi12",
+            Field::Phi13 => "phi13",
+        }
+    }
+
+    /// Parses a name as printed by [`Field::name`].
+    pub fn from_name(name: &str) -> Option<Field> {
+        Field::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// `true` for the curvatures `K1, K2, K3`, `false` for the shear angles.
+    pub fn is_curvature(self) -> bool {
+        matches!(self, Field::K1 | Field::K2 | Field::K3)
+    }
+}
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A family of trial functions `ψ_i(ξ)`, `i = 0, 1, …`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Basis {
+    /// Shifted Legendre polynomials `P_i(2ξ − 1)`: orthogonal on `[0, 1]`, no tip condition.
+    Legendre,
+    /// `(1 − ξ) P_i^(2,0)(2ξ − 1)`: orthogonal on `[0, 1]` and zero at the free end `ξ = 1`.
+    ClampedFree,
+    /// Monomials `ξ^i`: kept for comparison, badly conditioned at many modes.
+    Monomial,
+}
+
+impl Basis {
+    /// All bases.
+    pub const ALL: [Basis; 3] = [Basis::Legendre, Basis::ClampedFree, Basis::Monomial];
+
+    /// The name used in scene files and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Basis::Legendre => "legendre",
+            Basis::ClampedFree => "clamped_free",
+            Basis::Monomial => "monomial",
+        }
+    }
+
+    /// Parses a name as printed by [`Basis::name`].
+    pub fn from_name(name: &str) -> Option<Basis> {
+        Basis::ALL.into_iter().find(|b| b.name() == name)
+    }
+}
+
+impl fmt::Display for Basis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How a pose is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Path {
+    /// Generated code: the monomials in `q` with their exact coefficients.
+    Expanded,
+    /// Generated code: the recursion `R_j = ∫ R_{j−1} K̃` unrolled on `ξ`-polynomials.
+    Recursive,
+    /// The generic evaluator: the same recursion in plain loops (the baseline).
+    Generic,
+    /// The untruncated reference (`exact`).
+    Exact,
+}
+
+impl Path {
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Path::Expanded => "expanded",
+            Path::Recursive => "recursive",
+            Path::Generic => "generic",
+            Path::Exact => "exact",
+        }
+    }
+
+    /// Parses a name as printed by [`Path::name`].
+    pub fn from_name(name: &str) -> Option<Path> {
+        [Path::Expanded, Path::Recursive, Path::Generic, Path::Exact]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
+}
+
+impl fmt::Display for Path {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One generalised coordinate `q_i` and its trial function `ψ_i`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coordinate {
+    /// The strain field this coordinate discretises.
+    pub field: Field,
+    /// The mode index `i` within the field's basis.
+    pub mode: usize,
+    /// Power-form coefficients: `ψ(ξ) = Σ_k power[k] ξ^k`, each correctly rounded.
+    /// For reporting only: evaluating from them loses digits at high degree.
+    pub power: Cow<'static, [f64]>,
+    /// The exact power-form coefficients, as `"p/q"` (or `"p"`).
+    pub power_exact: Cow<'static, [&'static str]>,
+    /// Shifted-Chebyshev coefficients: `ψ(ξ) = Σ_k chebyshev[k] T_k(2ξ − 1)`, each
+    /// correctly rounded. This is the form floating-point code evaluates.
+    pub chebyshev: Cow<'static, [f64]>,
+}
+
+impl Coordinate {
+    /// `ψ(ξ)`, evaluated stably from the Chebyshev form.
+    pub fn trial(&self, xi: f64) -> f64 {
+        chebyshev::evaluate(&self.chebyshev, xi)
+    }
+}
+
+/// Cross-section rotation `R_ek` and neutral-axis displacement `u_k` at one `ξ`, on the
+/// unit-length beam (displacement in units of `L`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// `R_ek`, section components to body components.
+    pub rotation: Matrix3<f64>,
+    /// `u_k`, body components, in units of `L`.
+    pub displacement: Vector3<f64>,
+}
+
+impl Pose {
+    /// The undeformed pose: `R_ek = I`, `u_k = 0`.
+    pub fn identity() -> Pose {
+        Pose {
+            rotation: Matrix3::identity(),
+            displacement: Vector3::zeros(),
+        }
+    }
+
+    /// `true` when every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.rotation.iter().chain(self.displacement.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// Operation counts (additions, subtractions, multiplications, negations) of a
+/// variant's four functions, as emitted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Operations {
+    /// Pose at the tip.
+    pub tip: usize,
+    /// Pose at a general `ξ`.
+    pub at: usize,
+    /// Pose and Jacobians at the tip.
+    pub tip_jacobian: usize,
+    /// Pose and Jacobians at a general `ξ`.
+    pub jacobian_at: usize,
+}
+
+impl Operations {
+    /// Sum over the four functions.
+    pub fn total(&self) -> usize {
+        self.tip + self.at + self.tip_jacobian + self.jacobian_at
+    }
+}
+
+/// The order-`m` kinematics of one model: `R_ek^(m) = I + R_ek1 + … + R_ekm` and
+/// `u_k^(m) = u_k1 + … + u_km` (THEORY.md [3.19]–[3.30]), with their Jacobians.
+///
+/// # Panics
+/// Every method panics if `q.len()` differs from [`Kinematics::n_coordinates`]; the
+/// slices of Jacobian columns must have that length too. Callers validate user input
+/// first.
+pub trait Kinematics {
+    /// Truncation order `m`.
+    fn order(&self) -> usize;
+    /// How the pose is computed.
+    fn path(&self) -> Path;
+    /// Number of generalised coordinates.
+    fn n_coordinates(&self) -> usize;
+    /// The pose at the tip, `ξ = 1`.
+    fn tip(&self, q: &[f64]) -> Pose;
+    /// The pose at `ξ ∈ [0, 1]`.
+    fn at(&self, xi: f64, q: &[f64]) -> Pose;
+    /// The pose at the tip, and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`.
+    fn tip_jacobian(
+        &self,
+        q: &[f64],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> Pose;
+    /// The pose at `ξ`, and its Jacobian columns.
+    fn jacobian_at(
+        &self,
+        xi: f64,
+        q: &[f64],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> Pose;
+}
+
+/// One compiled variant of a model: a strategy at one order.
+pub struct Variant {
+    /// `Expanded` or `Recursive`.
+    pub path: Path,
+    /// Truncation order `m`.
+    pub order: usize,
+    /// Emitted operation counts.
+    pub operations: Operations,
+    /// Lines of the emitted file.
+    pub lines: usize,
+    /// The generated code.
+    pub kinematics: &'static (dyn Kinematics + Sync),
+}
+
+/// A generated model: its fields, basis, coordinates and compiled variants.
+pub struct ModelInfo {
+    /// Model name (`"planar"`).
+    pub name: &'static str,
+    /// Active fields, in coordinate order.
+    pub fields: &'static [Field],
+    /// Trial-function family.
+    pub basis: Basis,
+    /// Modes per field.
+    pub modes: usize,
+    /// The coordinates, field-major.
+    pub coordinates: &'static [Coordinate],
+    /// Compiled variants, by strategy then order.
+    pub variants: &'static [Variant],
+    /// The builder's choice of strategy for each compiled order: `(order, path)`.
+    pub preferred: &'static [(usize, Path)],
+}
+
+impl ModelInfo {
+    /// The compiled orders of one strategy, ascending.
+    pub fn orders(&self, path: Path) -> Vec<usize> {
+        let mut orders: Vec<usize> = self
+            .variants
+            .iter()
+            .filter(|v| v.path == path)
+            .map(|v| v.order)
+            .collect();
+        orders.sort_unstable();
+        orders
+    }
+
+    /// Every compiled order, ascending.
+    pub fn all_orders(&self) -> Vec<usize> {
+        let mut orders: Vec<usize> = self.variants.iter().map(|v| v.order).collect();
+        orders.sort_unstable();
+        orders.dedup();
+        orders
+    }
+
+    /// The variant of `path` at `order`, if compiled.
+    pub fn variant(&self, path: Path, order: usize) -> Option<&Variant> {
+        self.variants
+            .iter()
+            .find(|v| v.path == path && v.order == order)
+    }
+
+    /// The builder's choice at `order`, if compiled.
+    pub fn preferred_variant(&self, order: usize) -> Option<&Variant> {
+        let (_, path) = self.preferred.iter().find(|(m, _)| *m == order)?;
+        self.variant(*path, order)
+    }
+}
