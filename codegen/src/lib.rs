@@ -1,0 +1,19 @@
+//! # ritz-codegen
+//!
+//! Exact algebra, trial-function bases, the series expansion of the beam kinematics,
+//! and the emission of specialised Rust, for `build.rs` use and for the committed
+//! catalogue.
+
+pub mod basis;
+pub mod builder;
+pub mod emit;
+pub mod program;
+pub mod qpoly;
+pub mod rational;
+pub mod series;
+pub mod strategy;
+pub mod xipoly;
+
+pub use builder::{CodegenError, GeneratedModel, GeneratedVariant, Model, Strategy};
+pub use ritz::{Basis, Field, FieldSpec, Path};
+pub mod catalogue;

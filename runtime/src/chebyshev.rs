@@ -32,11 +32,12 @@ pub fn evaluate_at_tip(c: &[f64]) -> f64 {
 pub fn basis_values(xi: f64, out: &mut [f64]) {
     let x = 2.0 * xi - 1.0;
     for k in 0..out.len() {
-        out[k] = match k {
+        let value = match k {
             0 => 1.0,
             1 => x,
             _ => 2.0 * x * out[k - 1] - out[k - 2],
         };
+        out[k] = value;
     }
 }
 
@@ -62,16 +63,21 @@ pub fn add_product(a: &[f64], b: &[f64], out: &mut [f64]) {
 /// (`T_k(−1) = (−1)^k`).
 pub fn integrate(c: &[f64], out: &mut [f64]) {
     let n = c.len();
-    assert!(out.len() > n, "integral of degree {} needs {} coefficients", n, n + 1);
+    assert!(
+        out.len() > n,
+        "integral of degree {} needs {} coefficients",
+        n,
+        n + 1
+    );
     let coef = |k: usize| if k < n { c[k] } else { 0.0 };
     let mut at_root = 0.0;
-    for k in 1..=n {
+    for (k, slot) in out.iter_mut().enumerate().take(n + 1).skip(1) {
         let b = if k == 1 {
             0.5 * coef(0) - 0.25 * coef(2)
         } else {
             (coef(k - 1) - coef(k + 1)) / (4.0 * k as f64)
         };
-        out[k] = b;
+        *slot = b;
         at_root += if k % 2 == 0 { b } else { -b };
     }
     out[0] = -at_root;

@@ -94,6 +94,17 @@ impl fmt::Display for Basis {
     }
 }
 
+/// One active field and how it is discretised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FieldSpec {
+    /// The strain field.
+    pub field: Field,
+    /// Its trial functions.
+    pub basis: Basis,
+    /// Number of modes (trial functions) of this field.
+    pub modes: usize,
+}
+
 /// How a pose is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Path {
@@ -177,12 +188,16 @@ impl Pose {
 
     /// `true` when every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.rotation.iter().chain(self.displacement.iter()).all(|v| v.is_finite())
+        self.rotation
+            .iter()
+            .chain(self.displacement.iter())
+            .all(|v| v.is_finite())
     }
 }
 
 /// Operation counts (additions, subtractions, multiplications, negations) of a
-/// variant's four functions, as emitted.
+/// variant: per call of each of its four functions, and in the emitted code as a whole
+/// (a stage shared by two functions counted once).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Operations {
     /// Pose at the tip.
@@ -193,13 +208,8 @@ pub struct Operations {
     pub tip_jacobian: usize,
     /// Pose and Jacobians at a general `ξ`.
     pub jacobian_at: usize,
-}
-
-impl Operations {
-    /// Sum over the four functions.
-    pub fn total(&self) -> usize {
-        self.tip + self.at + self.tip_jacobian + self.jacobian_at
-    }
+    /// Operations in the emitted code, each once.
+    pub emitted: usize,
 }
 
 /// The order-`m` kinematics of one model: `R_ek^(m) = I + R_ek1 + … + R_ekm` and
@@ -255,12 +265,8 @@ pub struct Variant {
 pub struct ModelInfo {
     /// Model name (`"planar"`).
     pub name: &'static str,
-    /// Active fields, in coordinate order.
-    pub fields: &'static [Field],
-    /// Trial-function family.
-    pub basis: Basis,
-    /// Modes per field.
-    pub modes: usize,
+    /// Active fields, in coordinate order, with their bases and modes.
+    pub fields: &'static [FieldSpec],
     /// The coordinates, field-major.
     pub coordinates: &'static [Coordinate],
     /// Compiled variants, by strategy then order.
@@ -270,6 +276,24 @@ pub struct ModelInfo {
 }
 
 impl ModelInfo {
+    /// The basis shared by every field, if they share one.
+    pub fn uniform_basis(&self) -> Option<Basis> {
+        let first = self.fields.first()?.basis;
+        self.fields
+            .iter()
+            .all(|f| f.basis == first)
+            .then_some(first)
+    }
+
+    /// The number of modes shared by every field, if they share one.
+    pub fn uniform_modes(&self) -> Option<usize> {
+        let first = self.fields.first()?.modes;
+        self.fields
+            .iter()
+            .all(|f| f.modes == first)
+            .then_some(first)
+    }
+
     /// The compiled orders of one strategy, ascending.
     pub fn orders(&self, path: Path) -> Vec<usize> {
         let mut orders: Vec<usize> = self

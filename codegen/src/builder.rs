@@ -1,0 +1,790 @@
+//! The builder used from `build.rs` (prost-build style) and by the catalogue command.
+//!
+//! ```no_run
+//! // build.rs
+//! use ritz::{Basis, Field};
+//! ritz_codegen::Model::new("arm")
+//!     .fields([Field::K3, Field::Phi12])
+//!     .basis(Basis::Legendre)
+//!     .modes(4)
+//!     .order(3)
+//!     .write_to_out_dir()
+//!     .expect("ritz model generates");
+//! // lib.rs: `ritz::include_model!("arm");` then `arm::MODEL`, `arm::Recursive3::tip(&q)`.
+//! ```
+
+use std::fmt;
+use std::path::{Path as FsPath, PathBuf};
+use std::time::{Duration, Instant};
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+use ritz::{Basis, Field, FieldSpec, Operations, Path};
+
+use crate::emit::{self, FunctionKind};
+use crate::program::Program;
+use crate::rational;
+use crate::series::{self, CoordinateSpec};
+use crate::strategy;
+
+/// Which strategies to emit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// At each order, the one with fewer operations.
+    Auto,
+    /// Only `expanded` (an error where it exceeds the operation limit).
+    Expanded,
+    /// Only `recursive`.
+    Recursive,
+    /// `recursive` at every order and `expanded` where it fits the budget, to compare.
+    Both,
+}
+
+/// Highest order the generator accepts.
+pub const MAX_ORDER: usize = 64;
+
+/// Default largest single emitted function, in operations.
+pub const DEFAULT_OPERATION_LIMIT: usize = 20_000;
+
+/// A model to generate: fields, bases, modes, orders and strategy.
+#[derive(Clone, Debug)]
+pub struct Model {
+    name: String,
+    fields: Vec<Field>,
+    overrides: Vec<FieldSpec>,
+    basis: Basis,
+    modes: usize,
+    orders: Vec<usize>,
+    strategy: Strategy,
+    operation_limit: usize,
+    expanded_budget: usize,
+    header: String,
+}
+
+/// Why a model cannot be generated.
+#[derive(Debug)]
+pub enum CodegenError {
+    /// The model name is not a lower-case Rust identifier.
+    Name(String),
+    /// No fields were selected.
+    NoFields,
+    /// A field has zero modes.
+    Modes { field: Field },
+    /// An order outside `1..=MAX_ORDER`, or no order at all.
+    Order(usize),
+    /// `Strategy::Expanded` was requested where it exceeds the operation limit.
+    ExpandedTooLarge {
+        order: usize,
+        operations: usize,
+        limit: usize,
+    },
+    /// Writing the output failed.
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// `OUT_DIR` is not set (not running in a build script).
+    NoOutDir,
+}
+
+impl fmt::Display for CodegenError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CodegenError::Name(name) => write!(
+                f,
+                "model name {name:?} must be a lower-case Rust identifier (a-z, 0-9, _)"
+            ),
+            CodegenError::NoFields => {
+                f.write_str("no fields selected: choose some of K1, K2, K3, phi12, phi13")
+            }
+            CodegenError::Modes { field } => {
+                write!(f, "field {field} has 0 modes: each field needs at least 1")
+            }
+            CodegenError::Order(order) => write!(
+                f,
+                "order {order} is out of range: orders 1..={MAX_ORDER} are supported"
+            ),
+            CodegenError::ExpandedTooLarge {
+                order,
+                operations,
+                limit,
+            } => write!(
+                f,
+                "the expanded strategy at order {order} needs a function of {operations} operations, over the limit of {limit}: use Strategy::Recursive or Strategy::Auto"
+            ),
+            CodegenError::Io { path, error } => {
+                write!(f, "cannot write {}: {error}", path.display())
+            }
+            CodegenError::NoOutDir => {
+                f.write_str("OUT_DIR is not set: write_to_out_dir is for build scripts")
+            }
+        }
+    }
+}
+
+impl std::error::Error for CodegenError {}
+
+/// One emitted variant: a strategy at one order.
+#[derive(Clone, Debug)]
+pub struct GeneratedVariant {
+    /// `Expanded` or `Recursive`.
+    pub path: Path,
+    /// Truncation order.
+    pub order: usize,
+    /// Operations of the four functions.
+    pub operations: Operations,
+    /// Largest single emitted function (after splitting).
+    pub largest_part: usize,
+    /// Number of functions emitted, parts included.
+    pub functions: usize,
+    /// The formatted code, header included.
+    pub code: String,
+}
+
+impl GeneratedVariant {
+    /// `Expanded3`, `Recursive8`.
+    pub fn type_name(&self) -> String {
+        format!("{}{}", capitalised(self.path.name()), self.order)
+    }
+
+    /// `expanded_3`.
+    pub fn file_stem(&self) -> String {
+        format!("{}_{}", self.path.name(), self.order)
+    }
+
+    /// Lines of the formatted code.
+    pub fn lines(&self) -> usize {
+        self.code.lines().count()
+    }
+}
+
+/// Running totals while a variant's functions are emitted.
+#[derive(Default)]
+struct Tally {
+    items: TokenStream,
+    operations: Operations,
+    largest_part: usize,
+    functions: usize,
+}
+
+impl Tally {
+    /// Adds a function whose calls also run `shared` operations of a first stage.
+    fn record(&mut self, kind: FunctionKind, f: &emit::EmittedFunction, shared: usize) {
+        let per_call = f.operations + shared;
+        match kind {
+            FunctionKind::Tip => self.operations.tip = per_call,
+            FunctionKind::At => self.operations.at = per_call,
+            FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
+            FunctionKind::JacobianAt => self.operations.jacobian_at = per_call,
+        }
+        self.operations.emitted += f.operations;
+        self.largest_part = self.largest_part.max(f.largest_part);
+        self.functions += f.parts;
+        self.items.extend(f.items.clone());
+    }
+}
+
+/// An unsuffixed integer literal (`6`, not `6usize`).
+fn lit(n: usize) -> Literal {
+    Literal::usize_unsuffixed(n)
+}
+
+fn capitalised(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
+}
+
+/// A generated model: metadata and variants, ready to be written.
+#[derive(Clone, Debug)]
+pub struct GeneratedModel {
+    /// Model name.
+    pub name: String,
+    /// Active fields, in coordinate order.
+    pub fields: Vec<FieldSpec>,
+    /// The coordinates and their exact trial functions.
+    pub coordinates: Vec<CoordinateSpec>,
+    /// Emitted variants, by strategy then order.
+    pub variants: Vec<GeneratedVariant>,
+    /// The builder's choice at each order.
+    pub preferred: Vec<(usize, Path)>,
+    /// Time spent generating.
+    pub generation_time: Duration,
+    header: String,
+}
+
+impl Model {
+    /// A model named `name` (a lower-case identifier: it names the module and file),
+    /// with the Legendre basis, 1 mode, order 1 and `Strategy::Auto` until told.
+    pub fn new(name: impl Into<String>) -> Model {
+        Model {
+            name: name.into(),
+            fields: Vec::new(),
+            overrides: Vec::new(),
+            basis: Basis::Legendre,
+            modes: 1,
+            orders: vec![1],
+            strategy: Strategy::Auto,
+            operation_limit: DEFAULT_OPERATION_LIMIT,
+            expanded_budget: usize::MAX,
+            header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
+        }
+    }
+
+    /// The active fields (any order; coordinates are field-major regardless).
+    pub fn fields(mut self, fields: impl IntoIterator<Item = Field>) -> Model {
+        self.fields = fields.into_iter().collect();
+        self
+    }
+
+    /// A field with its own basis and modes, overriding `basis` and `modes` for it.
+    pub fn field(mut self, field: Field, basis: Basis, modes: usize) -> Model {
+        if !self.fields.contains(&field) {
+            self.fields.push(field);
+        }
+        self.overrides.retain(|f| f.field != field);
+        self.overrides.push(FieldSpec {
+            field,
+            basis,
+            modes,
+        });
+        self
+    }
+
+    /// The basis of every field without an override.
+    pub fn basis(mut self, basis: Basis) -> Model {
+        self.basis = basis;
+        self
+    }
+
+    /// Modes per field without an override.
+    pub fn modes(mut self, modes: usize) -> Model {
+        self.modes = modes;
+        self
+    }
+
+    /// A single truncation order `m`.
+    pub fn order(mut self, order: usize) -> Model {
+        self.orders = vec![order];
+        self
+    }
+
+    /// Several orders.
+    pub fn orders(mut self, orders: impl IntoIterator<Item = usize>) -> Model {
+        self.orders = orders.into_iter().collect();
+        self.orders.sort_unstable();
+        self.orders.dedup();
+        self
+    }
+
+    /// Which strategies to emit.
+    pub fn strategy(mut self, strategy: Strategy) -> Model {
+        self.strategy = strategy;
+        self
+    }
+
+    /// Largest single emitted function; bigger ones are split (Jacobians by column) or,
+    /// for `expanded` where that is not enough, left to `recursive`.
+    pub fn operation_limit(mut self, limit: usize) -> Model {
+        self.operation_limit = limit;
+        self
+    }
+
+    /// With `Strategy::Both`: emit `expanded` at increasing orders while one variant
+    /// stays within this many operations (all four functions).
+    pub fn expanded_budget(mut self, operations: usize) -> Model {
+        self.expanded_budget = operations;
+        self
+    }
+
+    /// The text after `@generated` in each file's header (names the regeneration command).
+    pub fn generated_by(mut self, text: impl Into<String>) -> Model {
+        self.header = text.into();
+        self
+    }
+
+    /// The fields with their bases and modes, in coordinate order.
+    pub fn field_specs(&self) -> Vec<FieldSpec> {
+        let mut specs: Vec<FieldSpec> = self
+            .fields
+            .iter()
+            .map(|&field| {
+                self.overrides
+                    .iter()
+                    .copied()
+                    .find(|o| o.field == field)
+                    .unwrap_or(FieldSpec {
+                        field,
+                        basis: self.basis,
+                        modes: self.modes,
+                    })
+            })
+            .collect();
+        specs.sort();
+        specs.dedup_by_key(|s| s.field);
+        specs
+    }
+
+    fn validate(&self) -> Result<(), CodegenError> {
+        let valid_name = !self.name.is_empty()
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+            && !self.name.starts_with(|c: char| c.is_ascii_digit());
+        if !valid_name {
+            return Err(CodegenError::Name(self.name.clone()));
+        }
+        let specs = self.field_specs();
+        if specs.is_empty() {
+            return Err(CodegenError::NoFields);
+        }
+        if let Some(s) = specs.iter().find(|s| s.modes == 0) {
+            return Err(CodegenError::Modes { field: s.field });
+        }
+        match self.orders.iter().find(|&&m| m == 0 || m > MAX_ORDER) {
+            Some(&m) => Err(CodegenError::Order(m)),
+            None if self.orders.is_empty() => Err(CodegenError::Order(0)),
+            None => Ok(()),
+        }
+    }
+
+    /// Expands, emits and formats every variant (nothing is written).
+    pub fn generate(&self) -> Result<GeneratedModel, CodegenError> {
+        self.validate()?;
+        let start = Instant::now();
+        let fields = self.field_specs();
+        let coordinates = series::coordinates(&fields);
+        let mut variants = Vec::new();
+        let mut preferred = Vec::new();
+        let mut expanded_open = true;
+        for &order in &self.orders {
+            let recursive = matches!(
+                self.strategy,
+                Strategy::Auto | Strategy::Recursive | Strategy::Both
+            )
+            .then(|| self.variant(&coordinates, Path::Recursive, order));
+            let expanded = match self.strategy {
+                Strategy::Expanded => {
+                    let v = self.variant(&coordinates, Path::Expanded, order);
+                    if v.largest_part > self.operation_limit {
+                        return Err(CodegenError::ExpandedTooLarge {
+                            order,
+                            operations: v.largest_part,
+                            limit: self.operation_limit,
+                        });
+                    }
+                    Some(v)
+                }
+                Strategy::Recursive => None,
+                Strategy::Auto | Strategy::Both if expanded_open => {
+                    let v = self.variant(&coordinates, Path::Expanded, order);
+                    let fits = v.largest_part <= self.operation_limit
+                        && (self.strategy == Strategy::Auto
+                            || v.operations.emitted <= self.expanded_budget);
+                    // Costs grow with the order: once expanded does not fit, stop trying.
+                    expanded_open = fits;
+                    fits.then_some(v)
+                }
+                _ => None,
+            };
+            let choice = match (&expanded, &recursive) {
+                (Some(e), Some(r)) if e.operations.emitted <= r.operations.emitted => {
+                    Path::Expanded
+                }
+                (Some(_), None) => Path::Expanded,
+                _ => Path::Recursive,
+            };
+            preferred.push((order, choice));
+            if self.strategy == Strategy::Auto {
+                variants.extend(if choice == Path::Expanded {
+                    expanded
+                } else {
+                    recursive
+                });
+            } else {
+                variants.extend(expanded);
+                variants.extend(recursive);
+            }
+        }
+        variants.sort_by_key(|v| (v.path, v.order));
+        Ok(GeneratedModel {
+            name: self.name.clone(),
+            fields,
+            coordinates,
+            variants,
+            preferred,
+            generation_time: start.elapsed(),
+            header: self.header.clone(),
+        })
+    }
+
+    /// Emits one variant.
+    fn variant(
+        &self,
+        coordinates: &[CoordinateSpec],
+        path: Path,
+        order: usize,
+    ) -> GeneratedVariant {
+        let n = coordinates.len();
+        let mut tally = Tally::default();
+        match path {
+            Path::Expanded => {
+                let series = series::expand(coordinates, order);
+                for kind in FunctionKind::ALL {
+                    let mut program = Program::new();
+                    let outputs =
+                        strategy::expanded(&mut program, &series, kind.station(), kind.jacobian());
+                    let f = emit::function(
+                        &program,
+                        kind,
+                        &outputs,
+                        n,
+                        self.operation_limit,
+                        &emit::Inputs::coordinates(),
+                    );
+                    tally.record(kind, &f, 0);
+                }
+            }
+            _ => {
+                // Two stages: the recursion (shared by the tip and the general-ξ function)
+                // writes coefficient arrays; each function evaluates them at its station.
+                for (jacobian, stage_name, kinds) in [
+                    (false, "coefficients", [FunctionKind::Tip, FunctionKind::At]),
+                    (
+                        true,
+                        "coefficients_with_jacobian",
+                        [FunctionKind::TipJacobian, FunctionKind::JacobianAt],
+                    ),
+                ] {
+                    let mut first = Program::new();
+                    let sets = strategy::recursive(&mut first, coordinates, order, jacobian);
+                    let mut slots = std::collections::HashMap::new();
+                    let mut units: Vec<Vec<crate::program::NodeId>> = Vec::new();
+                    for set in &sets {
+                        let mut unit = Vec::new();
+                        for poly in set {
+                            for &id in poly {
+                                if !matches!(first.node(id), crate::program::Node::Const(_))
+                                    && !slots.contains_key(&id)
+                                {
+                                    slots.insert(id, slots.len());
+                                    unit.push(id);
+                                }
+                            }
+                        }
+                        units.push(unit);
+                    }
+                    let (stage, _, _) = emit::coefficients_function(
+                        &first,
+                        stage_name,
+                        &units,
+                        n,
+                        self.operation_limit,
+                    );
+                    let stage_ident = format_ident!("{}", stage_name);
+                    let inputs = emit::Inputs {
+                        array: "c",
+                        call: Some(quote!(let c = Self::#stage_ident(q);)),
+                    };
+                    tally.operations.emitted += stage.operations;
+                    tally.largest_part = tally.largest_part.max(stage.largest_part);
+                    tally.functions += stage.parts + 1;
+                    tally.items.extend(stage.items.clone());
+                    for kind in kinds {
+                        let mut second = Program::new();
+                        let outputs = strategy::evaluate_coefficients(
+                            &mut second,
+                            &first,
+                            &sets,
+                            &slots,
+                            kind.station(),
+                        );
+                        let f = emit::function(&second, kind, &outputs, n, usize::MAX, &inputs);
+                        tally.record(kind, &f, stage.operations);
+                    }
+                }
+            }
+        }
+        let Tally {
+            items,
+            operations,
+            largest_part,
+            functions,
+        } = tally;
+        let type_name = format_ident!("{}{}", capitalised(path.name()), order);
+        let (n, order_lit) = (lit(n), lit(order));
+        let path_ident = format_ident!("{}", capitalised(path.name()));
+        let doc = format!(
+            " Model `{}` at order {order}, {} strategy: {} coordinates.",
+            self.name,
+            path.name(),
+            n
+        );
+        let tokens = quote! {
+            #[doc = #doc]
+            #[derive(Clone, Copy, Debug, Default)]
+            pub struct #type_name;
+
+            impl #type_name {
+                /// Number of generalised coordinates.
+                pub const N: usize = #n;
+                #items
+            }
+
+            impl ::ritz::Kinematics for #type_name {
+                fn order(&self) -> usize { #order_lit }
+                fn path(&self) -> ::ritz::Path { ::ritz::Path::#path_ident }
+                fn n_coordinates(&self) -> usize { #n }
+                fn tip(&self, q: &[f64]) -> ::ritz::Pose {
+                    Self::tip(::ritz::support::fixed(q))
+                }
+                fn at(&self, xi: f64, q: &[f64]) -> ::ritz::Pose {
+                    Self::at(xi, ::ritz::support::fixed(q))
+                }
+                fn tip_jacobian(&self, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
+                    Self::tip_jacobian(::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                }
+                fn jacobian_at(&self, xi: f64, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
+                    Self::jacobian_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                }
+            }
+        };
+        let header = format!(
+            "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.\n\n",
+            self.header,
+            self.name,
+            path.name(),
+            operations.emitted,
+            operations.tip,
+            operations.at,
+            operations.tip_jacobian,
+            operations.jacobian_at
+        );
+        let code = header + &emit::format_file(tokens);
+        GeneratedVariant {
+            path,
+            order,
+            operations,
+            largest_part,
+            functions,
+            code,
+        }
+    }
+
+    /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.
+    /// Prints `cargo:rerun-if-env-changed=OUT_DIR`... nothing else is read.
+    pub fn write_to_out_dir(&self) -> Result<PathBuf, CodegenError> {
+        let dir = std::env::var_os("OUT_DIR").ok_or(CodegenError::NoOutDir)?;
+        self.write_to(FsPath::new(&dir))
+    }
+
+    /// Generates and writes `<dir>/<name>.rs` (only if its content changed).
+    pub fn write_to(&self, dir: &FsPath) -> Result<PathBuf, CodegenError> {
+        let model = self.generate()?;
+        let path = dir.join(format!("{}.rs", self.name));
+        write_if_changed(&path, &model.single_file())?;
+        Ok(path)
+    }
+}
+
+/// Writes `contents` to `path` unless it already holds exactly that (prost's
+/// `write_file_if_changed`), through a temporary file so readers never see half a file.
+pub fn write_if_changed(path: &FsPath, contents: &str) -> Result<bool, CodegenError> {
+    if std::fs::read(path).is_ok_and(|old| old == contents.as_bytes()) {
+        return Ok(false);
+    }
+    let io = |error| CodegenError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(io)?;
+    }
+    let temporary = path.with_extension("rs.tmp");
+    std::fs::write(&temporary, contents).map_err(io)?;
+    std::fs::rename(&temporary, path).map_err(io)?;
+    Ok(true)
+}
+
+impl GeneratedModel {
+    /// The model-level items: coordinates, fields and `MODEL`; `includes` are the
+    /// variant files (catalogue layout) or `None` for one self-contained file.
+    fn model_items(&self, include_dir: Option<&str>) -> String {
+        let n = self.coordinates.len();
+        let field_tokens = self.fields.iter().map(|f| {
+            let field = format_ident!("{}", format!("{:?}", f.field));
+            let basis = format_ident!("{}", format!("{:?}", f.basis));
+            let modes = lit(f.modes);
+            quote!(::ritz::FieldSpec { field: ::ritz::Field::#field, basis: ::ritz::Basis::#basis, modes: #modes })
+        });
+        let n_fields = lit(self.fields.len());
+        let n = lit(n);
+        let coordinate_tokens = self.coordinates.iter().map(|c| {
+            let field = format_ident!("{}", format!("{:?}", c.field));
+            let mode = lit(c.mode);
+            let power = c
+                .trial
+                .coeffs()
+                .iter()
+                .map(|r| emit::literal(rational::to_f64(r)));
+            let exact = c.trial.coeffs().iter().map(rational::to_exact_string);
+            let chebyshev = c.trial.to_chebyshev();
+            let chebyshev = chebyshev.iter().map(|r| emit::literal(rational::to_f64(r)));
+            quote! {
+                ::ritz::Coordinate {
+                    field: ::ritz::Field::#field,
+                    mode: #mode,
+                    power: ::std::borrow::Cow::Borrowed(&[#(#power),*]),
+                    power_exact: ::std::borrow::Cow::Borrowed(&[#(#exact),*]),
+                    chebyshev: ::std::borrow::Cow::Borrowed(&[#(#chebyshev),*]),
+                }
+            }
+        });
+        let variant_tokens = self.variants.iter().map(|v| {
+            let path = format_ident!("{}", capitalised(v.path.name()));
+            let order = lit(v.order);
+            let Operations { tip, at, tip_jacobian, jacobian_at, emitted } = v.operations;
+            let [tip, at, tip_jacobian, jacobian_at, emitted] = [tip, at, tip_jacobian, jacobian_at, emitted].map(lit);
+            let lines = lit(v.lines());
+            let ty = format_ident!("{}", v.type_name());
+            quote! {
+                ::ritz::Variant {
+                    path: ::ritz::Path::#path,
+                    order: #order,
+                    operations: ::ritz::Operations { tip: #tip, at: #at, tip_jacobian: #tip_jacobian, jacobian_at: #jacobian_at, emitted: #emitted },
+                    lines: #lines,
+                    kinematics: &#ty,
+                }
+            }
+        });
+        let preferred_tokens = self.preferred.iter().map(|(order, path)| {
+            let order = lit(*order);
+            let path = format_ident!("{}", capitalised(path.name()));
+            quote!((#order, ::ritz::Path::#path))
+        });
+        let name = &self.name;
+        let includes = include_dir.map(|dir| {
+            let files = self
+                .variants
+                .iter()
+                .map(|v| format!("{dir}/{}.rs", v.file_stem()));
+            quote!(#(include!(#files);)*)
+        });
+        let doc = format!(
+            " Fields {}; {} coordinates, field-major.",
+            self.fields
+                .iter()
+                .map(|f| format!("{} ({}, {} modes)", f.field, f.basis, f.modes))
+                .collect::<Vec<_>>()
+                .join(", "),
+            n
+        );
+        let tokens = quote! {
+            #[doc = #doc]
+            pub const N: usize = #n;
+
+            /// The active fields with their bases and modes.
+            pub static FIELDS: [::ritz::FieldSpec; #n_fields] = [#(#field_tokens),*];
+
+            /// Each coordinate's trial function, exact and rounded.
+            pub static COORDINATES: [::ritz::Coordinate; #n] = [#(#coordinate_tokens),*];
+
+            /// The model and its compiled variants.
+            pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
+                name: #name,
+                fields: &FIELDS,
+                coordinates: &COORDINATES,
+                variants: &[#(#variant_tokens),*],
+                preferred: &[#(#preferred_tokens),*],
+            };
+
+            #includes
+        };
+        emit::format_file(tokens)
+    }
+
+    fn header_line(&self) -> String {
+        format!("// @generated {}: do not edit by hand.\n", self.header)
+    }
+
+    /// One self-contained file (for `OUT_DIR`): `pub mod <name> { … }`.
+    pub fn single_file(&self) -> String {
+        let mut body = self.model_items(None);
+        for v in &self.variants {
+            body.push('\n');
+            body.push_str(&v.code);
+        }
+        let indented: String = body
+            .lines()
+            .map(|l| {
+                if l.is_empty() {
+                    "\n".to_string()
+                } else {
+                    format!("    {l}\n")
+                }
+            })
+            .collect();
+        format!(
+            "{}\n/// Generated model `{}`.\npub mod {} {{\n{}}}\n",
+            self.header_line(),
+            self.name,
+            self.name,
+            indented
+        )
+    }
+
+    /// The catalogue layout: `<name>.rs` (model items, `include!`s) and
+    /// `<name>/<strategy>_<order>.rs`, paths relative to the catalogue directory.
+    pub fn files(&self) -> Vec<(PathBuf, String)> {
+        let mut files = vec![(
+            PathBuf::from(format!("{}.rs", self.name)),
+            format!(
+                "{}\n{}",
+                self.header_line(),
+                self.model_items(Some(&self.name))
+            ),
+        )];
+        for v in &self.variants {
+            files.push((
+                PathBuf::from(format!("{}/{}.rs", self.name, v.file_stem())),
+                v.code.clone(),
+            ));
+        }
+        files
+    }
+
+    /// Total operations over every variant.
+    pub fn total_operations(&self) -> usize {
+        self.variants.iter().map(|v| v.operations.emitted).sum()
+    }
+
+    /// A Markdown table: each variant's operation counts, largest function and lines.
+    pub fn report(&self) -> String {
+        let mut s = format!(
+            "### `{}`\n\n{} coordinates; generated in {:.1} ms; {} operations in all.\n\n| strategy | order | emitted | tip | at | tip_jacobian | jacobian_at | largest fn | fns | lines |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            self.name,
+            self.coordinates.len(),
+            self.generation_time.as_secs_f64() * 1e3,
+            self.total_operations()
+        );
+        for v in &self.variants {
+            let o = v.operations;
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                v.path.name(),
+                v.order,
+                o.emitted,
+                o.tip,
+                o.at,
+                o.tip_jacobian,
+                o.jacobian_at,
+                v.largest_part,
+                v.functions,
+                v.lines()
+            );
+        }
+        s
+    }
+}

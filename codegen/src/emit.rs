@@ -1,0 +1,458 @@
+//! Emission of straight-line programs as Rust: `quote` → `syn::File` → `prettyplease`.
+//!
+//! Every reachable node becomes one `let`, named in emission order; constants are
+//! rounded to `f64` here, once, and inlined as literals. A function whose program needs
+//! more than the operation limit is split by output (pose, then Jacobian columns) into
+//! parts that each recompute what they need.
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::program::{Node, NodeId, Program};
+use crate::rational;
+use crate::strategy::{Outputs, PoseNodes, Station};
+
+/// Which of a variant's four functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FunctionKind {
+    /// `tip(q) -> Pose`.
+    Tip,
+    /// `at(xi, q) -> Pose`.
+    At,
+    /// `tip_jacobian(q, d_rotation, d_displacement) -> Pose`.
+    TipJacobian,
+    /// `jacobian_at(xi, q, d_rotation, d_displacement) -> Pose`.
+    JacobianAt,
+}
+
+impl FunctionKind {
+    /// All four, in emission order.
+    pub const ALL: [FunctionKind; 4] = [
+        FunctionKind::Tip,
+        FunctionKind::At,
+        FunctionKind::TipJacobian,
+        FunctionKind::JacobianAt,
+    ];
+
+    /// The function's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FunctionKind::Tip => "tip",
+            FunctionKind::At => "at",
+            FunctionKind::TipJacobian => "tip_jacobian",
+            FunctionKind::JacobianAt => "jacobian_at",
+        }
+    }
+
+    /// The station it evaluates at.
+    pub fn station(self) -> Station {
+        match self {
+            FunctionKind::Tip | FunctionKind::TipJacobian => Station::Tip,
+            FunctionKind::At | FunctionKind::JacobianAt => Station::General,
+        }
+    }
+
+    /// `true` for the Jacobian functions.
+    pub fn jacobian(self) -> bool {
+        matches!(self, FunctionKind::TipJacobian | FunctionKind::JacobianAt)
+    }
+}
+
+/// What one part of a function writes: the pose it returns, or a Jacobian column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Unit {
+    Pose,
+    Column(usize),
+}
+
+/// An emitted function (with its parts) and its operation count.
+pub struct EmittedFunction {
+    /// Items: the function and its helper parts, as inherent associated functions.
+    pub items: TokenStream,
+    /// Operations summed over the parts.
+    pub operations: usize,
+    /// Operations of the largest part.
+    pub largest_part: usize,
+    /// Number of parts (1 when not split).
+    pub parts: usize,
+}
+
+/// Packs `units` greedily, in order, into parts whose cones stay within `limit`
+/// operations (a unit larger than the limit gets a part of its own).
+fn pack<U: Copy>(
+    program: &Program,
+    units: &[U],
+    nodes_of: impl Fn(U) -> Vec<NodeId>,
+    limit: usize,
+) -> Vec<Vec<U>> {
+    let mut parts: Vec<Vec<U>> = Vec::new();
+    let mut current: Vec<U> = Vec::new();
+    let mut current_nodes: Vec<NodeId> = Vec::new();
+    for &unit in units {
+        let mut nodes = current_nodes.clone();
+        nodes.extend(nodes_of(unit));
+        if current.is_empty() || program.operation_count(&nodes) <= limit {
+            current.push(unit);
+            current_nodes = nodes;
+        } else {
+            parts.push(std::mem::take(&mut current));
+            current = vec![unit];
+            current_nodes = nodes_of(unit);
+        }
+    }
+    parts.push(current);
+    parts
+}
+
+/// How a function's inputs are named: `q[i]` directly, or the coefficients `c[k]` that
+/// a first stage (`call`, e.g. `let c = Self::coefficients(q);`) computes from `q`.
+#[derive(Clone)]
+pub struct Inputs {
+    /// The array the program's `Coordinate(k)` nodes read.
+    pub array: &'static str,
+    /// Statements run first, in the main function only.
+    pub call: Option<TokenStream>,
+}
+
+impl Inputs {
+    /// The program reads `q` directly.
+    pub fn coordinates() -> Inputs {
+        Inputs {
+            array: "q",
+            call: None,
+        }
+    }
+}
+
+/// Emits `kind` for the outputs in `program`, splitting above `operation_limit`.
+pub fn function(
+    program: &Program,
+    kind: FunctionKind,
+    outputs: &Outputs,
+    n: usize,
+    operation_limit: usize,
+    inputs: &Inputs,
+) -> EmittedFunction {
+    let nodes_of = |unit: Unit| -> Vec<NodeId> {
+        match unit {
+            Unit::Pose => outputs.pose.all(),
+            Unit::Column(i) => outputs.jacobian[i].all(),
+        }
+    };
+    let mut units = vec![Unit::Pose];
+    units.extend((0..outputs.jacobian.len()).map(Unit::Column));
+    let parts = pack(program, &units, nodes_of, operation_limit);
+
+    let mut items = TokenStream::new();
+    let mut operations = 0;
+    let mut largest_part = 0;
+    let mut calls = TokenStream::new();
+    let name = format_ident!("{}", kind.name());
+    let general = kind.station() == Station::General;
+    let n_lit = Literal::usize_unsuffixed(n);
+    let matrices = quote!(&mut [::ritz::nalgebra::Matrix3<f64>; #n_lit]);
+    let vectors = quote!(&mut [::ritz::nalgebra::Vector3<f64>; #n_lit]);
+    let emit_part = |units: &[Unit]| -> (Body, TokenStream) {
+        let roots: Vec<NodeId> = units.iter().flat_map(|&u| nodes_of(u)).collect();
+        let body = Body::new(program, &roots, inputs.array);
+        let mut writes = TokenStream::new();
+        for &u in units {
+            match u {
+                Unit::Pose => {
+                    let (rotation, displacement) = pose_tokens(&body.names, &outputs.pose);
+                    writes.extend(quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } });
+                }
+                Unit::Column(i) => {
+                    let (rotation, displacement) = pose_tokens(&body.names, &outputs.jacobian[i]);
+                    let i = Literal::usize_unsuffixed(i);
+                    writes = quote! {
+                        d_rotation[#i] = #rotation;
+                        d_displacement[#i] = #displacement;
+                        #writes
+                    };
+                }
+            }
+        }
+        (body, writes)
+    };
+    for (index, units) in parts.iter().enumerate().skip(1) {
+        let part_name = format_ident!("{}_part{}", kind.name(), index);
+        let (body, writes) = emit_part(units);
+        operations += body.operations;
+        largest_part = largest_part.max(body.operations);
+        let statements = &body.statements;
+        let xi_param = body.xi_param(general);
+        let xi_arg = general.then(|| quote!(xi,));
+        let q_param = body.q_param(n);
+        items.extend(quote! {
+            #[doc = " One part of the function above, split to keep each function small."]
+            fn #part_name(#xi_param #q_param, d_rotation: #matrices, d_displacement: #vectors) {
+                #statements
+                #writes
+            }
+        });
+        calls.extend(quote! { Self::#part_name(#xi_arg q, d_rotation, d_displacement); });
+    }
+    let (body, writes) = emit_part(&parts[0]);
+    operations += body.operations;
+    largest_part = largest_part.max(body.operations);
+    let statements = &body.statements;
+    let uses_q_elsewhere = parts.len() > 1 || inputs.call.is_some();
+    let q_param = if uses_q_elsewhere {
+        quote!(q: &[f64; #n_lit])
+    } else {
+        body.q_param(n)
+    };
+    let xi_param = if parts.len() > 1 && general {
+        Some(quote!(xi: f64,))
+    } else {
+        body.xi_param(general)
+    };
+    let doc = match kind {
+        FunctionKind::Tip => " `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.",
+        FunctionKind::At => " `R_ek^(m)` and `u_k^(m)` at `ξ`.",
+        FunctionKind::TipJacobian => {
+            " The pose at the tip and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`."
+        }
+        FunctionKind::JacobianAt => {
+            " The pose at `ξ` and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`."
+        }
+    };
+    let ops_doc = format!(" {operations} operations here.");
+    let jacobian_params = kind
+        .jacobian()
+        .then(|| quote!(, d_rotation: #matrices, d_displacement: #vectors));
+    let call = &inputs.call;
+    items = quote! {
+        #[doc = #doc]
+        #[doc = ""]
+        #[doc = #ops_doc]
+        pub fn #name(#xi_param #q_param #jacobian_params) -> ::ritz::Pose {
+            #call
+            #calls
+            #statements
+            #writes
+        }
+        #items
+    };
+    EmittedFunction {
+        items,
+        operations,
+        largest_part,
+        parts: parts.len(),
+    }
+}
+
+/// Emits `fn <name>(q: &[f64; N], c: &mut [f64; L])`, writing each unit's nodes to
+/// consecutive slots of `c` (split into parts above `operation_limit`). Returns the
+/// function, and the offset of each unit in `c`.
+pub fn coefficients_function(
+    program: &Program,
+    name: &str,
+    units: &[Vec<NodeId>],
+    n: usize,
+    operation_limit: usize,
+) -> (EmittedFunction, Vec<usize>, usize) {
+    let mut offsets = Vec::with_capacity(units.len());
+    let mut total = 0;
+    for u in units {
+        offsets.push(total);
+        total += u.len();
+    }
+    let indices: Vec<usize> = (0..units.len()).collect();
+    let parts = pack(program, &indices, |u| units[u].clone(), operation_limit);
+    let n_lit = Literal::usize_unsuffixed(n);
+    let len_lit = Literal::usize_unsuffixed(total);
+    let mut items = TokenStream::new();
+    let mut calls = TokenStream::new();
+    let mut operations = 0;
+    let mut largest_part = 0;
+    let main = format_ident!("{}", name);
+    for (index, part) in parts.iter().enumerate() {
+        let roots: Vec<NodeId> = part.iter().flat_map(|&u| units[u].clone()).collect();
+        let body = Body::new(program, &roots, "q");
+        operations += body.operations;
+        largest_part = largest_part.max(body.operations);
+        let mut writes = TokenStream::new();
+        for &u in part {
+            for (k, &id) in units[u].iter().enumerate() {
+                let slot = Literal::usize_unsuffixed(offsets[u] + k);
+                let value = operand(&body.names, id);
+                writes.extend(quote! { c[#slot] = #value; });
+            }
+        }
+        let statements = &body.statements;
+        let q_param = body.q_param(n);
+        let part_name = format_ident!("{}_part{}", name, index);
+        items.extend(quote! {
+            #[doc = " One part of the coefficient computation, split to keep each function small."]
+            fn #part_name(#q_param, c: &mut [f64; #len_lit]) {
+                #statements
+                #writes
+            }
+        });
+        calls.extend(quote! { Self::#part_name(q, &mut c); });
+    }
+    let doc = format!(
+        " Shifted-Chebyshev coefficients of the recursion's outputs ({operations} operations)."
+    );
+    items = quote! {
+        #[doc = #doc]
+        #[inline]
+        fn #main(q: &[f64; #n_lit]) -> [f64; #len_lit] {
+            let mut c = [0.0; #len_lit];
+            #calls
+            c
+        }
+        #items
+    };
+    (
+        EmittedFunction {
+            items,
+            operations,
+            largest_part,
+            parts: parts.len(),
+        },
+        offsets,
+        total,
+    )
+}
+
+/// The `let`s for the cone of `roots`, and the name or literal of every node in it.
+struct Body {
+    statements: TokenStream,
+    names: Vec<Option<TokenStream>>,
+    operations: usize,
+    uses_xi: bool,
+    uses_q: bool,
+}
+
+impl Body {
+    fn new(program: &Program, roots: &[NodeId], input_array: &str) -> Body {
+        let reachable = program.reachable(roots);
+        let mut names: Vec<Option<TokenStream>> = vec![None; program.len()];
+        let mut statements = TokenStream::new();
+        let mut operations = 0;
+        let mut uses_xi = false;
+        let mut inputs: Vec<usize> = Vec::new();
+        let mut counter = 0usize;
+        let array = format_ident!("{}", input_array);
+        for (index, &is_reachable) in reachable.iter().enumerate() {
+            if !is_reachable {
+                continue;
+            }
+            let id = NodeId(index as u32);
+            let token = match program.node(id) {
+                Node::Const(c) => literal(rational::to_f64(c)),
+                Node::Coordinate(i) => {
+                    inputs.push(*i);
+                    let ident = format_ident!("{}{}", input_array, i);
+                    quote!(#ident)
+                }
+                Node::Xi => {
+                    uses_xi = true;
+                    quote!(xi)
+                }
+                node => {
+                    operations += 1;
+                    let value = match node {
+                        Node::Add(a, b) => {
+                            let (a, b) = (operand(&names, *a), operand(&names, *b));
+                            quote!(#a + #b)
+                        }
+                        Node::Sub(a, b) => {
+                            let (a, b) = (operand(&names, *a), operand(&names, *b));
+                            quote!(#a - #b)
+                        }
+                        Node::Mul(a, b) => {
+                            let (a, b) = (operand(&names, *a), operand(&names, *b));
+                            quote!(#a * #b)
+                        }
+                        Node::Neg(a) => {
+                            let a = operand(&names, *a);
+                            quote!(-#a)
+                        }
+                        _ => unreachable!("inputs and constants are handled above"),
+                    };
+                    let ident = Ident::new(&format!("t{counter}"), Span::call_site());
+                    counter += 1;
+                    statements.extend(quote! { let #ident = #value; });
+                    quote!(#ident)
+                }
+            };
+            names[index] = Some(token);
+        }
+        inputs.sort_unstable();
+        let bindings = inputs.iter().map(|&i| {
+            let ident = format_ident!("{}{}", input_array, i);
+            let i = Literal::usize_unsuffixed(i);
+            quote! { let #ident = #array[#i]; }
+        });
+        Body {
+            statements: quote! { #(#bindings)* #statements },
+            names,
+            operations,
+            uses_xi,
+            uses_q: !inputs.is_empty(),
+        }
+    }
+
+    fn q_param(&self, n: usize) -> TokenStream {
+        let n = Literal::usize_unsuffixed(n);
+        if self.uses_q {
+            quote!(q: &[f64; #n])
+        } else {
+            quote!(_q: &[f64; #n])
+        }
+    }
+
+    fn xi_param(&self, general: bool) -> Option<TokenStream> {
+        match (general, self.uses_xi) {
+            (false, _) => None,
+            (true, true) => Some(quote!(xi: f64,)),
+            (true, false) => Some(quote!(_xi: f64,)),
+        }
+    }
+}
+
+fn operand(names: &[Option<TokenStream>], id: NodeId) -> TokenStream {
+    names[id.0 as usize]
+        .clone()
+        .expect("operands are emitted before their uses")
+}
+
+fn pose_tokens(names: &[Option<TokenStream>], pose: &PoseNodes) -> (TokenStream, TokenStream) {
+    let r: Vec<TokenStream> = pose
+        .rotation
+        .iter()
+        .flatten()
+        .map(|&id| operand(names, id))
+        .collect();
+    let u: Vec<TokenStream> = pose
+        .displacement
+        .iter()
+        .map(|&id| operand(names, id))
+        .collect();
+    (
+        quote!(::ritz::nalgebra::Matrix3::new(#(#r),*)),
+        quote!(::ritz::nalgebra::Vector3::new(#(#u),*)),
+    )
+}
+
+/// A float literal. Programs keep constants in binary operations positive, so a
+/// negative literal only stands alone (an argument or array element).
+pub fn literal(value: f64) -> TokenStream {
+    let text = rational::f64_literal(value.abs());
+    let lit = syn::LitFloat::new(&text, Span::call_site());
+    if value < 0.0 {
+        quote!(-#lit)
+    } else {
+        quote!(#lit)
+    }
+}
+
+/// Formats items as a file: `quote` tokens → `syn::File` → `prettyplease`.
+pub fn format_file(tokens: TokenStream) -> String {
+    let file: syn::File = syn::parse2(tokens).expect("emitted tokens parse as a Rust file");
+    prettyplease::unparse(&file)
+}

@@ -1,0 +1,589 @@
+//! The two emission strategies, as straight-line programs:
+//! - `expanded`: the monomials in `q` with their exact coefficients;
+//! - `recursive`: the recursion `R_ekj = ∫ R_ek(j−1) K̃` unrolled on shifted-Chebyshev
+//!   coefficient arrays formed from `q` at run time.
+
+use std::collections::HashMap;
+
+use num_traits::{Signed, Zero};
+use ritz::Field;
+
+use crate::program::{NodeId, Program};
+use crate::qpoly::{Monomial, QMat3, QPoly, QVec3};
+use crate::rational::{Rational, int, ratio};
+use crate::series::{CoordinateSpec, Series};
+use crate::xipoly::XiPoly;
+
+/// Where a function evaluates the kinematics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Station {
+    /// The tip, `ξ = 1`: every `ξ`-polynomial collapses to a constant.
+    Tip,
+    /// A general `ξ`, an input of the function.
+    General,
+}
+
+/// Nodes of `R_ek` (row-major) and `u_k`.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseNodes {
+    /// `R_ek[r][c]`.
+    pub rotation: [[NodeId; 3]; 3],
+    /// `u_k[a]`.
+    pub displacement: [NodeId; 3],
+}
+
+impl PoseNodes {
+    /// The 12 outputs, rotation row-major first.
+    pub fn all(&self) -> Vec<NodeId> {
+        self.rotation
+            .iter()
+            .flatten()
+            .chain(&self.displacement)
+            .copied()
+            .collect()
+    }
+}
+
+/// The outputs of one function: the pose and, for Jacobian functions, one column per
+/// coordinate.
+#[derive(Clone, Debug)]
+pub struct Outputs {
+    /// The pose.
+    pub pose: PoseNodes,
+    /// `∂/∂q_i` of the pose, empty unless the function computes Jacobians.
+    pub jacobian: Vec<PoseNodes>,
+}
+
+/// `T_k(2ξ − 1)` as nodes, by `T_{k+1} = 2x T_k − T_{k−1}`, extended on demand.
+struct ChebyshevValues {
+    x: NodeId,
+    values: Vec<NodeId>,
+}
+
+impl ChebyshevValues {
+    fn new(p: &mut Program) -> ChebyshevValues {
+        let xi = p.xi();
+        let two_xi = p.scale(&int(2), xi);
+        let one = p.constant(int(1));
+        let x = p.sub(two_xi, one);
+        ChebyshevValues {
+            x,
+            values: vec![one, x],
+        }
+    }
+
+    fn get(&mut self, p: &mut Program, k: usize) -> NodeId {
+        while self.values.len() <= k {
+            let n = self.values.len();
+            let two_x = p.scale(&int(2), self.x);
+            let a = p.mul(two_x, self.values[n - 1]);
+            let t = p.sub(a, self.values[n - 2]);
+            self.values.push(t);
+        }
+        self.values[k]
+    }
+}
+
+/// Evaluates coefficient arrays at the station: `Σ_k c_k T_k` (at the tip `Σ_k c_k`).
+struct Evaluator {
+    station: Station,
+    chebyshev: Option<ChebyshevValues>,
+    powers: Vec<NodeId>,
+}
+
+impl Evaluator {
+    fn new(p: &mut Program, station: Station) -> Evaluator {
+        let chebyshev = (station == Station::General).then(|| ChebyshevValues::new(p));
+        Evaluator {
+            station,
+            chebyshev,
+            powers: Vec::new(),
+        }
+    }
+
+    /// Value of node-coefficient array `c` at the station.
+    fn nodes(&mut self, p: &mut Program, c: &[NodeId]) -> NodeId {
+        let mut terms = Vec::with_capacity(c.len());
+        for (k, &ck) in c.iter().enumerate() {
+            if p.is_zero(ck) {
+                continue;
+            }
+            let term = match (&mut self.chebyshev, self.station) {
+                (Some(t), Station::General) => {
+                    let tk = t.get(p, k);
+                    p.mul(ck, tk)
+                }
+                _ => ck,
+            };
+            terms.push(term);
+        }
+        p.sum(&terms)
+    }
+
+    /// Value of the exact polynomial `c(ξ)` at the station, as a node.
+    fn exact(&mut self, p: &mut Program, c: &XiPoly) -> NodeId {
+        match self.station {
+            Station::Tip => p.constant(c.at_tip()),
+            Station::General => {
+                // The form with the smaller rounding bound on [0, 1]: power form when
+                // Σ|a_k| ≤ Σ|b_k| (no cancellation to fear, e.g. ξ^j/j!), else Chebyshev.
+                let b = c.to_chebyshev();
+                let magnitude = |v: &[Rational]| v.iter().map(|x| x.abs()).sum::<Rational>();
+                if magnitude(c.coeffs()) <= magnitude(&b) {
+                    let mut terms = Vec::new();
+                    for (k, a) in c.coeffs().iter().enumerate() {
+                        if a.is_zero() {
+                            continue;
+                        }
+                        let power = self.power(p, k);
+                        terms.push(p.scale(a, power));
+                    }
+                    p.sum(&terms)
+                } else {
+                    let nodes: Vec<NodeId> = b.into_iter().map(|a| p.constant(a)).collect();
+                    self.nodes(p, &nodes)
+                }
+            }
+        }
+    }
+
+    /// `ξ^k` as a node, `ξ^k = ξ^(k−1) · ξ` (shared).
+    fn power(&mut self, p: &mut Program, k: usize) -> NodeId {
+        if self.powers.is_empty() {
+            let one = p.constant(int(1));
+            self.powers.push(one);
+        }
+        while self.powers.len() <= k {
+            let xi = p.xi();
+            let last = *self.powers.last().expect("ξ^0 is present");
+            let next = p.mul(last, xi);
+            self.powers.push(next);
+        }
+        self.powers[k]
+    }
+}
+
+/// The expanded strategy: every output is `Σ_α c_α(ξ) q^α` with exact `c_α`, monomials
+/// shared between outputs (and between the pose and its Jacobian).
+pub fn expanded(p: &mut Program, series: &Series, station: Station, jacobian: bool) -> Outputs {
+    let rotation = series.total_rotation();
+    let displacement = series.total_displacement();
+    let mut builder = ExpandedBuilder {
+        evaluator: Evaluator::new(p, station),
+        monomials: HashMap::new(),
+    };
+    let pose = builder.pose(p, &rotation, &displacement);
+    let columns = if jacobian {
+        (0..series.n)
+            .map(|i| {
+                let d_rotation = rotation.clone().map(|row| row.map(|e| e.derivative(i)));
+                let d_displacement = displacement.clone().map(|e| e.derivative(i));
+                builder.pose(p, &d_rotation, &d_displacement)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Outputs {
+        pose,
+        jacobian: columns,
+    }
+}
+
+struct ExpandedBuilder {
+    evaluator: Evaluator,
+    monomials: HashMap<Monomial, NodeId>,
+}
+
+impl ExpandedBuilder {
+    /// `q^α`, built as `q^(α − e_k) · q_k` for the last `k` with `α_k > 0` (memoised).
+    fn monomial(&mut self, p: &mut Program, m: &Monomial) -> NodeId {
+        if let Some(&id) = self.monomials.get(m) {
+            return id;
+        }
+        let id = match m.0.iter().rposition(|&e| e > 0) {
+            None => p.constant(int(1)),
+            Some(k) => {
+                let mut lower = m.clone();
+                lower.0[k] -= 1;
+                let rest = self.monomial(p, &lower);
+                let qk = p.coordinate(k);
+                p.mul(rest, qk)
+            }
+        };
+        self.monomials.insert(m.clone(), id);
+        id
+    }
+
+    fn entry(&mut self, p: &mut Program, e: &QPoly) -> NodeId {
+        let mut terms = Vec::with_capacity(e.len());
+        for (m, c) in e.terms() {
+            let coefficient = self.evaluator.exact(p, c);
+            let monomial = self.monomial(p, m);
+            terms.push(p.mul(coefficient, monomial));
+        }
+        p.sum(&terms)
+    }
+
+    fn pose(&mut self, p: &mut Program, rotation: &QMat3, displacement: &QVec3) -> PoseNodes {
+        PoseNodes {
+            rotation: std::array::from_fn(|r| {
+                std::array::from_fn(|c| self.entry(p, &rotation[r][c]))
+            }),
+            displacement: std::array::from_fn(|a| self.entry(p, &displacement[a])),
+        }
+    }
+}
+
+/// A `ξ`-polynomial whose shifted-Chebyshev coefficients are nodes.
+pub type NodePoly = Vec<NodeId>;
+
+/// The recursive strategy, first stage: shifted-Chebyshev coefficient arrays of `K`, `φ`
+/// formed from `q`; then, order by order, `R_ekj = ∫ R_ek(j−1) K̃` and
+/// `u_kj = ∫ (R_ekj e1 + R_ek(j−1) φ)` by products and integrals of fixed degree;
+/// Jacobians by forward differentiation of the same recursion.
+///
+/// Returns the coefficient arrays of `R_ek^(m)` (row-major) and `u_k^(m)`: one set of 12
+/// for the pose and, with `jacobian`, one per coordinate. The second stage
+/// ([`evaluate_coefficients`]) evaluates them at the tip or at `ξ`.
+pub fn recursive(
+    p: &mut Program,
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    jacobian: bool,
+) -> Vec<[NodePoly; 12]> {
+    // Trial functions in the scaled shifted-Chebyshev form used by `add_product`:
+    // `a'_0 = a_0`, `a'_k = a_k / 2`, so that a product needs one multiplication per pair.
+    let scaled: Vec<Vec<Rational>> = coordinates
+        .iter()
+        .map(|c| {
+            c.trial
+                .to_chebyshev()
+                .into_iter()
+                .enumerate()
+                .map(|(k, a)| if k == 0 { a } else { a * ratio(1, 2) })
+                .collect()
+        })
+        .collect();
+    let field_poly = |p: &mut Program, field: Field| -> NodePoly {
+        let len = coordinates
+            .iter()
+            .zip(&scaled)
+            .filter(|(c, _)| c.field == field)
+            .map(|(_, a)| a.len())
+            .max()
+            .unwrap_or(0);
+        (0..len)
+            .map(|k| {
+                let terms: Vec<NodeId> = coordinates
+                    .iter()
+                    .zip(&scaled)
+                    .enumerate()
+                    .filter(|(_, (c, a))| c.field == field && k < a.len() && !a[k].is_zero())
+                    .map(|(i, (_, a))| {
+                        let qi = p.coordinate(i);
+                        p.scale(&a[k], qi)
+                    })
+                    .collect();
+                p.sum(&terms)
+            })
+            .collect()
+    };
+    let strains = Strains {
+        curvature: [Field::K1, Field::K2, Field::K3].map(|f| field_poly(p, f)),
+        phi12: field_poly(p, Field::Phi12),
+        phi13: field_poly(p, Field::Phi13),
+    };
+    let one = p.constant(int(1));
+    let identity: [[NodePoly; 3]; 3] = std::array::from_fn(|r| {
+        std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
+    });
+
+    // Primal recursion.
+    let mut rotations = vec![identity];
+    let mut displacement_sum: [NodePoly; 3] = Default::default();
+    for _ in 1..=order {
+        let previous = rotations.last().expect("R_ek0 = I");
+        let (r_j, u_j) = strains.step(p, previous);
+        for a in 0..3 {
+            displacement_sum[a] = add_polys(p, &displacement_sum[a], &u_j[a]);
+        }
+        rotations.push(r_j);
+    }
+    let rotation_sum = sum_matrices(p, &rotations);
+    let mut sets = vec![flatten(p, &rotation_sum, &displacement_sum)];
+
+    // Forward derivative of the recursion, one coordinate at a time.
+    if jacobian {
+        for (i, coordinate) in coordinates.iter().enumerate() {
+            let d_strain: NodePoly = scaled[i].iter().map(|a| p.constant(a.clone())).collect();
+            let mut d_previous: [[NodePoly; 3]; 3] = Default::default();
+            let mut d_rotation_sum: [[NodePoly; 3]; 3] = Default::default();
+            let mut d_displacement_sum: [NodePoly; 3] = Default::default();
+            for j in 1..=order {
+                let (d_r, d_u) = strains.derivative_step(
+                    p,
+                    &rotations[j - 1],
+                    &d_previous,
+                    coordinate.field,
+                    &d_strain,
+                );
+                for a in 0..3 {
+                    d_displacement_sum[a] = add_polys(p, &d_displacement_sum[a], &d_u[a]);
+                    for c in 0..3 {
+                        d_rotation_sum[a][c] = add_polys(p, &d_rotation_sum[a][c], &d_r[a][c]);
+                    }
+                }
+                d_previous = d_r;
+            }
+            sets.push(flatten(p, &d_rotation_sum, &d_displacement_sum));
+        }
+    }
+    sets
+}
+
+/// The 12 coefficient arrays of a pose, rotation row-major first, trailing zeros dropped.
+fn flatten(
+    p: &Program,
+    rotation: &[[NodePoly; 3]; 3],
+    displacement: &[NodePoly; 3],
+) -> [NodePoly; 12] {
+    std::array::from_fn(|k| {
+        let mut poly = if k < 9 {
+            rotation[k / 3][k % 3].clone()
+        } else {
+            displacement[k - 9].clone()
+        };
+        while poly.last().is_some_and(|&id| p.is_zero(id)) {
+            poly.pop();
+        }
+        poly
+    })
+}
+
+/// The recursive strategy, second stage: evaluates coefficient arrays (whose nodes in
+/// `first` are either exact constants or read from slot `slots[node]` of the first
+/// stage's output) at the station.
+pub fn evaluate_coefficients(
+    p: &mut Program,
+    first: &Program,
+    sets: &[[NodePoly; 12]],
+    slots: &HashMap<NodeId, usize>,
+    station: Station,
+) -> Outputs {
+    let mut evaluator = Evaluator::new(p, station);
+    let mut poses: Vec<PoseNodes> = sets
+        .iter()
+        .map(|set| {
+            let values: Vec<NodeId> = set
+                .iter()
+                .map(|poly| {
+                    let mapped: Vec<NodeId> = poly
+                        .iter()
+                        .map(|id| match first.node(*id) {
+                            crate::program::Node::Const(c) => p.constant(c.clone()),
+                            _ => p.coordinate(slots[id]),
+                        })
+                        .collect();
+                    evaluator.nodes(p, &mapped)
+                })
+                .collect();
+            PoseNodes {
+                rotation: std::array::from_fn(|r| std::array::from_fn(|c| values[3 * r + c])),
+                displacement: std::array::from_fn(|a| values[9 + a]),
+            }
+        })
+        .collect();
+    let pose = poses.remove(0);
+    Outputs {
+        pose,
+        jacobian: poses,
+    }
+}
+
+/// `K` (scaled coefficient arrays, empty when the field is inactive) and `φ`.
+struct Strains {
+    curvature: [NodePoly; 3],
+    phi12: NodePoly,
+    phi13: NodePoly,
+}
+
+impl Strains {
+    /// The entries `(K̃)_{cb}` as `(row c, sign, curvature index)` for column `b`:
+    /// `K̃ = [[0, −K3, K2], [K3, 0, −K1], [−K2, K1, 0]]`.
+    const SKEW: [[(usize, bool, usize); 2]; 3] = [
+        [(1, false, 2), (2, true, 1)],
+        [(2, false, 0), (0, true, 2)],
+        [(0, false, 1), (1, true, 0)],
+    ];
+
+    /// `(R K̃)` with `K̃` from the arrays `curvature`.
+    fn times_skew(
+        p: &mut Program,
+        r: &[[NodePoly; 3]; 3],
+        curvature: &[NodePoly; 3],
+    ) -> [[NodePoly; 3]; 3] {
+        std::array::from_fn(|a| {
+            std::array::from_fn(|b| {
+                let mut acc = NodePoly::new();
+                for &(c, negative, k) in &Self::SKEW[b] {
+                    add_product(p, &mut acc, &r[a][c], &curvature[k], negative);
+                }
+                acc
+            })
+        })
+    }
+
+    /// `R_j e1`-free part of `u_j`: `R φ` with `φ = φ12 e2 + φ13 e3`.
+    fn times_shear(
+        p: &mut Program,
+        r: &[[NodePoly; 3]; 3],
+        phi12: &NodePoly,
+        phi13: &NodePoly,
+        acc: &mut [NodePoly; 3],
+    ) {
+        for a in 0..3 {
+            add_product(p, &mut acc[a], &r[a][1], phi12, false);
+            add_product(p, &mut acc[a], &r[a][2], phi13, false);
+        }
+    }
+
+    /// One order: `R_j = ∫ R_{j−1} K̃`, `u_j = ∫ (R_j e1 + R_{j−1} φ)`.
+    fn step(
+        &self,
+        p: &mut Program,
+        previous: &[[NodePoly; 3]; 3],
+    ) -> ([[NodePoly; 3]; 3], [NodePoly; 3]) {
+        let product = Self::times_skew(p, previous, &self.curvature);
+        let r_j = product.map(|row| row.map(|e| integrate(p, &e)));
+        let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| r_j[a][0].clone());
+        Self::times_shear(p, previous, &self.phi12, &self.phi13, &mut integrand);
+        let u_j = integrand.map(|e| integrate(p, &e));
+        (r_j, u_j)
+    }
+
+    /// The derivative of one order with respect to a coordinate of `field` whose scaled
+    /// trial function is `d_strain`: `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)`,
+    /// `∂u_j = ∫ (∂R_j e1 + ∂R_{j−1} φ + R_{j−1} ∂φ)`.
+    fn derivative_step(
+        &self,
+        p: &mut Program,
+        previous: &[[NodePoly; 3]; 3],
+        d_previous: &[[NodePoly; 3]; 3],
+        field: Field,
+        d_strain: &NodePoly,
+    ) -> ([[NodePoly; 3]; 3], [NodePoly; 3]) {
+        let mut product = Self::times_skew(p, d_previous, &self.curvature);
+        let mut d_curvature: [NodePoly; 3] = Default::default();
+        let (mut d_phi12, mut d_phi13) = (NodePoly::new(), NodePoly::new());
+        match field {
+            Field::K1 => d_curvature[0] = d_strain.clone(),
+            Field::K2 => d_curvature[1] = d_strain.clone(),
+            Field::K3 => d_curvature[2] = d_strain.clone(),
+            Field::Phi12 => d_phi12 = d_strain.clone(),
+            Field::Phi13 => d_phi13 = d_strain.clone(),
+        }
+        if field.is_curvature() {
+            let extra = Self::times_skew(p, previous, &d_curvature);
+            for a in 0..3 {
+                for b in 0..3 {
+                    product[a][b] = add_polys(p, &product[a][b], &extra[a][b]);
+                }
+            }
+        }
+        let d_r = product.map(|row| row.map(|e| integrate(p, &e)));
+        let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| d_r[a][0].clone());
+        Self::times_shear(p, d_previous, &self.phi12, &self.phi13, &mut integrand);
+        if !field.is_curvature() {
+            Self::times_shear(p, previous, &d_phi12, &d_phi13, &mut integrand);
+        }
+        let d_u = integrand.map(|e| integrate(p, &e));
+        (d_r, d_u)
+    }
+}
+
+/// `acc ± a · k'`, where `k'` is in the scaled form (`k'_0 = k_0`, `k'_j = k_j/2`):
+/// `T_i T_0 = T_i` and `T_i T_j = (T_{i+j} + T_{|i−j|})/2`.
+fn add_product(p: &mut Program, acc: &mut NodePoly, a: &[NodeId], k: &[NodeId], negative: bool) {
+    if a.iter().all(|&x| p.is_zero(x)) || k.iter().all(|&x| p.is_zero(x)) {
+        return;
+    }
+    let len = a.len() + k.len() - 1;
+    if acc.len() < len {
+        acc.resize(len, p.zero());
+    }
+    let accumulate = |p: &mut Program, acc: &mut NodePoly, index: usize, term: NodeId| {
+        acc[index] = if negative {
+            p.sub(acc[index], term)
+        } else {
+            p.add(acc[index], term)
+        };
+    };
+    for (i, &ai) in a.iter().enumerate() {
+        if p.is_zero(ai) {
+            continue;
+        }
+        for (j, &kj) in k.iter().enumerate() {
+            if p.is_zero(kj) {
+                continue;
+            }
+            let term = p.mul(ai, kj);
+            accumulate(p, acc, i + j, term);
+            if j > 0 {
+                accumulate(p, acc, i.abs_diff(j), term);
+            }
+        }
+    }
+}
+
+/// `∫_0^ξ` in the shifted-Chebyshev basis: `b_1 = c_0/2 − c_2/4`,
+/// `b_k = (c_{k−1} − c_{k+1})/(4k)`, `b_0 = −Σ_{k≥1} (−1)^k b_k` (zero at the root).
+fn integrate(p: &mut Program, c: &[NodeId]) -> NodePoly {
+    if c.iter().all(|&x| p.is_zero(x)) {
+        return NodePoly::new();
+    }
+    let n = c.len();
+    let zero = p.zero();
+    let get = |k: usize| if k < n { c[k] } else { zero };
+    let mut b = vec![zero; n + 1];
+    for (k, slot) in b.iter_mut().enumerate().skip(1) {
+        *slot = if k == 1 {
+            let half = p.scale(&ratio(1, 2), get(0));
+            let quarter = p.scale(&ratio(1, 4), get(2));
+            p.sub(half, quarter)
+        } else {
+            let difference = p.sub(get(k - 1), get(k + 1));
+            p.scale(&ratio(1, 4 * k as i64), difference)
+        };
+    }
+    let mut root = zero;
+    for (k, &bk) in b.iter().enumerate().skip(1) {
+        root = if k % 2 == 0 {
+            p.sub(root, bk)
+        } else {
+            p.add(root, bk)
+        };
+    }
+    // b_0 = −Σ (−1)^k b_k = Σ_{odd} b_k − Σ_{even} b_k.
+    b[0] = root;
+    b
+}
+
+fn add_polys(p: &mut Program, a: &[NodeId], b: &[NodeId]) -> NodePoly {
+    let zero = p.zero();
+    (0..a.len().max(b.len()))
+        .map(|k| p.add(*a.get(k).unwrap_or(&zero), *b.get(k).unwrap_or(&zero)))
+        .collect()
+}
+
+fn sum_matrices(p: &mut Program, terms: &[[[NodePoly; 3]; 3]]) -> [[NodePoly; 3]; 3] {
+    let mut sum: [[NodePoly; 3]; 3] = Default::default();
+    for term in terms {
+        for a in 0..3 {
+            for c in 0..3 {
+                sum[a][c] = add_polys(p, &sum[a][c], &term[a][c]);
+            }
+        }
+    }
+    sum
+}
