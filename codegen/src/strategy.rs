@@ -89,6 +89,7 @@ struct Evaluator {
     station: Station,
     chebyshev: Option<ChebyshevValues>,
     powers: Vec<NodeId>,
+    exact_cache: HashMap<XiPoly, NodeId>,
 }
 
 impl Evaluator {
@@ -98,6 +99,7 @@ impl Evaluator {
             station,
             chebyshev,
             powers: Vec::new(),
+            exact_cache: HashMap::new(),
         }
     }
 
@@ -122,6 +124,15 @@ impl Evaluator {
 
     /// Value of the exact polynomial `c(ξ)` at the station, as a node.
     fn exact(&mut self, p: &mut Program, c: &XiPoly) -> NodeId {
+        if let Some(&id) = self.exact_cache.get(c) {
+            return id;
+        }
+        let id = self.exact_uncached(p, c);
+        self.exact_cache.insert(c.clone(), id);
+        id
+    }
+
+    fn exact_uncached(&mut self, p: &mut Program, c: &XiPoly) -> NodeId {
         match self.station {
             Station::Tip => p.constant(c.at_tip()),
             Station::General => {

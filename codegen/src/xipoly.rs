@@ -7,9 +7,13 @@
 use std::fmt;
 use std::ops::{Add, Mul, Neg, Sub};
 
+use num_bigint::BigInt;
+use num_integer::Integer;
 use num_traits::{One, Zero};
 
-use crate::rational::{self, Rational, int, ratio};
+use crate::rational::{self, Rational, int};
+#[cfg(test)]
+use crate::rational::ratio;
 
 /// `p(ξ) = Σ_k c[k] ξ^k` with rational `c[k]`; no trailing zeros (the zero polynomial is empty).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -101,37 +105,64 @@ impl XiPoly {
 
     /// Exact shifted-Chebyshev coefficients: `p(ξ) = Σ_k a[k] T_k(2ξ − 1)`.
     ///
-    /// Built from `ξ^k` by repeated multiplication with `ξ = (T_0 + T_1)/2` and
-    /// `T_1 T_n = (T_{n+1} + T_{|n−1|})/2`.
+    /// Uses `4^k ξ^k = Σ_j M[k][j] T_j` with integer `M` (from `ξ = (T_0 + T_1)/2` and
+    /// `T_1 T_n = (T_{n+1} + T_{|n−1|})/2`), so that with a common denominator `D` of
+    /// the coefficients the conversion is integer arithmetic:
+    /// `a[j] = Σ_k (D c_k) 4^(K−k) M[k][j] / (D 4^K)`.
     pub fn to_chebyshev(&self) -> Vec<Rational> {
-        let mut result = vec![Rational::zero(); self.coeffs.len()];
-        let mut power = vec![Rational::one()]; // ξ^k in T form
+        if self.coeffs.is_empty() {
+            return Vec::new();
+        }
+        let degree = self.coeffs.len() - 1;
+        let table = power_to_chebyshev_table(degree);
+        let denominator = self.coeffs.iter().fold(BigInt::one(), |acc, c| acc.lcm(c.denom()));
+        let mut numerators = vec![BigInt::zero(); degree + 1];
         for (k, c) in self.coeffs.iter().enumerate() {
-            if k > 0 {
-                let mut next = vec![Rational::zero(); power.len() + 1];
-                let half = ratio(1, 2);
-                let quarter = ratio(1, 4);
-                for (n, a) in power.iter().enumerate() {
-                    if a.is_zero() {
-                        continue;
-                    }
-                    next[n] += a * &half;
-                    next[n + 1] += a * &quarter;
-                    next[n.abs_diff(1)] += a * &quarter;
-                }
-                power = next;
+            if c.is_zero() {
+                continue;
             }
-            if !c.is_zero() {
-                for (n, a) in power.iter().enumerate() {
-                    result[n] += a * c;
+            let scaled: BigInt = (c.numer() * (&denominator / c.denom())) << (2 * (degree - k));
+            for (j, m) in table[k].iter().enumerate() {
+                if !m.is_zero() {
+                    numerators[j] += &scaled * m;
                 }
             }
         }
+        let common = denominator << (2 * degree);
+        let mut result: Vec<Rational> =
+            numerators.into_iter().map(|n| Rational::new(n, common.clone())).collect();
         while result.last().is_some_and(Zero::is_zero) {
             result.pop();
         }
         result
     }
+}
+
+/// Rows `k = 0..=degree` of the integer table `4^k ξ^k = Σ_j M[k][j] T_j(2ξ − 1)`,
+/// cached per thread (the generator converts many polynomials of the same degrees).
+fn power_to_chebyshev_table(degree: usize) -> std::rc::Rc<Vec<Vec<BigInt>>> {
+    thread_local! {
+        static TABLE: std::cell::RefCell<std::rc::Rc<Vec<Vec<BigInt>>>> =
+            std::cell::RefCell::new(std::rc::Rc::new(vec![vec![BigInt::one()]]));
+    }
+    TABLE.with(|cell| {
+        if cell.borrow().len() <= degree {
+            let mut rows = (**cell.borrow()).clone();
+            while rows.len() <= degree {
+                // 4 ξ · (Σ_n m_n T_n) = Σ_n m_n (2 T_n + T_{n+1} + T_{|n−1|}).
+                let last = rows.last().expect("row 0 exists");
+                let mut next = vec![BigInt::zero(); last.len() + 1];
+                for (n, m) in last.iter().enumerate() {
+                    next[n] += m * 2;
+                    next[n + 1] += m;
+                    next[n.abs_diff(1)] += m;
+                }
+                rows.push(next);
+            }
+            *cell.borrow_mut() = std::rc::Rc::new(rows);
+        }
+        cell.borrow().clone()
+    })
 }
 
 impl Add for &XiPoly {

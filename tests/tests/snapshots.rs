@@ -1,0 +1,37 @@
+//! Snapshots of the generated algebra, readable as algebra: exact rationals, sorted terms.
+//! Review changes with `cargo insta review`; CI never writes snapshots.
+
+use ritz_codegen::series::{self, coordinates};
+use ritz_codegen::{Basis, Field, FieldSpec, Model, Strategy};
+
+fn fields(list: &[Field], modes: usize) -> Vec<FieldSpec> {
+    list.iter().map(|&field| FieldSpec { field, basis: Basis::Legendre, modes }).collect()
+}
+
+#[test]
+fn planar_order2_terms() {
+    let c = coordinates(&fields(&[Field::K3, Field::Phi12], 3));
+    let s = series::expand(&c, 2);
+    insta::assert_snapshot!(s.display(&c));
+}
+
+#[test]
+fn all_fields_one_mode_order3_terms() {
+    let c = coordinates(&fields(&Field::ALL, 1));
+    let s = series::expand(&c, 3);
+    insta::assert_snapshot!(s.display(&c));
+}
+
+#[test]
+fn emitted_rust_of_a_small_model() {
+    let model = Model::new("tiny")
+        .fields([Field::K3, Field::Phi12])
+        .modes(1)
+        .orders([2])
+        .strategy(Strategy::Both)
+        .generated_by("by the snapshot test")
+        .generate()
+        .expect("generates");
+    let report: String = model.report().lines().filter(|l| !l.contains("generated in")).collect::<Vec<_>>().join("\n");
+    insta::assert_snapshot!(format!("{report}\n\n{}", model.single_file()));
+}
