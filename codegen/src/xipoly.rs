@@ -11,9 +11,9 @@ use num_bigint::BigInt;
 use num_integer::Integer;
 use num_traits::{One, Zero};
 
-use crate::rational::{self, Rational, int};
 #[cfg(test)]
 use crate::rational::ratio;
+use crate::rational::{self, Rational, int};
 
 /// `p(ξ) = Σ_k c[k] ξ^k` with rational `c[k]`; no trailing zeros (the zero polynomial is empty).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -115,7 +115,10 @@ impl XiPoly {
         }
         let degree = self.coeffs.len() - 1;
         let table = power_to_chebyshev_table(degree);
-        let denominator = self.coeffs.iter().fold(BigInt::one(), |acc, c| acc.lcm(c.denom()));
+        let denominator = self
+            .coeffs
+            .iter()
+            .fold(BigInt::one(), |acc, c| acc.lcm(c.denom()));
         let mut numerators = vec![BigInt::zero(); degree + 1];
         for (k, c) in self.coeffs.iter().enumerate() {
             if c.is_zero() {
@@ -129,8 +132,10 @@ impl XiPoly {
             }
         }
         let common = denominator << (2 * degree);
-        let mut result: Vec<Rational> =
-            numerators.into_iter().map(|n| Rational::new(n, common.clone())).collect();
+        let mut result: Vec<Rational> = numerators
+            .into_iter()
+            .map(|n| Rational::new(n, common.clone()))
+            .collect();
         while result.last().is_some_and(Zero::is_zero) {
             result.pop();
         }

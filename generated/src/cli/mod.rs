@@ -1,0 +1,167 @@
+//! The `ritz` command line: argument definitions and dispatch.
+//!
+//! Exit status: 0 on success, 2 on wrong input (one line on stderr; clap's usage errors
+//! exit 2 as well), 1 when stdin or stdout fails.
+
+mod demo;
+mod eval;
+mod request;
+
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Kinematics of a geometrically nonlinear Timoshenko beam from generated Rust code.
+///
+/// Without a subcommand, runs the demo (`ritz demo`). Exit status: 0 on success, 2 on
+/// wrong input (one line on stderr), 1 if reading stdin or writing stdout fails.
+#[derive(Debug, Parser)]
+#[command(name = "ritz", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print, for each catalogue model and compiled order, the tip error against the
+    /// exact reference for one fixed strain field (the default job)
+    Demo,
+    /// Evaluate the pose R_ek(ξ), u_k(ξ) of a catalogue model, as JSON
+    ///
+    /// Evaluates the cross-section rotation R_ek(ξ) and the neutral-axis displacement
+    /// u_k(ξ) (unit-length beam) of a catalogue model and prints one JSON object on one
+    /// line: {"model", "order", "path", "xi", "coordinates", "rotation" (rows),
+    /// "displacement"}.
+    ///
+    /// Negative values work as `--q=-0.1,0.2` or `--q -0.1,0.2`.
+    ///
+    /// With --batch, reads one JSON request per line from stdin, e.g.
+    ///   {"model": "planar", "order": 3, "strategy": "recursive", "xi": 0.5, "q": [0.1, 0, 0, 0, 0, 0]}
+    /// ("order" a number or "exact"; "strategy" and "xi" optional; no other keys), and
+    /// writes one JSON result per line. A bad line gives {"error": "..."} in its place
+    /// and the message on stderr; the exit status is then 2. Blank lines are skipped.
+    ///
+    /// Wrong input exits with status 2 and one line on stderr.
+    #[command(verbatim_doc_comment)]
+    Eval(EvalArgs),
+}
+
+/// The options of `ritz eval`.
+#[derive(Debug, Args)]
+struct EvalArgs {
+    /// Print the catalogue as a JSON array: fields, basis, modes and compiled orders
+    /// of each model
+    #[arg(long, conflicts_with_all = ["batch", "model", "order", "strategy", "xi", "q"])]
+    list: bool,
+
+    /// Read JSON requests from stdin, one per line, and write one JSON result per line
+    #[arg(long, conflicts_with_all = ["model", "order", "strategy", "xi", "q"])]
+    batch: bool,
+
+    /// Catalogue model (see --list)
+    #[arg(long, value_name = "NAME", required_unless_present_any = ["list", "batch"])]
+    model: Option<String>,
+
+    /// Truncation order m (1, 2, …), or `exact` for the untruncated reference
+    #[arg(
+        long,
+        value_name = "M|exact",
+        allow_hyphen_values = true,
+        required_unless_present_any = ["list", "batch"]
+    )]
+    order: Option<String>,
+
+    /// How the order-m pose is computed [possible values: expanded, recursive, generic].
+    /// Default: the builder's choice for that order. `expanded` and `recursive` need a
+    /// compiled variant; `generic` (the generic evaluator) takes any order 1..=64.
+    /// Not allowed with `--order exact`
+    #[arg(long, value_name = "STRATEGY")]
+    strategy: Option<String>,
+
+    /// Position along the beam, ξ = X1/L in [0, 1] [default: 1, the tip]
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    xi: Option<String>,
+
+    /// Generalised coordinates, comma-separated, field-major (K1, K2, K3, phi12, phi13,
+    /// then mode), one per coordinate of the model
+    #[arg(
+        long,
+        value_name = "Q1,Q2,…",
+        allow_hyphen_values = true,
+        required_unless_present_any = ["list", "batch"]
+    )]
+    q: Option<String>,
+}
+
+/// Why the program stops early.
+#[derive(Debug)]
+pub(crate) enum Failure {
+    /// Wrong input: the message is printed as `error: …`, exit status 2.
+    Input(String),
+    /// Reading stdin or writing stdout failed: exit status 1.
+    Io(io::Error),
+    /// A batch ran to the end but some lines failed (each already reported): status 2.
+    BatchErrors,
+}
+
+impl From<io::Error> for Failure {
+    fn from(e: io::Error) -> Failure {
+        Failure::Io(e)
+    }
+}
+
+/// Parses the command line, runs it and reports the outcome.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None | Some(Command::Demo) => demo::run(&mut io::stdout().lock()).map_err(Failure::Io),
+        Some(Command::Eval(args)) => run_eval(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(message)) => {
+            report(&message);
+            ExitCode::from(2)
+        }
+        Err(Failure::BatchErrors) => ExitCode::from(2),
+        // A closed pipe (`ritz | head`) is not worth a message.
+        Err(Failure::Io(e)) if e.kind() == io::ErrorKind::BrokenPipe => ExitCode::from(1),
+        Err(Failure::Io(e)) => {
+            report(&format!("input/output: {e}"));
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run_eval(args: EvalArgs) -> Result<(), Failure> {
+    let mut out = io::stdout().lock();
+    if args.list {
+        return eval::list(&mut out).map_err(Failure::Io);
+    }
+    if args.batch {
+        return eval::batch(&mut io::stdin().lock(), &mut out);
+    }
+    // clap's `required_unless_present_any` guarantees these; stay graceful anyway.
+    let (Some(model), Some(order), Some(q)) = (args.model, args.order, args.q) else {
+        return Err(Failure::Input(
+            "--model, --order and --q are required (or --list, or --batch)".to_string(),
+        ));
+    };
+    eval::single(
+        &mut out,
+        &model,
+        &order,
+        args.strategy.as_deref(),
+        args.xi.as_deref(),
+        &q,
+    )
+}
+
+/// Writes `error: <message>` as one line on stderr (any line breaks in the message are
+/// folded, so that callers always get exactly one line).
+pub(crate) fn report(message: &str) {
+    let one_line = message.replace(['\r', '\n'], " ");
+    let _ = writeln!(io::stderr().lock(), "error: {one_line}");
+}
