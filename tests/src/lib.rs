@@ -18,9 +18,16 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 /// A random direction in coordinate space, entries uniform in `[−1, 1]`, scaled so that
 /// the total rotation `∫_0^1 |K| dξ` is 1 (or, without curvature, the largest entry).
 pub fn random_direction(rng: &mut ChaCha8Rng, coordinates: &[Coordinate]) -> Vec<f64> {
-    let q: Vec<f64> = coordinates.iter().map(|_| rng.random_range(-1.0..1.0)).collect();
+    let q: Vec<f64> = coordinates
+        .iter()
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
     let theta = total_rotation(coordinates, &q);
-    let scale = if theta > 0.0 { theta } else { q.iter().fold(0.0f64, |m, v| m.max(v.abs())) };
+    let scale = if theta > 0.0 {
+        theta
+    } else {
+        q.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    };
     q.iter().map(|v| v / scale).collect()
 }
 
@@ -31,7 +38,9 @@ pub fn total_rotation(coordinates: &[Coordinate], q: &[f64]) -> f64 {
     (0..n)
         .map(|i| {
             let xi = (i as f64 + 0.5) / n as f64;
-            ritz::exact::StrainField::strain(&field, xi).curvature.norm()
+            ritz::exact::StrainField::strain(&field, xi)
+                .curvature
+                .norm()
         })
         .sum::<f64>()
         / n as f64
@@ -62,7 +71,9 @@ pub fn orthogonality_defect(r: &Matrix3<f64>) -> f64 {
 /// Least-squares slope of `log y` against `log x`.
 pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     let n = points.len() as f64;
-    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
     let (mx, my) = (sx / n, sy / n);
     let (num, den) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| {
         let dx = x.ln() - mx;

@@ -8,10 +8,17 @@ use ritz_tests::{EPSILON, pose_difference, random_direction, rng};
 #[test]
 fn build_script_model_matches_the_generic_evaluator() {
     let model = &ritz_models::built::demo_arm::MODEL;
-    assert_eq!(model.fields.iter().map(|f| (f.field, f.basis, f.modes)).collect::<Vec<_>>(), vec![
-        (Field::K3, Basis::ClampedFree, 3),
-        (Field::Phi12, Basis::Legendre, 2)
-    ]);
+    assert_eq!(
+        model
+            .fields
+            .iter()
+            .map(|f| (f.field, f.basis, f.modes))
+            .collect::<Vec<_>>(),
+        vec![
+            (Field::K3, Basis::ClampedFree, 3),
+            (Field::Phi12, Basis::Legendre, 2)
+        ]
+    );
     assert_eq!(model.all_orders(), vec![2, 3]);
     // The clamped–free trial functions vanish at the free end.
     for c in model.coordinates.iter().filter(|c| c.field == Field::K3) {
@@ -22,6 +29,9 @@ fn build_script_model_matches_the_generic_evaluator() {
         let mut generic = GenericEvaluator::new(model.coordinates, order).expect("in range");
         let q = random_direction(&mut rng(3), model.coordinates);
         let difference = pose_difference(&variant.kinematics.at(0.4, &q), &generic.pose(0.4, &q));
-        assert!(difference < 32.0 * EPSILON * generic.term_magnitude(), "order {order}: {difference:e}");
+        assert!(
+            difference < 32.0 * EPSILON * generic.term_magnitude(),
+            "order {order}: {difference:e}"
+        );
     }
 }

@@ -5,7 +5,10 @@
 use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
 use ritz::{Kinematics, ModelInfo, Path};
-use ritz_tests::{EPSILON, exact_pose, log_log_slope, orthogonality_defect, pose_difference, random_direction, rng, scaled, total_rotation};
+use ritz_tests::{
+    EPSILON, exact_pose, log_log_slope, orthogonality_defect, pose_difference, random_direction,
+    rng, scaled, total_rotation,
+};
 
 /// `Σ_{j>m} θ^j/j!`, the truncation bound of THEORY.md.
 fn tail_bound(theta: f64, m: usize) -> f64 {
@@ -24,11 +27,24 @@ fn tail_bound(theta: f64, m: usize) -> f64 {
 const WINDOW: (f64, f64) = (1e-10, 1e-4);
 
 /// Error of `kinematics` against the exact reference at amplitude `s` along `direction`.
-fn error_at(model: &ModelInfo, kinematics: &dyn Kinematics, direction: &[f64], s: f64, xi: f64) -> (f64, f64) {
+fn error_at(
+    model: &ModelInfo,
+    kinematics: &dyn Kinematics,
+    direction: &[f64],
+    s: f64,
+    xi: f64,
+) -> (f64, f64) {
     let q = scaled(direction, s);
-    let pose = if xi == 1.0 { kinematics.tip(&q) } else { kinematics.at(xi, &q) };
+    let pose = if xi == 1.0 {
+        kinematics.tip(&q)
+    } else {
+        kinematics.at(xi, &q)
+    };
     let reference = exact_pose(model.coordinates, &q, xi);
-    (pose_difference(&pose, &reference), orthogonality_defect(&pose.rotation))
+    (
+        pose_difference(&pose, &reference),
+        orthogonality_defect(&pose.rotation),
+    )
 }
 
 /// The amplitude where the error crosses `target`, by bisection on `log s`.
@@ -36,7 +52,11 @@ fn amplitude_for(error: impl Fn(f64) -> f64, target: f64) -> f64 {
     let (mut lo, mut hi) = (1e-8f64, 20.0f64);
     for _ in 0..60 {
         let mid = (lo * hi).sqrt();
-        if error(mid) < target { lo = mid } else { hi = mid }
+        if error(mid) < target {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     (lo * hi).sqrt()
 }
@@ -76,7 +96,12 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                     let b = tail_bound(theta_unit * s, m);
                     let d = defect(s);
                     if d > 2.0 * b + b * b + 64.0 * EPSILON {
-                        failures.push(format!("{} {} order {m}: defect {d:e} above the bound {:e}", model.name, variant.path.name(), 2.0 * b + b * b));
+                        failures.push(format!(
+                            "{} {} order {m}: defect {d:e} above the bound {:e}",
+                            model.name,
+                            variant.path.name(),
+                            2.0 * b + b * b
+                        ));
                     }
                 }
                 let defect_slope = if m <= 10 && d_hi > 1e-10 {
@@ -84,13 +109,19 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                         let (mut lo, mut hi) = (1e-8f64, s_hi);
                         for _ in 0..60 {
                             let mid = (lo * hi).sqrt();
-                            if defect(mid) < target { lo = mid } else { hi = mid }
+                            if defect(mid) < target {
+                                lo = mid
+                            } else {
+                                hi = mid
+                            }
                         }
                         (lo * hi).sqrt()
                     };
                     let (a, b) = (bisect(1e-13), bisect(1e-10));
-                    let points: Vec<(f64, f64)> =
-                        (0..5).map(|k| a * (b / a).powf(k as f64 / 4.0)).map(|s| (s, defect(s))).collect();
+                    let points: Vec<(f64, f64)> = (0..5)
+                        .map(|k| a * (b / a).powf(k as f64 / 4.0))
+                        .map(|s| (s, defect(s)))
+                        .collect();
                     log_log_slope(&points)
                 } else {
                     f64::NAN
@@ -102,11 +133,19 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                     m + 1
                 ));
                 if (slope - (m as f64 + 1.0)).abs() > 0.3 {
-                    failures.push(format!("{} {} order {m}: slope {slope}", model.name, variant.path.name()));
+                    failures.push(format!(
+                        "{} {} order {m}: slope {slope}",
+                        model.name,
+                        variant.path.name()
+                    ));
                 }
                 if defect_slope < m as f64 + 0.7 {
                     // NaN (not measurable) compares false.
-                    failures.push(format!("{} {} order {m}: orthogonality defect slope {defect_slope} below m + 1", model.name, variant.path.name()));
+                    failures.push(format!(
+                        "{} {} order {m}: orthogonality defect slope {defect_slope} below m + 1",
+                        model.name,
+                        variant.path.name()
+                    ));
                 }
             }
         }
@@ -120,7 +159,8 @@ fn expanded_recursive_and_generic_agree_to_rounding() {
     let mut worst = 0.0f64;
     for model in ritz_models::catalogue() {
         for order in model.all_orders() {
-            let mut generic = GenericEvaluator::new(model.coordinates, order).expect("order in range");
+            let mut generic =
+                GenericEvaluator::new(model.coordinates, order).expect("order in range");
             for case in 0..3u64 {
                 let mut rng = rng(77 + case);
                 let q = random_direction(&mut rng, model.coordinates);
@@ -128,8 +168,14 @@ fn expanded_recursive_and_generic_agree_to_rounding() {
                     let reference = generic.pose(xi, &q);
                     let scale = generic.term_magnitude();
                     for path in [Path::Expanded, Path::Recursive] {
-                        let Some(variant) = model.variant(path, order) else { continue };
-                        let pose = if xi == 1.0 { variant.kinematics.tip(&q) } else { variant.kinematics.at(xi, &q) };
+                        let Some(variant) = model.variant(path, order) else {
+                            continue;
+                        };
+                        let pose = if xi == 1.0 {
+                            variant.kinematics.tip(&q)
+                        } else {
+                            variant.kinematics.at(xi, &q)
+                        };
                         let difference = pose_difference(&pose, &reference);
                         let allowed = 32.0 * EPSILON * scale;
                         worst = worst.max(difference / allowed);
@@ -164,17 +210,29 @@ fn jacobians_match_central_differences() {
                     k.jacobian_at(xi, &q, &mut d_rotation, &mut d_displacement)
                 };
                 let plain = if xi == 1.0 { k.tip(&q) } else { k.at(xi, &q) };
-                assert!(pose_difference(&pose, &plain) < 1e-14, "{} {}: pose of the Jacobian function", model.name, variant.path);
+                assert!(
+                    pose_difference(&pose, &plain) < 1e-14,
+                    "{} {}: pose of the Jacobian function",
+                    model.name,
+                    variant.path
+                );
                 let h = 1e-6;
                 for i in 0..n {
                     let mut plus = q.clone();
                     let mut minus = q.clone();
                     plus[i] += h;
                     minus[i] -= h;
-                    let (a, b) = if xi == 1.0 { (k.tip(&plus), k.tip(&minus)) } else { (k.at(xi, &plus), k.at(xi, &minus)) };
+                    let (a, b) = if xi == 1.0 {
+                        (k.tip(&plus), k.tip(&minus))
+                    } else {
+                        (k.at(xi, &plus), k.at(xi, &minus))
+                    };
                     let fd_r = (a.rotation - b.rotation) / (2.0 * h);
                     let fd_u = (a.displacement - b.displacement) / (2.0 * h);
-                    let error = (fd_r - d_rotation[i]).abs().max().max((fd_u - d_displacement[i]).abs().max());
+                    let error = (fd_r - d_rotation[i])
+                        .abs()
+                        .max()
+                        .max((fd_u - d_displacement[i]).abs().max());
                     let scale = 1.0 + d_rotation[i].abs().max().max(d_displacement[i].abs().max());
                     assert!(
                         error < 1e-7 * scale,

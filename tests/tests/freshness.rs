@@ -3,7 +3,8 @@
 #[test]
 fn committed_catalogue_is_fresh() {
     let dir = ritz_codegen::catalogue::default_dir();
-    let (_, outcome) = ritz_codegen::catalogue::regenerate(&dir, true).expect("catalogue generates");
+    let (_, outcome) =
+        ritz_codegen::catalogue::regenerate(&dir, true).expect("catalogue generates");
     assert!(
         outcome.changed.is_empty() && outcome.stale.is_empty(),
         "generated/src/catalogue is stale (run `cargo codegen`): changed {:?}, extra {:?}",

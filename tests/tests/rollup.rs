@@ -26,7 +26,10 @@ fn order_32_closes_the_circle_within_1e_10() {
     let circle = closed_form(2.0 * PI);
     let error = pose_difference(&pose, &circle);
     let reference_error = pose_difference(&exact_pose(model.coordinates, &q, 1.0), &circle);
-    println!("rollup order 32 at 2π ({}): error {error:.3e} (exact reference {reference_error:.1e})", variant.path);
+    println!(
+        "rollup order 32 at 2π ({}): error {error:.3e} (exact reference {reference_error:.1e})",
+        variant.path
+    );
     assert!(error < 1e-10, "error {error:e}");
     assert!(reference_error < 1e-13);
     // And the truncation is visible at order 16: the test can fail.

@@ -5,7 +5,13 @@ use ritz_codegen::series::{self, coordinates};
 use ritz_codegen::{Basis, Field, FieldSpec, Model, Strategy};
 
 fn fields(list: &[Field], modes: usize) -> Vec<FieldSpec> {
-    list.iter().map(|&field| FieldSpec { field, basis: Basis::Legendre, modes }).collect()
+    list.iter()
+        .map(|&field| FieldSpec {
+            field,
+            basis: Basis::Legendre,
+            modes,
+        })
+        .collect()
 }
 
 #[test]
@@ -32,6 +38,11 @@ fn emitted_rust_of_a_small_model() {
         .generated_by("by the snapshot test")
         .generate()
         .expect("generates");
-    let report: String = model.report().lines().filter(|l| !l.contains("generated in")).collect::<Vec<_>>().join("\n");
+    let report: String = model
+        .report()
+        .lines()
+        .filter(|l| !l.contains("generated in"))
+        .collect::<Vec<_>>()
+        .join("\n");
     insta::assert_snapshot!(format!("{report}\n\n{}", model.single_file()));
 }
