@@ -409,6 +409,7 @@ impl Model {
             }
         }
         variants.sort_by_key(|v| (v.path, v.order));
+        format_variants(&mut variants);
         Ok(GeneratedModel {
             name: self.name.clone(),
             fields,
@@ -562,14 +563,14 @@ impl Model {
             operations.tip_jacobian,
             operations.jacobian_at
         );
-        let code = header + &emit::format_file(tokens);
         GeneratedVariant {
             path,
             order,
             operations,
             largest_part,
             functions,
-            code,
+            // Formatted later, only if kept (see `format_variants`).
+            code: header + &tokens.to_string(),
         }
     }
 
@@ -587,6 +588,28 @@ impl Model {
         write_if_changed(&path, &model.single_file())?;
         Ok(path)
     }
+}
+
+/// Formats the kept variants (`quote` tokens → `syn::File` → `prettyplease`), on all
+/// available cores: each variant's code holds its header, then its unformatted tokens.
+fn format_variants(variants: &mut [GeneratedVariant]) {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(variants.len().max(1));
+    let chunk = variants.len().div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        for part in variants.chunks_mut(chunk) {
+            scope.spawn(move || {
+                for v in part {
+                    let split = v.code.find("\n\n").map_or(0, |i| i + 2);
+                    let (header, source) = v.code.split_at(split);
+                    let file: syn::File =
+                        syn::parse_str(source).expect("emitted tokens parse as a Rust file");
+                    v.code = header.to_string() + &prettyplease::unparse(&file);
+                }
+            });
+        }
+    });
 }
 
 /// Writes `contents` to `path` unless it already holds exactly that (prost's

@@ -17,7 +17,10 @@ pub use nalgebra;
 pub mod chebyshev;
 pub mod exact;
 pub mod generic;
+pub mod integrator;
 mod model;
+pub mod motion;
+pub mod scene;
 pub mod support;
 
 pub use model::{
