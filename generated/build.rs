@@ -11,6 +11,7 @@ fn main() {
         .field(Field::Phi12, Basis::Legendre, 2)
         .modes(3)
         .orders([2, 3])
+        .dynamics(true)
         .write_to_out_dir();
     if let Err(e) = result {
         eprintln!("error: model `demo_arm`: {e}");

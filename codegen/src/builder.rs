@@ -58,6 +58,7 @@ pub struct Model {
     strategy: Strategy,
     operation_limit: usize,
     expanded_budget: usize,
+    dynamics: bool,
     header: String,
 }
 
@@ -158,6 +159,29 @@ impl GeneratedVariant {
     }
 }
 
+/// Slots of the first stage's output array: each non-constant coefficient node once, in
+/// order, grouped by set (pose, then columns).
+fn stage_slots(
+    first: &Program,
+    sets: &[[strategy::NodePoly; 12]],
+) -> (std::collections::HashMap<crate::program::NodeId, usize>, Vec<Vec<crate::program::NodeId>>) {
+    let mut slots = std::collections::HashMap::new();
+    let mut units = Vec::new();
+    for set in sets {
+        let mut unit = Vec::new();
+        for poly in set {
+            for &id in poly {
+                if !matches!(first.node(id), crate::program::Node::Const(_)) && !slots.contains_key(&id) {
+                    slots.insert(id, slots.len());
+                    unit.push(id);
+                }
+            }
+        }
+        units.push(unit);
+    }
+    (slots, units)
+}
+
 /// Running totals while a variant's functions are emitted.
 #[derive(Default)]
 struct Tally {
@@ -176,6 +200,7 @@ impl Tally {
             FunctionKind::At => self.operations.at = per_call,
             FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
             FunctionKind::JacobianAt => self.operations.jacobian_at = per_call,
+            FunctionKind::DirectionalAt => {}
         }
         self.operations.emitted += f.operations;
         self.largest_part = self.largest_part.max(f.largest_part);
@@ -228,6 +253,7 @@ impl Model {
             strategy: Strategy::Auto,
             operation_limit: DEFAULT_OPERATION_LIMIT,
             expanded_budget: usize::MAX,
+            dynamics: false,
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
         }
     }
@@ -295,6 +321,18 @@ impl Model {
     /// stays within this many operations (all four functions).
     pub fn expanded_budget(mut self, operations: usize) -> Model {
         self.expanded_budget = operations;
+        self
+    }
+
+    /// Also emit what the equations of motion need: `directional_at(ξ, q, v)`, the pose
+    /// with its first and second derivatives along `v` (for `v = q̇`: velocities and the
+    /// convective accelerations). Only the recursive strategy has this stage, so a model
+    /// with dynamics is recursive at every order.
+    pub fn dynamics(mut self, on: bool) -> Model {
+        self.dynamics = on;
+        if on {
+            self.strategy = Strategy::Recursive;
+        }
         self
     }
 
@@ -461,22 +499,7 @@ impl Model {
                 ] {
                     let mut first = Program::new();
                     let sets = strategy::recursive(&mut first, coordinates, order, jacobian);
-                    let mut slots = std::collections::HashMap::new();
-                    let mut units: Vec<Vec<crate::program::NodeId>> = Vec::new();
-                    for set in &sets {
-                        let mut unit = Vec::new();
-                        for poly in set {
-                            for &id in poly {
-                                if !matches!(first.node(id), crate::program::Node::Const(_))
-                                    && !slots.contains_key(&id)
-                                {
-                                    slots.insert(id, slots.len());
-                                    unit.push(id);
-                                }
-                            }
-                        }
-                        units.push(unit);
-                    }
+                    let (slots, units) = stage_slots(&first, &sets);
                     let (stage, _, _) = emit::coefficients_function(
                         &first,
                         stage_name,
@@ -506,6 +529,9 @@ impl Model {
                         tally.record(kind, &f, stage.operations);
                     }
                 }
+                if self.dynamics {
+                    self.directional_stage(coordinates, order, &mut tally);
+                }
             }
         }
         let Tally {
@@ -523,6 +549,13 @@ impl Model {
             path.name(),
             n
         );
+        let directional = (self.dynamics && path == Path::Recursive).then(|| {
+            quote! {
+                fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[::ritz::Pose; 3]> {
+                    Some(Self::directional_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed(v)))
+                }
+            }
+        });
         let tokens = quote! {
             #[doc = #doc]
             #[derive(Clone, Copy, Debug, Default)]
@@ -550,6 +583,7 @@ impl Model {
                 fn jacobian_at(&self, xi: f64, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
                     Self::jacobian_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
                 }
+                #directional
             }
         };
         let header = format!(
@@ -572,6 +606,35 @@ impl Model {
             // Formatted later, only if kept (see `format_variants`).
             code: header + &tokens.to_string(),
         }
+    }
+
+    /// The directional stage of a model with dynamics: `coefficients_directional(q, v)`
+    /// (the recursion on second-order jets) and `directional_at(ξ, q, v)`.
+    fn directional_stage(&self, coordinates: &[CoordinateSpec], order: usize, tally: &mut Tally) {
+        let n = coordinates.len();
+        let mut first = Program::new();
+        let sets = strategy::recursive_directional(&mut first, coordinates, order);
+        let (slots, units) = stage_slots(&first, &sets);
+        let (stage, _, _) =
+            emit::coefficients_function(&first, "coefficients_directional", &units, 2 * n, self.operation_limit);
+        let (n_lit, two_n) = (lit(n), lit(2 * n));
+        let call = quote! {
+            let mut qv = [0.0; #two_n];
+            qv[..#n_lit].copy_from_slice(q);
+            qv[#n_lit..].copy_from_slice(v);
+            let c = Self::coefficients_directional(&qv);
+        };
+        let inputs = emit::Inputs { array: "c", call: Some(call) };
+        tally.operations.emitted += stage.operations;
+        tally.largest_part = tally.largest_part.max(stage.largest_part);
+        tally.functions += stage.parts + 1;
+        tally.items.extend(stage.items.clone());
+        let mut second = Program::new();
+        let outputs = strategy::evaluate_coefficients(&mut second, &first, &sets, &slots, strategy::Station::General);
+        let f = emit::function(&second, FunctionKind::DirectionalAt, &outputs, n, usize::MAX, &inputs);
+        tally.operations.emitted += f.operations;
+        tally.functions += f.parts;
+        tally.items.extend(f.items.clone());
     }
 
     /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.

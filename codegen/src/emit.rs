@@ -23,6 +23,9 @@ pub enum FunctionKind {
     TipJacobian,
     /// `jacobian_at(xi, q, d_rotation, d_displacement) -> Pose`.
     JacobianAt,
+    /// `directional_at(xi, q, v) -> [Pose; 3]`: the pose, its derivative along `v` and the
+    /// second derivative along `v` (emitted for models with dynamics).
+    DirectionalAt,
 }
 
 impl FunctionKind {
@@ -41,6 +44,7 @@ impl FunctionKind {
             FunctionKind::At => "at",
             FunctionKind::TipJacobian => "tip_jacobian",
             FunctionKind::JacobianAt => "jacobian_at",
+            FunctionKind::DirectionalAt => "directional_at",
         }
     }
 
@@ -48,7 +52,7 @@ impl FunctionKind {
     pub fn station(self) -> Station {
         match self {
             FunctionKind::Tip | FunctionKind::TipJacobian => Station::Tip,
-            FunctionKind::At | FunctionKind::JacobianAt => Station::General,
+            FunctionKind::At | FunctionKind::JacobianAt | FunctionKind::DirectionalAt => Station::General,
         }
     }
 
@@ -155,6 +159,14 @@ pub fn function(
     let emit_part = |units: &[Unit]| -> (Body, TokenStream) {
         let roots: Vec<NodeId> = units.iter().flat_map(|&u| nodes_of(u)).collect();
         let body = Body::new(program, &roots, inputs.array);
+        if kind == FunctionKind::DirectionalAt {
+            let poses = std::iter::once(&outputs.pose).chain(&outputs.jacobian).map(|pose| {
+                let (rotation, displacement) = pose_tokens(&body.names, pose);
+                quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } }
+            });
+            let tail = quote! { [#(#poses),*] };
+            return (body, tail);
+        }
         let mut writes = TokenStream::new();
         for &u in units {
             match u {
@@ -217,17 +229,25 @@ pub fn function(
         FunctionKind::JacobianAt => {
             " The pose at `ξ` and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`."
         }
+        FunctionKind::DirectionalAt => {
+            " At `ξ`: the pose, its derivative along `v` (`D[v]`) and its second derivative along `v` (`D²[v, v]`)."
+        }
     };
     let ops_doc = format!(" {operations} operations here.");
     let jacobian_params = kind
         .jacobian()
         .then(|| quote!(, d_rotation: #matrices, d_displacement: #vectors));
+    let (extra_params, returns) = if kind == FunctionKind::DirectionalAt {
+        (Some(quote!(, v: &[f64; #n_lit])), quote!([::ritz::Pose; 3]))
+    } else {
+        (None, quote!(::ritz::Pose))
+    };
     let call = &inputs.call;
     items = quote! {
         #[doc = #doc]
         #[doc = ""]
         #[doc = #ops_doc]
-        pub fn #name(#xi_param #q_param #jacobian_params) -> ::ritz::Pose {
+        pub fn #name(#xi_param #q_param #jacobian_params #extra_params) -> #returns {
             #call
             #calls
             #statements
@@ -253,6 +273,8 @@ pub fn coefficients_function(
     n: usize,
     operation_limit: usize,
 ) -> (EmittedFunction, Vec<usize>, usize) {
+    // `n` counts the stage's inputs: the coordinates, and for the directional stage the
+    // direction after them.
     let mut offsets = Vec::with_capacity(units.len());
     let mut total = 0;
     for u in units {

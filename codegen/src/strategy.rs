@@ -263,48 +263,8 @@ pub fn recursive(
     order: usize,
     jacobian: bool,
 ) -> Vec<[NodePoly; 12]> {
-    // Trial functions in the scaled shifted-Chebyshev form used by `add_product`:
-    // `a'_0 = a_0`, `a'_k = a_k / 2`, so that a product needs one multiplication per pair.
-    let scaled: Vec<Vec<Rational>> = coordinates
-        .iter()
-        .map(|c| {
-            c.trial
-                .to_chebyshev()
-                .into_iter()
-                .enumerate()
-                .map(|(k, a)| if k == 0 { a } else { a * ratio(1, 2) })
-                .collect()
-        })
-        .collect();
-    let field_poly = |p: &mut Program, field: Field| -> NodePoly {
-        let len = coordinates
-            .iter()
-            .zip(&scaled)
-            .filter(|(c, _)| c.field == field)
-            .map(|(_, a)| a.len())
-            .max()
-            .unwrap_or(0);
-        (0..len)
-            .map(|k| {
-                let terms: Vec<NodeId> = coordinates
-                    .iter()
-                    .zip(&scaled)
-                    .enumerate()
-                    .filter(|(_, (c, a))| c.field == field && k < a.len() && !a[k].is_zero())
-                    .map(|(i, (_, a))| {
-                        let qi = p.coordinate(i);
-                        p.scale(&a[k], qi)
-                    })
-                    .collect();
-                p.sum(&terms)
-            })
-            .collect()
-    };
-    let strains = Strains {
-        curvature: [Field::K1, Field::K2, Field::K3].map(|f| field_poly(p, f)),
-        phi12: field_poly(p, Field::Phi12),
-        phi13: field_poly(p, Field::Phi13),
-    };
+    let scaled = scaled_trials(coordinates);
+    let strains = Strains::from_inputs(p, coordinates, &scaled, 0);
     let one = p.constant(int(1));
     let identity: [[NodePoly; 3]; 3] = std::array::from_fn(|r| {
         std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
@@ -412,6 +372,88 @@ pub fn evaluate_coefficients(
     }
 }
 
+/// Trial functions in the scaled shifted-Chebyshev form used by `add_product`:
+/// `a'_0 = a_0`, `a'_k = a_k / 2`, so that a product needs one multiplication per pair.
+fn scaled_trials(coordinates: &[CoordinateSpec]) -> Vec<Vec<Rational>> {
+    coordinates
+        .iter()
+        .map(|c| {
+            c.trial
+                .to_chebyshev()
+                .into_iter()
+                .enumerate()
+                .map(|(k, a)| if k == 0 { a } else { a * ratio(1, 2) })
+                .collect()
+        })
+        .collect()
+}
+
+/// The recursive strategy's directional stage: with inputs `q` (`Coordinate(i)`) and a
+/// direction `v` (`Coordinate(n + i)`), the Taylor coefficients of `R(q + t v)`,
+/// `u(q + t v)` to second order in `t`, by the same recursion on jets
+/// (`K(t) = K + t K_v`, `φ(t) = φ + t φ_v`):
+///
+/// `R_j^0 = ∫ R_{j−1}^0 K̃`, `R_j^1 = ∫ (R_{j−1}^1 K̃ + R_{j−1}^0 K̃_v)`,
+/// `R_j^2 = ∫ (R_{j−1}^2 K̃ + R_{j−1}^1 K̃_v)`, and for `u` likewise with
+/// `u_j^k = ∫ (R_j^k e1 + Σ_{a+b=k} R_{j−1}^a φ^b)`.
+///
+/// Returns three sets of 12 coefficient arrays: the pose, `D[v]` (`Ṙ`, `u̇` when `v = q̇`)
+/// and `D²[v, v]` (the convective part of `R̈`, `ü`).
+pub fn recursive_directional(p: &mut Program, coordinates: &[CoordinateSpec], order: usize) -> Vec<[NodePoly; 12]> {
+    let scaled = scaled_trials(coordinates);
+    let strains = Strains::from_inputs(p, coordinates, &scaled, 0);
+    let direction = Strains::from_inputs(p, coordinates, &scaled, coordinates.len());
+    let one = p.constant(int(1));
+    let mut value: [[NodePoly; 3]; 3] =
+        std::array::from_fn(|r| std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() }));
+    let mut first: [[NodePoly; 3]; 3] = Default::default();
+    let mut second: [[NodePoly; 3]; 3] = Default::default();
+    let mut sums: [([[NodePoly; 3]; 3], [NodePoly; 3]); 3] = Default::default();
+    sums[0].0 = value.clone();
+    for _ in 1..=order {
+        // Rotation jets.
+        let r0 = Strains::times_skew(p, &value, &strains.curvature);
+        let mut r1 = Strains::times_skew(p, &first, &strains.curvature);
+        let extra1 = Strains::times_skew(p, &value, &direction.curvature);
+        let mut r2 = Strains::times_skew(p, &second, &strains.curvature);
+        let extra2 = Strains::times_skew(p, &first, &direction.curvature);
+        for a in 0..3 {
+            for b in 0..3 {
+                r1[a][b] = add_polys(p, &r1[a][b], &extra1[a][b]);
+                r2[a][b] = add_polys(p, &r2[a][b], &extra2[a][b]);
+            }
+        }
+        let next: [[[NodePoly; 3]; 3]; 3] = [r0, r1, r2].map(|m| m.map(|row| row.map(|e| integrate(p, &e))));
+        // Displacement jets: u_j^k = ∫ (R_j^k e1 + Σ_{a+b=k} R_{j−1}^a φ^b).
+        let previous = [&value, &first, &second];
+        for k in 0..3 {
+            let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| next[k][a][0].clone());
+            Strains::times_shear(p, previous[k], &strains.phi12, &strains.phi13, &mut integrand);
+            if k > 0 {
+                Strains::times_shear(p, previous[k - 1], &direction.phi12, &direction.phi13, &mut integrand);
+            }
+            for a in 0..3 {
+                let u = integrate(p, &integrand[a]);
+                sums[k].1[a] = add_polys(p, &sums[k].1[a], &u);
+                for b in 0..3 {
+                    sums[k].0[a][b] = add_polys(p, &sums[k].0[a][b], &next[k][a][b]);
+                }
+            }
+        }
+        [value, first, second] = next;
+    }
+    // D²[v, v] = 2 × the second Taylor coefficient.
+    let two = int(2);
+    let (r2, u2) = &sums[2];
+    let doubled_r: [[NodePoly; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| r2[a][b].iter().map(|&c| p.scale(&two, c)).collect()));
+    let doubled_u: [NodePoly; 3] = std::array::from_fn(|a| u2[a].iter().map(|&c| p.scale(&two, c)).collect());
+    vec![
+        flatten(p, &sums[0].0, &sums[0].1),
+        flatten(p, &sums[1].0, &sums[1].1),
+        flatten(p, &doubled_r, &doubled_u),
+    ]
+}
+
 /// `K` (scaled coefficient arrays, empty when the field is inactive) and `φ`.
 struct Strains {
     curvature: [NodePoly; 3],
@@ -420,6 +462,39 @@ struct Strains {
 }
 
 impl Strains {
+    /// The strain coefficient arrays `Σ_i a'_i q_(offset+i)` of each field.
+    fn from_inputs(p: &mut Program, coordinates: &[CoordinateSpec], scaled: &[Vec<Rational>], offset: usize) -> Strains {
+        let mut field_poly = |field: Field| -> NodePoly {
+            let len = coordinates
+                .iter()
+                .zip(scaled)
+                .filter(|(c, _)| c.field == field)
+                .map(|(_, a)| a.len())
+                .max()
+                .unwrap_or(0);
+            (0..len)
+                .map(|k| {
+                    let terms: Vec<NodeId> = coordinates
+                        .iter()
+                        .zip(scaled)
+                        .enumerate()
+                        .filter(|(_, (c, a))| c.field == field && k < a.len() && !a[k].is_zero())
+                        .map(|(i, (_, a))| {
+                            let qi = p.coordinate(offset + i);
+                            p.scale(&a[k], qi)
+                        })
+                        .collect();
+                    p.sum(&terms)
+                })
+                .collect()
+        };
+        Strains {
+            curvature: [Field::K1, Field::K2, Field::K3].map(&mut field_poly),
+            phi12: field_poly(Field::Phi12),
+            phi13: field_poly(Field::Phi13),
+        }
+    }
+
     /// The entries `(K̃)_{cb}` as `(row c, sign, curvature index)` for column `b`:
     /// `K̃ = [[0, −K3, K2], [K3, 0, −K1], [−K2, K1, 0]]`.
     const SKEW: [[(usize, bool, usize); 2]; 3] = [

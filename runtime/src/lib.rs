@@ -15,6 +15,7 @@
 pub use nalgebra;
 
 pub mod chebyshev;
+pub mod dynamics;
 pub mod exact;
 pub mod generic;
 pub mod integrator;

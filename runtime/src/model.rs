@@ -245,6 +245,13 @@ pub trait Kinematics {
         d_rotation: &mut [Matrix3<f64>],
         d_displacement: &mut [Vector3<f64>],
     ) -> Pose;
+    /// At `ξ`: the pose, its derivative along `v`, `D[v] = Σ_i v_i ∂/∂q_i`, and its second
+    /// derivative `D²[v, v]` (for `v = q̇`: `Ṙ`, `u̇` and the convective `J̇ q̇` terms).
+    /// `None` for models generated without dynamics (`Model::dynamics`).
+    fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[Pose; 3]> {
+        let _ = (xi, q, v);
+        None
+    }
 }
 
 /// One compiled variant of a model: a strategy at one order.
