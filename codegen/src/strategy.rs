@@ -399,13 +399,18 @@ fn scaled_trials(coordinates: &[CoordinateSpec]) -> Vec<Vec<Rational>> {
 ///
 /// Returns three sets of 12 coefficient arrays: the pose, `D[v]` (`Ṙ`, `u̇` when `v = q̇`)
 /// and `D²[v, v]` (the convective part of `R̈`, `ü`).
-pub fn recursive_directional(p: &mut Program, coordinates: &[CoordinateSpec], order: usize) -> Vec<[NodePoly; 12]> {
+pub fn recursive_directional(
+    p: &mut Program,
+    coordinates: &[CoordinateSpec],
+    order: usize,
+) -> Vec<[NodePoly; 12]> {
     let scaled = scaled_trials(coordinates);
     let strains = Strains::from_inputs(p, coordinates, &scaled, 0);
     let direction = Strains::from_inputs(p, coordinates, &scaled, coordinates.len());
     let one = p.constant(int(1));
-    let mut value: [[NodePoly; 3]; 3] =
-        std::array::from_fn(|r| std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() }));
+    let mut value: [[NodePoly; 3]; 3] = std::array::from_fn(|r| {
+        std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
+    });
     let mut first: [[NodePoly; 3]; 3] = Default::default();
     let mut second: [[NodePoly; 3]; 3] = Default::default();
     let mut sums: [([[NodePoly; 3]; 3], [NodePoly; 3]); 3] = Default::default();
@@ -423,20 +428,33 @@ pub fn recursive_directional(p: &mut Program, coordinates: &[CoordinateSpec], or
                 r2[a][b] = add_polys(p, &r2[a][b], &extra2[a][b]);
             }
         }
-        let next: [[[NodePoly; 3]; 3]; 3] = [r0, r1, r2].map(|m| m.map(|row| row.map(|e| integrate(p, &e))));
+        let next: [[[NodePoly; 3]; 3]; 3] =
+            [r0, r1, r2].map(|m| m.map(|row| row.map(|e| integrate(p, &e))));
         // Displacement jets: u_j^k = ∫ (R_j^k e1 + Σ_{a+b=k} R_{j−1}^a φ^b).
         let previous = [&value, &first, &second];
         for k in 0..3 {
             let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| next[k][a][0].clone());
-            Strains::times_shear(p, previous[k], &strains.phi12, &strains.phi13, &mut integrand);
+            Strains::times_shear(
+                p,
+                previous[k],
+                &strains.phi12,
+                &strains.phi13,
+                &mut integrand,
+            );
             if k > 0 {
-                Strains::times_shear(p, previous[k - 1], &direction.phi12, &direction.phi13, &mut integrand);
+                Strains::times_shear(
+                    p,
+                    previous[k - 1],
+                    &direction.phi12,
+                    &direction.phi13,
+                    &mut integrand,
+                );
             }
             for a in 0..3 {
                 let u = integrate(p, &integrand[a]);
                 sums[k].1[a] = add_polys(p, &sums[k].1[a], &u);
-                for b in 0..3 {
-                    sums[k].0[a][b] = add_polys(p, &sums[k].0[a][b], &next[k][a][b]);
+                for (sum, term) in sums[k].0[a].iter_mut().zip(&next[k][a]) {
+                    *sum = add_polys(p, sum, term);
                 }
             }
         }
@@ -445,8 +463,11 @@ pub fn recursive_directional(p: &mut Program, coordinates: &[CoordinateSpec], or
     // D²[v, v] = 2 × the second Taylor coefficient.
     let two = int(2);
     let (r2, u2) = &sums[2];
-    let doubled_r: [[NodePoly; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| r2[a][b].iter().map(|&c| p.scale(&two, c)).collect()));
-    let doubled_u: [NodePoly; 3] = std::array::from_fn(|a| u2[a].iter().map(|&c| p.scale(&two, c)).collect());
+    let doubled_r: [[NodePoly; 3]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|b| r2[a][b].iter().map(|&c| p.scale(&two, c)).collect())
+    });
+    let doubled_u: [NodePoly; 3] =
+        std::array::from_fn(|a| u2[a].iter().map(|&c| p.scale(&two, c)).collect());
     vec![
         flatten(p, &sums[0].0, &sums[0].1),
         flatten(p, &sums[1].0, &sums[1].1),
@@ -463,7 +484,12 @@ struct Strains {
 
 impl Strains {
     /// The strain coefficient arrays `Σ_i a'_i q_(offset+i)` of each field.
-    fn from_inputs(p: &mut Program, coordinates: &[CoordinateSpec], scaled: &[Vec<Rational>], offset: usize) -> Strains {
+    fn from_inputs(
+        p: &mut Program,
+        coordinates: &[CoordinateSpec],
+        scaled: &[Vec<Rational>],
+        offset: usize,
+    ) -> Strains {
         let mut field_poly = |field: Field| -> NodePoly {
             let len = coordinates
                 .iter()
