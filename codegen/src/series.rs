@@ -174,3 +174,40 @@ fn indent(text: &str) -> String {
 pub fn integral_over_beam(p: &XiPoly) -> crate::rational::Rational {
     p.integral().at_tip()
 }
+
+/// The runtime description of the coordinates of `fields` (trial functions in power and
+/// shifted-Chebyshev form, each coefficient rounded once, and the exact power form), for
+/// tools that evaluate a model without compiling it (the generic path).
+pub fn runtime_coordinates(fields: &[ritz::FieldSpec]) -> Vec<ritz::Coordinate> {
+    use std::borrow::Cow;
+    coordinates(fields)
+        .into_iter()
+        .map(|c| {
+            let exact: Vec<&'static str> = c
+                .trial
+                .coeffs()
+                .iter()
+                .map(|r| &*Box::leak(crate::rational::to_exact_string(r).into_boxed_str()))
+                .collect();
+            ritz::Coordinate {
+                field: c.field,
+                mode: c.mode,
+                power: Cow::Owned(
+                    c.trial
+                        .coeffs()
+                        .iter()
+                        .map(crate::rational::to_f64)
+                        .collect(),
+                ),
+                power_exact: Cow::Owned(exact),
+                chebyshev: Cow::Owned(
+                    c.trial
+                        .to_chebyshev()
+                        .iter()
+                        .map(crate::rational::to_f64)
+                        .collect(),
+                ),
+            }
+        })
+        .collect()
+}

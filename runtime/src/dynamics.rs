@@ -78,7 +78,7 @@ enum HubDrive {
 
 /// A scene's flexible link: its kinematics, parameters and Gauss rule.
 pub struct FlexibleLink {
-    kinematics: &'static (dyn Kinematics + Sync),
+    kinematics: Box<dyn Kinematics>,
     n: usize,
     length: f64,
     rho_a: f64,
@@ -156,15 +156,17 @@ pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 
 impl FlexibleLink {
     /// The link of `scene` with the given kinematics (which must support
-    /// `Kinematics::directional_at`) and coordinates.
+    /// `Kinematics::directional_at`: a model generated with dynamics, or the generic
+    /// evaluator) and their coordinates. A compiled model is passed as
+    /// `Box::new(variant.kinematics)`.
     ///
     /// # Errors
     /// A one-line message when the kinematics lack the dynamics stage or do not match the
     /// scene's coordinates.
     pub fn new(
         scene: &Scene,
-        kinematics: &'static (dyn Kinematics + Sync),
-        coordinates: &'static [Coordinate],
+        kinematics: Box<dyn Kinematics>,
+        coordinates: &[Coordinate],
     ) -> Result<FlexibleLink, String> {
         let n = coordinates.len();
         if kinematics.n_coordinates() != n {

@@ -254,6 +254,46 @@ pub trait Kinematics {
     }
 }
 
+/// A reference to kinematics is kinematics (so `Box::new(&STATIC_MODEL)` boxes a
+/// compiled model without copying it).
+impl<T: Kinematics + ?Sized> Kinematics for &T {
+    fn order(&self) -> usize {
+        (**self).order()
+    }
+    fn path(&self) -> Path {
+        (**self).path()
+    }
+    fn n_coordinates(&self) -> usize {
+        (**self).n_coordinates()
+    }
+    fn tip(&self, q: &[f64]) -> Pose {
+        (**self).tip(q)
+    }
+    fn at(&self, xi: f64, q: &[f64]) -> Pose {
+        (**self).at(xi, q)
+    }
+    fn tip_jacobian(
+        &self,
+        q: &[f64],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> Pose {
+        (**self).tip_jacobian(q, d_rotation, d_displacement)
+    }
+    fn jacobian_at(
+        &self,
+        xi: f64,
+        q: &[f64],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> Pose {
+        (**self).jacobian_at(xi, q, d_rotation, d_displacement)
+    }
+    fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[Pose; 3]> {
+        (**self).directional_at(xi, q, v)
+    }
+}
+
 /// One compiled variant of a model: a strategy at one order.
 pub struct Variant {
     /// `Expanded` or `Recursive`.

@@ -13,7 +13,7 @@ fn link(text: &str) -> FlexibleLink {
     let variant = model
         .variant(ritz::Path::Recursive, 3)
         .expect("demo_arm has order 3");
-    FlexibleLink::new(&scene, variant.kinematics, model.coordinates).expect("link builds")
+    FlexibleLink::new(&scene, Box::new(variant.kinematics), model.coordinates).expect("link builds")
 }
 
 const BEAM: &str = r#"
