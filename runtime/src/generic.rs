@@ -16,6 +16,9 @@
 //! ([`crate::chebyshev`]): products and integrals are exact in that basis and evaluation
 //! is stable. The Jacobian follows by forward differentiation of the same recursion,
 //! `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)`, `∂u_j = ∫ (∂R_j e1 + ∂R_{j−1} φ + R_{j−1} ∂φ)`.
+//! The directional mode ([`GenericEvaluator::directional`]) runs the recursion on
+//! second-order jets along a direction `v` instead, for the pose with its first and
+//! second derivatives along `v`.
 //! Fields without coordinates and structurally zero entries (e.g. the off-diagonal
 //! entries of `R_0 = I`, or everything outside the bending plane of a planar model) are
 //! skipped. All buffers are sized for the order at construction: evaluating a pose does
@@ -113,6 +116,151 @@ fn max_abs<'a>(values: impl IntoIterator<Item = &'a f64>) -> f64 {
     values.into_iter().fold(0.0, |m, v| m.max(v.abs()))
 }
 
+/// `fields[f] = Σ_{i ∈ f} x_i ψ_i` for the five fields, then their negatives
+/// (`10 nk` entries).
+fn field_polynomials(x: &[f64], field_of: &[usize], psi: &[f64], nk: usize, fields: &mut [f64]) {
+    fields.fill(0.0);
+    for (i, &xi) in x.iter().enumerate() {
+        let f = field_of[i];
+        let psi = &psi[i * nk..(i + 1) * nk];
+        for (o, &p) in fields[f * nk..(f + 1) * nk].iter_mut().zip(psi) {
+            *o += xi * p;
+        }
+    }
+    let (pos, neg) = fields.split_at_mut(5 * nk);
+    for (o, &p) in neg.iter_mut().zip(pos.iter()) {
+        *o = -p;
+    }
+}
+
+/// Polynomial lengths of step `j` of the recursion.
+#[derive(Clone, Copy)]
+struct Step {
+    /// Coefficients per field polynomial.
+    nk: usize,
+    /// Stride of a matrix entry in the rotation buffers.
+    lr: usize,
+    /// Coefficients of `R_{j−1}`: `(j − 1) nk + 1`.
+    len_prev: usize,
+    /// Coefficients of `R_{j−1} K̃`: `j nk`.
+    len_prod: usize,
+    /// Coefficients of `R_j`: `j nk + 1`.
+    len_cur: usize,
+}
+
+impl Step {
+    fn new(j: usize, nk: usize, lr: usize) -> Step {
+        Step {
+            nk,
+            lr,
+            len_prev: (j - 1) * nk + 1,
+            len_prod: j * nk,
+            len_cur: j * nk + 1,
+        }
+    }
+
+    /// Field polynomial `k` (or its negative) of a `10 nk` field buffer.
+    fn field(self, fields: &[f64], k: usize, negative: bool) -> &[f64] {
+        let s = if negative { 5 + k } else { k };
+        &fields[s * self.nk..(s + 1) * self.nk]
+    }
+}
+
+/// One product of a recursion step: a previous rotation term (9 entries × `lr`,
+/// row-major), its structural mask, and the field polynomials it multiplies
+/// (`10 nk`, as [`field_polynomials`] writes them).
+#[derive(Clone, Copy)]
+struct Source<'a> {
+    r: &'a [f64],
+    mask: u16,
+    fields: &'a [f64],
+}
+
+/// `R = ∫ Σ_s R_s K̃_s` over the sources, entry by entry into `out` (9 × `lr`); returns
+/// its value at the `ξ` of `t` and its structural mask. Entries outside the mask are
+/// left stale and are zero in the returned matrix.
+fn rotation_step(
+    step: Step,
+    active: [bool; 5],
+    sources: &[Source<'_>],
+    t: &[f64],
+    integrand: &mut [f64],
+    out: &mut [f64],
+) -> (Matrix3<f64>, u16) {
+    let mut value = Matrix3::zeros();
+    let mut mask = 0u16;
+    for a in 0..3 {
+        for b in 0..3 {
+            let prod = &mut integrand[..step.len_prod];
+            prod.fill(0.0);
+            let mut any = false;
+            for source in sources {
+                for &(c, k, negative) in &CROSS_TERMS[b] {
+                    if active[k] && source.mask & bit(a, c) != 0 {
+                        mul_add(
+                            step.field(source.fields, k, negative),
+                            entry(source.r, step.lr, a, c, step.len_prev),
+                            prod,
+                        );
+                        any = true;
+                    }
+                }
+            }
+            if any {
+                let s = (3 * a + b) * step.lr;
+                let out = &mut out[s..s + step.len_cur];
+                integrate(prod, out);
+                value[(a, b)] = dot(out, t);
+                mask |= bit(a, b);
+            }
+        }
+    }
+    (value, mask)
+}
+
+/// `u = ∫ (R e1 + Σ_s R_s φ_s)` at the `ξ` of `t`, for the new rotation term `r`
+/// (mask `r_mask`) and the sources' shear angles `φ_s = (0, φ12, φ13)`.
+#[allow(clippy::too_many_arguments)]
+fn displacement_step(
+    step: Step,
+    active: [bool; 5],
+    r: &[f64],
+    r_mask: u16,
+    sources: &[Source<'_>],
+    t: &[f64],
+    integrand: &mut [f64],
+    integral: &mut [f64],
+) -> Vector3<f64> {
+    let mut value = Vector3::zeros();
+    for a in 0..3 {
+        let sum = &mut integrand[..step.len_cur];
+        sum.fill(0.0);
+        let mut any = false;
+        if r_mask & bit(a, 0) != 0 {
+            sum.copy_from_slice(entry(r, step.lr, a, 0, step.len_cur));
+            any = true;
+        }
+        for source in sources {
+            for c in 1..3 {
+                if active[2 + c] && source.mask & bit(a, c) != 0 {
+                    mul_add(
+                        step.field(source.fields, 2 + c, false),
+                        entry(source.r, step.lr, a, c, step.len_prev),
+                        &mut sum[..step.len_prod],
+                    );
+                    any = true;
+                }
+            }
+        }
+        if any {
+            let out = &mut integral[..step.len_cur + 1];
+            integrate(sum, out);
+            value[a] = dot(out, t);
+        }
+    }
+    value
+}
+
 /// The order-`m` kinematics of an arbitrary set of coordinates, by the recursion
 /// `R_j = ∫ R_{j−1} K̃` [3.19] and `u_j = ∫ (R_j e1 + R_{j−1} φ)` [3.29]–[3.30] on
 /// shifted-Chebyshev `ξ`-polynomials.
@@ -154,6 +302,13 @@ pub struct GenericEvaluator {
     integral: Vec<f64>,
     /// `T_k(2ξ − 1)`, `k < lr + 1`.
     t: Vec<f64>,
+    /// Directional mode: the field polynomials of the direction `v`, then their
+    /// negatives: `10 nk`.
+    fields_v: Vec<f64>,
+    /// Directional mode: the jets `R_{j−1}^1, R_{j−1}^2` and `R_j^1, R_j^2`: 2 × 9 × `lr`
+    /// each, `R^1` first.
+    jet_prev: Vec<f64>,
+    jet_cur: Vec<f64>,
     /// `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`.
     terms: Vec<(Matrix3<f64>, Vector3<f64>)>,
     term_magnitude: f64,
@@ -232,6 +387,9 @@ impl GenericEvaluator {
             integrand: vec![0.0; lr],
             integral: vec![0.0; lr + 1],
             t: vec![0.0; lr + 1],
+            fields_v: vec![0.0; 10 * nk],
+            jet_prev: vec![0.0; 18 * lr],
+            jet_cur: vec![0.0; 18 * lr],
             terms: vec![(Matrix3::zeros(), Vector3::zeros()); order],
             term_magnitude: 0.0,
         })
@@ -290,6 +448,142 @@ impl GenericEvaluator {
         self.run(xi, q, Some((d_rotation, d_displacement)))
     }
 
+    /// Directional mode: at `ξ`, the pose of the order-`m` series, its derivative along
+    /// `v`, `D[v] = Σ_i v_i ∂/∂q_i`, and its second derivative `D²[v, v]`, as
+    /// `[pose, D[v] pose, D²[v, v] pose]` (rotation and displacement in each). All three
+    /// are exact for the truncated series (no finite differences). For `v = q̇` they are
+    /// `(R, u)`, `(Ṙ, u̇)` and the convective part `(J̇ q̇)` of the second time derivative.
+    ///
+    /// Along the line `q + t v` the fields are `K(t) = K(q) + t K(v)`,
+    /// `φ(t) = φ(q) + t φ(v)`, so each term is a polynomial in `t`; the recursion runs
+    /// on its second-order jets `R_j = R_j^0 + t R_j^1 + t² R_j^2 + O(t³)` (likewise
+    /// `u_j`), with `K̃ = K̃(q)`, `K̃_v = K̃(v)`, `φ = φ(q)`, `φ_v = φ(v)`:
+    ///
+    /// ```text
+    /// R_0^0 = I,   R_0^1 = R_0^2 = 0
+    /// R_j^0 = ∫ R_{j−1}^0 K̃
+    /// R_j^1 = ∫ (R_{j−1}^1 K̃ + R_{j−1}^0 K̃_v)
+    /// R_j^2 = ∫ (R_{j−1}^2 K̃ + R_{j−1}^1 K̃_v)
+    /// u_j^k = ∫ (R_j^k e1 + R_{j−1}^k φ + R_{j−1}^{k−1} φ_v)     (last term for k ≥ 1)
+    /// pose = (Σ_j R_j^0, Σ_j u_j^0),   D[v] = (Σ_j R_j^1, Σ_j u_j^1),
+    /// D²[v, v] = 2 (Σ_j R_j^2, Σ_j u_j^2)
+    /// ```
+    ///
+    /// The pose is bit-for-bit that of [`GenericEvaluator::pose`], and [`terms`] and
+    /// [`term_magnitude`] describe it afterwards. The jet buffers are allocated in
+    /// [`GenericEvaluator::new`]: this does not allocate. A step has five polynomial
+    /// products per matrix entry where the pose has one, so the call costs about 4–6
+    /// pose evaluations, independently of the number of coordinates `n` (the Jacobian
+    /// costs about `n`).
+    ///
+    /// [`terms`]: GenericEvaluator::terms
+    /// [`term_magnitude`]: GenericEvaluator::term_magnitude
+    ///
+    /// # Panics
+    /// If `q` or `v` has a length other than [`GenericEvaluator::n_coordinates`].
+    pub fn directional(&mut self, xi: f64, q: &[f64], v: &[f64]) -> [Pose; 3] {
+        assert_eq!(
+            q.len(),
+            self.n,
+            "q has {} entries, the model has {} coordinates",
+            q.len(),
+            self.n
+        );
+        assert_eq!(
+            v.len(),
+            self.n,
+            "v has {} entries, the model has {} coordinates",
+            v.len(),
+            self.n
+        );
+        let (nk, lr) = (self.nk, self.lr);
+        let active = self.active;
+
+        field_polynomials(q, &self.field_of, &self.psi, nk, &mut self.fields);
+        field_polynomials(v, &self.field_of, &self.psi, nk, &mut self.fields_v);
+        basis_values(xi, &mut self.t);
+
+        // R_0^0 = I; R_0^1 = R_0^2 = 0 (empty masks: their stale entries are never read).
+        for a in 0..3 {
+            self.r_prev[(4 * a) * lr] = 1.0;
+        }
+        let mut masks_prev = [IDENTITY_MASK, 0, 0];
+
+        let mut rotation = [Matrix3::identity(), Matrix3::zeros(), Matrix3::zeros()];
+        let mut displacement = [Vector3::zeros(); 3];
+        let mut magnitude = 1.0;
+
+        for j in 1..=self.order {
+            let step = Step::new(j, nk, lr);
+            let t = &self.t[..step.len_cur + 1];
+            let (fields, fields_v) = (&self.fields[..], &self.fields_v[..]);
+            let (r1_prev, r2_prev) = self.jet_prev.split_at(9 * lr);
+            let (r1_cur, r2_cur) = self.jet_cur.split_at_mut(9 * lr);
+            let source = |r, mask, fields| Source { r, mask, fields };
+            let r0_prev = &self.r_prev[..];
+            // The products of R_j^k, k = 0, 1, 2: the same for u_j^k.
+            let s0 = [source(r0_prev, masks_prev[0], fields)];
+            let s1 = [
+                source(r1_prev, masks_prev[1], fields),
+                source(r0_prev, masks_prev[0], fields_v),
+            ];
+            let s2 = [
+                source(r2_prev, masks_prev[2], fields),
+                source(r1_prev, masks_prev[1], fields_v),
+            ];
+            let mut masks_cur = [0u16; 3];
+            let mut u_j = [Vector3::zeros(); 3];
+            let mut r_j = [Matrix3::zeros(); 3];
+            for (k, (sources, out)) in [
+                (&s0[..], &mut self.r_cur[..]),
+                (&s1[..], r1_cur),
+                (&s2[..], r2_cur),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let (r, mask) = rotation_step(step, active, sources, t, &mut self.integrand, out);
+                u_j[k] = displacement_step(
+                    step,
+                    active,
+                    out,
+                    mask,
+                    sources,
+                    t,
+                    &mut self.integrand,
+                    &mut self.integral,
+                );
+                r_j[k] = r;
+                masks_cur[k] = mask;
+            }
+            for k in 0..3 {
+                rotation[k] += r_j[k];
+                displacement[k] += u_j[k];
+            }
+            magnitude += max_abs(r_j[0].iter()) + max_abs(u_j[0].iter());
+            self.terms[j - 1] = (r_j[0], u_j[0]);
+            std::mem::swap(&mut self.r_prev, &mut self.r_cur);
+            std::mem::swap(&mut self.jet_prev, &mut self.jet_cur);
+            masks_prev = masks_cur;
+        }
+        self.term_magnitude = magnitude;
+
+        [
+            Pose {
+                rotation: rotation[0],
+                displacement: displacement[0],
+            },
+            Pose {
+                rotation: rotation[1],
+                displacement: displacement[1],
+            },
+            Pose {
+                rotation: 2.0 * rotation[2],
+                displacement: 2.0 * displacement[2],
+            },
+        ]
+    }
+
     /// After a pose call, the terms `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`
     /// (entry `j − 1` is order `j`; `R_0 = I`, `u_0 = 0` are omitted). The norm of the
     /// last term is an a-posteriori estimate of the truncation error.
@@ -316,18 +610,7 @@ impl GenericEvaluator {
         let active = self.active;
 
         // Field polynomials f = Σ q_i ψ_i and their negatives.
-        self.fields.fill(0.0);
-        for (i, &qi) in q.iter().enumerate() {
-            let f = self.field_of[i];
-            let psi = &self.psi[i * nk..(i + 1) * nk];
-            for (o, &p) in self.fields[f * nk..(f + 1) * nk].iter_mut().zip(psi) {
-                *o += qi * p;
-            }
-        }
-        let (pos, neg) = self.fields.split_at_mut(5 * nk);
-        for (o, &p) in neg.iter_mut().zip(pos.iter()) {
-            *o = -p;
-        }
+        field_polynomials(q, &self.field_of, &self.psi, nk, &mut self.fields);
 
         basis_values(xi, &mut self.t);
 
@@ -598,6 +881,10 @@ impl Kinematics for GenericKinematics {
         self.evaluator
             .borrow_mut()
             .pose_with_jacobian(xi, q, d_rotation, d_displacement)
+    }
+
+    fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[Pose; 3]> {
+        Some(self.evaluator.borrow_mut().directional(xi, q, v))
     }
 }
 
@@ -965,5 +1252,198 @@ mod tests {
                 .sum::<f64>();
         assert!((ev.term_magnitude() - magnitude).abs() < 1e-15);
         assert!(ev.term_magnitude() > 1.5);
+    }
+
+    /// The derivatives at `t = 0` of the Lagrange interpolant through `nodes`:
+    /// weights `(ℓ_k'(0), ℓ_k''(0))`.
+    fn lagrange_weights(nodes: &[f64]) -> Vec<(f64, f64)> {
+        (0..nodes.len())
+            .map(|k| {
+                let l = (0..nodes.len())
+                    .filter(|&i| i != k)
+                    .fold(vec![1.0], |l, i| {
+                        let d = nodes[k] - nodes[i];
+                        p_mul(&l, &[-nodes[i] / d, 1.0 / d])
+                    });
+                (
+                    l.get(1).copied().unwrap_or(0.0),
+                    2.0 * l.get(2).copied().unwrap_or(0.0),
+                )
+            })
+            .collect()
+    }
+
+    /// Largest absolute entry of a pose.
+    fn pose_amax(p: &Pose) -> f64 {
+        p.rotation.amax().max(p.displacement.amax())
+    }
+
+    /// Largest absolute difference of two poses.
+    fn pose_diff(a: &Pose, b: &Pose) -> f64 {
+        (a.rotation - b.rotation)
+            .amax()
+            .max((a.displacement - b.displacement).amax())
+    }
+
+    /// A directional test case: coordinates, order, `q`, `v`.
+    type DirectionalCase = (Vec<Coordinate>, usize, Vec<f64>, Vec<f64>);
+
+    /// The cases of the directional tests.
+    fn directional_cases() -> Vec<DirectionalCase> {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut cases = Vec::new();
+        for (coords, order) in [
+            (coordinates(&Field::ALL, 2), 1),
+            (coordinates(&Field::ALL, 2), 3),
+            (coordinates(&Field::ALL, 2), 6),
+            (coordinates(&[Field::K3, Field::Phi12], 3), 5),
+        ] {
+            let n = coords.len();
+            let q: Vec<f64> = (0..n).map(|_| 0.6 * rng.next()).collect();
+            let v: Vec<f64> = (0..n).map(|_| 0.6 * rng.next()).collect();
+            cases.push((coords, order, q, v));
+        }
+        cases
+    }
+
+    #[test]
+    fn directional_derivatives_are_exact_along_the_line() {
+        // Along q + t v the order-m pose is a polynomial of degree ≤ m in t: its
+        // derivatives at t = 0 follow exactly from m + 1 samples (Chebyshev nodes on
+        // [−s, s]) by Lagrange differentiation.
+        let s = 0.5;
+        let mut worst = [0.0f64; 2];
+        for (coords, order, q, v) in directional_cases() {
+            let mut ev = GenericEvaluator::new(&coords, order).unwrap();
+            let nodes: Vec<f64> = (0..=order)
+                .map(|k| s * (std::f64::consts::PI * k as f64 / order as f64).cos())
+                .collect();
+            let weights = lagrange_weights(&nodes);
+            for xi in [1.0, 0.43] {
+                let [pose, d1, d2] = ev.directional(xi, &q, &v);
+                assert_eq!(pose, ev.pose(xi, &q));
+                let mut want = [Pose::identity(), Pose::identity()];
+                for w in &mut want {
+                    w.rotation = Matrix3::zeros();
+                }
+                for (&t, &(w1, w2)) in nodes.iter().zip(&weights) {
+                    let x: Vec<f64> = q.iter().zip(&v).map(|(q, v)| q + t * v).collect();
+                    let p = ev.pose(xi, &x);
+                    for (want, w) in want.iter_mut().zip([w1, w2]) {
+                        want.rotation += w * p.rotation;
+                        want.displacement += w * p.displacement;
+                    }
+                }
+                for (k, (got, want)) in [d1, d2].iter().zip(&want).enumerate() {
+                    let scale = pose_amax(want);
+                    assert!(
+                        order == 1 && k == 1 || scale > 1e-2,
+                        "order {order}: D^{} is too small to test ({scale:e})",
+                        k + 1
+                    );
+                    let err = pose_diff(got, want) / scale.max(1e-2);
+                    assert!(
+                        err < 1e-10,
+                        "order {order}, ξ {xi}: D^{} relative error {err:e}",
+                        k + 1
+                    );
+                    worst[k] = worst[k].max(err);
+                }
+            }
+        }
+        eprintln!(
+            "directional vs exact differentiation: D {:e}, D² {:e}",
+            worst[0], worst[1]
+        );
+    }
+
+    #[test]
+    fn directional_derivative_is_the_contracted_jacobian() {
+        let mut worst: f64 = 0.0;
+        for (coords, order, q, v) in directional_cases() {
+            let n = coords.len();
+            let mut ev = GenericEvaluator::new(&coords, order).unwrap();
+            let kin = GenericKinematics::new(&coords, order).unwrap();
+            let mut d_r = vec![Matrix3::zeros(); n];
+            let mut d_u = vec![Vector3::zeros(); n];
+            for xi in [1.0, 0.43] {
+                let pose = ev.pose_with_jacobian(xi, &q, &mut d_r, &mut d_u);
+                let jets = ev.directional(xi, &q, &v);
+                assert_eq!(kin.directional_at(xi, &q, &v), Some(jets));
+                assert_eq!(jets[0], pose);
+                let mut want = Pose {
+                    rotation: Matrix3::zeros(),
+                    displacement: Vector3::zeros(),
+                };
+                for i in 0..n {
+                    want.rotation += v[i] * d_r[i];
+                    want.displacement += v[i] * d_u[i];
+                }
+                let err = pose_diff(&jets[1], &want) / pose_amax(&want);
+                assert!(err < 1e-13, "order {order}, ξ {xi}: relative error {err:e}");
+                worst = worst.max(err);
+            }
+        }
+        eprintln!("directional vs contracted Jacobian: {worst:e}");
+    }
+
+    #[test]
+    fn directional_at_order_one_is_linear() {
+        // R^(1) = I + R_1(q), u^(1) = u_1(q) are linear in q: D[v] is the pose of v
+        // minus the identity, D²[v, v] vanishes exactly.
+        let coords = coordinates(&Field::ALL, 2);
+        let mut ev = GenericEvaluator::new(&coords, 1).unwrap();
+        let q = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2, 0.05, 0.02, -0.03, 0.01];
+        let v = [-0.1, 0.4, 0.2, -0.3, 0.6, 0.1, -0.02, 0.04, 0.01, -0.05];
+        for xi in [1.0, 0.43] {
+            let [_, d1, d2] = ev.directional(xi, &q, &v);
+            let mut want = ev.pose(xi, &v);
+            want.rotation -= Matrix3::identity();
+            assert!(pose_diff(&d1, &want) < 1e-16, "{d1:?} vs {want:?}");
+            assert!(pose_amax(&d1) > 0.1);
+            assert_eq!(d2.rotation, Matrix3::zeros());
+            assert_eq!(d2.displacement, Vector3::zeros());
+        }
+    }
+
+    #[test]
+    fn directional_reuses_its_buffers() {
+        // The jet buffers are sized in `new` and reused: stale coefficients from a call
+        // with every field active, or from a pose call, must not leak into the next.
+        let coords = coordinates(&Field::ALL, 2);
+        let mut ev = GenericEvaluator::new(&coords, 4).unwrap();
+        let pointers = |ev: &GenericEvaluator| {
+            [
+                ev.jet_prev.as_ptr(),
+                ev.jet_cur.as_ptr(),
+                ev.fields_v.as_ptr(),
+            ]
+        };
+        let before = {
+            let mut p = pointers(&ev);
+            p.sort();
+            p
+        };
+        let q = [0.0, 0.0, 0.7, -0.3, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0];
+        let v = [0.0, 0.0, 0.2, 0.5, 0.0, 0.0, -0.3, 0.1, 0.0, 0.0];
+        let first = ev.directional(0.8, &q, &v);
+        let dense: Vec<f64> = (0..10).map(|i| 0.1 * (i as f64) - 0.45).collect();
+        ev.directional(0.3, &dense, &dense);
+        ev.pose(0.6, &dense);
+        assert_eq!(ev.directional(0.8, &q, &v), first);
+        let mut fresh = GenericEvaluator::new(&coords, 4).unwrap();
+        assert_eq!(fresh.directional(0.8, &q, &v), first);
+        let mut after = pointers(&ev);
+        after.sort();
+        assert_eq!(before, after, "the buffers were not reallocated");
+    }
+
+    #[test]
+    #[should_panic(expected = "v has 1 entries, the model has 2 coordinates")]
+    fn directional_with_a_wrong_direction_panics() {
+        let coords = coordinates(&[Field::K3], 2);
+        GenericEvaluator::new(&coords, 2)
+            .unwrap()
+            .directional(0.5, &[1.0, 0.0], &[1.0]);
     }
 }
