@@ -1,0 +1,174 @@
+//! Simulations of the shipped scenes on their compiled models: energy conservation of the
+//! free vibration, and the spin-up benchmark (order 1 diverges above the first bending
+//! frequency, order 2 stays bounded, against an independent reference).
+
+use std::path::Path;
+
+use ritz::dynamics::FlexibleLink;
+use ritz::integrator::{GeneralizedAlpha, Newton, State};
+use ritz::scene::{self, Scene};
+
+fn scene_path(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name)
+}
+
+fn load(name: &str, edit: impl Fn(String) -> String) -> Scene {
+    let path = scene_path(name);
+    let text = edit(std::fs::read_to_string(&path).expect("shipped scene"));
+    scene::parse(&text, &path).expect("shipped scene parses")
+}
+
+fn link(scene: &Scene) -> FlexibleLink {
+    let (kinematics, coordinates, _) =
+        ritz_models::scenes::compiled(&scene.model.key()).expect("shipped scenes are compiled");
+    FlexibleLink::new(scene, Box::new(kinematics), coordinates).expect("link builds")
+}
+
+/// Runs `scene` for `duration`, calling `each(t, link, state)` after every step; stops when
+/// the tip deflection exceeds the beam length. Returns the time it stopped at and whether
+/// it diverged.
+fn run(scene: &Scene, duration: f64, mut each: impl FnMut(&FlexibleLink, &State)) -> (f64, bool) {
+    let mut link = link(scene);
+    let (q0, v0) = link.initial_state();
+    let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
+    let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
+    let h = scene.simulation.step;
+    let steps = (duration / h).round() as usize;
+    for _ in 0..steps {
+        if integrator
+            .step(&mut link, &mut state, h, &Newton::default())
+            .is_err()
+        {
+            return (state.t, true);
+        }
+        let tip = link
+            .observe(state.t, &state.q, &state.v, &state.a)
+            .tip_displacement;
+        if !tip.norm().is_finite() || tip.norm() > scene.beam.length {
+            return (state.t, true);
+        }
+        each(&link, &state);
+    }
+    (state.t, false)
+}
+
+#[test]
+fn free_vibration_keeps_energy_within_1e_6_over_100_periods() {
+    let scene = load("free_vibration.toml", |t| t);
+    let first = link(&scene);
+    let e0 = {
+        let (q, v) = first.initial_state();
+        first.energies(0.0, &q, &v).total()
+    };
+    let mut worst: f64 = 0.0;
+    let (_, diverged) = run(&scene, scene.simulation.duration, |link, s| {
+        worst = worst.max((link.energies(s.t, &s.q, &s.v).total() - e0).abs() / e0);
+    });
+    println!("free vibration: 100 periods, largest relative energy change {worst:.3e}");
+    assert!(!diverged);
+    assert!(worst < 1e-6, "energy drift {worst:e}");
+}
+
+/// Peak |in-plane tip deflection| (rotating frame) over the run, and when.
+fn spin_up(name: &str, rate: f64) -> (f64, f64, bool, f64) {
+    let scene = load(name, |t| {
+        t.replace("rate = 6.0", &format!("rate = {rate:?}"))
+    });
+    let mut peak = (0.0f64, 0.0);
+    let (stopped, diverged) = run(&scene, scene.simulation.duration, |link, s| {
+        let u2 = link.observe(s.t, &s.q, &s.v, &s.a).tip_displacement.y;
+        if u2.abs() > peak.0 {
+            peak = (u2.abs(), s.t);
+        }
+    });
+    (peak.0, peak.1, diverged, stopped)
+}
+
+#[test]
+fn spin_up_order_1_diverges_above_the_first_frequency_and_order_2_stays_bounded() {
+    let (peak, t, diverged, stopped) = spin_up("spin_up_linear.toml", 6.0);
+    println!(
+        "order 1, Ω = 6: diverged {diverged} at t = {stopped:.2} s (peak before {peak:.3} m at {t:.2} s)"
+    );
+    assert!(
+        diverged,
+        "the linear model must lose stability above ω1 = 3.80 rad/s"
+    );
+    let (peak, t, diverged, _) = spin_up("spin_up_linear.toml", 2.0);
+    println!("order 1, Ω = 2: peak {peak:.4} m at {t:.2} s");
+    assert!(!diverged && peak < 1.0);
+    let (peak, t, diverged, _) = spin_up("spin_up.toml", 6.0);
+    println!("order 2, Ω = 6: peak {peak:.4} m at {t:.2} s");
+    assert!(!diverged && peak < 1.0);
+}
+
+/// The spin-up at order 2 on the generic path with `modes` Legendre modes: peak |u2|.
+fn spin_up_generic(modes: usize, rate: f64) -> (f64, f64) {
+    let scene = load("spin_up.toml", |t| {
+        t.replace("modes = 4", &format!("modes = {modes}"))
+            .replace("rate = 6.0", &format!("rate = {rate:?}"))
+    });
+    let fields: Vec<ritz::FieldSpec> = scene
+        .model
+        .fields()
+        .into_iter()
+        .map(|field| ritz::FieldSpec {
+            field,
+            basis: scene.model.basis,
+            modes,
+        })
+        .collect();
+    let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
+    let kinematics = ritz::generic::GenericKinematics::new(&coordinates, scene.model.order)
+        .expect("order in range");
+    let mut link =
+        FlexibleLink::new(&scene, Box::new(kinematics), &coordinates).expect("link builds");
+    let (q0, v0) = link.initial_state();
+    let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
+    let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid");
+    let mut peak = (0.0f64, 0.0);
+    let steps = (scene.simulation.duration / scene.simulation.step).round() as usize;
+    for _ in 0..steps {
+        integrator
+            .step(
+                &mut link,
+                &mut state,
+                scene.simulation.step,
+                &Newton::default(),
+            )
+            .expect("converges");
+        let u2 = link
+            .observe(state.t, &state.q, &state.v, &state.a)
+            .tip_displacement
+            .y;
+        if u2.abs() > peak.0 {
+            peak = (u2.abs(), state.t);
+        }
+    }
+    peak
+}
+
+#[test]
+fn spin_up_peak_converges_as_modes_are_added() {
+    let mut table = Vec::new();
+    for modes in 1..=5 {
+        let (peak, t) = spin_up_generic(modes, 6.0);
+        table.push((modes, peak, t));
+        println!(
+            "order 2, Ω = 6, {modes} modes (generic path): peak |u2| = {peak:.5} m at {t:.3} s"
+        );
+    }
+    // The compiled 4-mode model and the generic one agree.
+    let (compiled, _, _, _) = spin_up("spin_up.toml", 6.0);
+    assert!(
+        (compiled - table[3].1).abs() < 1e-6 * compiled,
+        "compiled {compiled} vs generic {}",
+        table[3].1
+    );
+    // Differences between successive mode counts shrink.
+    let differences: Vec<f64> = table.windows(2).map(|w| (w[1].1 - w[0].1).abs()).collect();
+    println!("successive differences: {differences:?}");
+    assert!(differences[3] < differences[1] && differences[3] < 1e-3 * table[4].1);
+}
