@@ -172,3 +172,44 @@ fn spin_up_peak_converges_as_modes_are_added() {
     println!("successive differences: {differences:?}");
     assert!(differences[3] < differences[1] && differences[3] < 1e-3 * table[4].1);
 }
+
+#[test]
+fn with_numerical_dissipation_energy_does_not_increase() {
+    // The free vibration with ρ∞ = 0.5: the energy decays. Step to step, generalized-α
+    // lets the physical energy of a resolved mode oscillate within a period by O((ωh)³);
+    // so: no step rises above the largest energy of the previous period, each period's
+    // largest energy is below the previous one's, and every step stays below E0.
+    let scene = load("free_vibration.toml", |t| {
+        t.replace("rho_inf = 1.0", "rho_inf = 0.5")
+    });
+    let period = 2.0 * std::f64::consts::PI / 3.516;
+    let first = link(&scene);
+    let e0 = {
+        let (q, v) = first.initial_state();
+        first.energies(0.0, &q, &v).total()
+    };
+    let mut energies = Vec::new();
+    run(&scene, 20.0 * period, |link, s| {
+        energies.push((s.t, link.energies(s.t, &s.q, &s.v).total()))
+    });
+    let mut maxima = vec![0.0f64; 20];
+    let mut largest_rise: f64 = 0.0;
+    for w in energies.windows(2) {
+        largest_rise = largest_rise.max((w[1].1 - w[0].1) / e0);
+    }
+    for &(t, e) in &energies {
+        let k = ((t / period) as usize).min(19);
+        maxima[k] = maxima[k].max(e);
+        assert!(
+            e <= e0 * (1.0 + 1e-12),
+            "energy {e} above the initial {e0} at t = {t}"
+        );
+    }
+    println!(
+        "ρ∞ = 0.5: E(20 periods)/E0 = {:.6}, largest step-to-step rise {largest_rise:.2e} E0",
+        energies.last().expect("steps ran").1 / e0
+    );
+    for w in maxima.windows(2) {
+        assert!(w[1] < w[0], "period maxima must decrease: {maxima:?}");
+    }
+}
