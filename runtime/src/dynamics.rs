@@ -104,11 +104,18 @@ struct Station {
     convective: Pose,
 }
 
-/// The contributions of one station to the equations, given the hub state.
-struct HubKinematics {
-    omega: Vector3<f64>,
-    alpha: Vector3<f64>,
-    gravity_body: Vector3<f64>,
+/// The motion of the body (hub) frame that drives the link, in body components: what a
+/// moving base — this hub, or later the previous link of a chain — imposes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseMotion {
+    /// Angular velocity `ω`, rad/s.
+    pub omega: Vector3<f64>,
+    /// Angular acceleration `α`, rad/s².
+    pub alpha: Vector3<f64>,
+    /// Acceleration of the frame's origin, m/s².
+    pub origin_acceleration: Vector3<f64>,
+    /// Gravity `g_b`, m/s² (zero without the gravity effect).
+    pub gravity: Vector3<f64>,
 }
 
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
@@ -330,7 +337,8 @@ impl FlexibleLink {
         }
     }
 
-    fn hub_kinematics(&self, angle: f64, rate: f64, acceleration: f64) -> HubKinematics {
+    /// The base motion of this hub: rotation about `e3` by `θ(t)`, origin fixed.
+    fn hub_kinematics(&self, angle: f64, rate: f64, acceleration: f64) -> BaseMotion {
         let gravity_body = match self.gravity {
             // g_b = R_z(θ)ᵀ g.
             Some(g) => {
@@ -339,10 +347,11 @@ impl FlexibleLink {
             }
             None => Vector3::zeros(),
         };
-        HubKinematics {
+        BaseMotion {
             omega: Vector3::new(0.0, 0.0, rate),
             alpha: Vector3::new(0.0, 0.0, acceleration),
-            gravity_body,
+            origin_acceleration: Vector3::zeros(),
+            gravity: gravity_body,
         }
     }
 
@@ -421,11 +430,12 @@ impl FlexibleLink {
             for (column, &ak) in s.d_displacement.iter().zip(ae) {
                 j_a += column * ak;
             }
-            let accel = hub.alpha.cross(&p)
+            let accel = hub.origin_acceleration
+                + hub.alpha.cross(&p)
                 + hub.omega.cross(&hub.omega.cross(&p))
                 + 2.0 * hub.omega.cross(&p_dot)
                 + l * (j_a + s.convective.displacement)
-                - hub.gravity_body;
+                - hub.gravity;
             let velocity = hub.omega.cross(&p) + p_dot;
             (p, velocity, accel)
         };
@@ -475,7 +485,7 @@ impl FlexibleLink {
             }
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
-            energies.potential -= mass * hub.gravity_body.dot(&p);
+            energies.potential -= mass * hub.gravity.dot(&p);
             if let Some(inertia) = &self.rotary {
                 energies.kinetic += rotary(&s, xi, inertia, l * w, &mut forces, &mut hub_row);
             }
@@ -488,7 +498,7 @@ impl FlexibleLink {
             }
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
-            energies.potential -= mass * hub.gravity_body.dot(&p);
+            energies.potential -= mass * hub.gravity.dot(&p);
             energies.kinetic += rotary(&s, 1.0, inertia, 1.0, &mut forces, &mut hub_row);
         }
         let k_q = &self.stiffness * DVector::from_column_slice(qe);
