@@ -18,6 +18,11 @@ pub mod built {
     ritz::include_model!("demo_arm");
 }
 
+/// The models compiled from the scenes under `scenes/` by the build script, one per
+/// distinct model key: `scenes::compiled(key)`, `scenes::all()`.
+pub mod scenes;
+
+
 /// Every catalogue model.
 pub fn catalogue() -> &'static [&'static ritz::ModelInfo] {
     &catalogue::CATALOGUE

@@ -81,3 +81,4 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     });
     num / den
 }
+pub mod spin_up_reference;

@@ -213,3 +213,28 @@ fn with_numerical_dissipation_energy_does_not_increase() {
         assert!(w[1] < w[0], "period maxima must decrease: {maxima:?}");
     }
 }
+
+#[test]
+fn spin_up_matches_an_independent_reference() {
+    use ritz_tests::spin_up_reference::{Formulation, SpinUpCase, simulate};
+    // Reference: clamped–free eigenfunctions (6 modes), RK4 — the conventional linear model
+    // and the foreshortening model of Kane, Ryan & Banerjee (tests/src/spin_up_reference.rs).
+    let mut rows = Vec::new();
+    for (scene, rate, formulation, tolerance) in [
+        ("spin_up_linear.toml", 2.0, Formulation::Linear, 2e-3),
+        ("spin_up.toml", 2.0, Formulation::Foreshortening, 1e-2),
+        ("spin_up.toml", 4.0, Formulation::Foreshortening, 1e-2),
+        ("spin_up.toml", 6.0, Formulation::Foreshortening, 1e-2),
+    ] {
+        let reference = simulate(&SpinUpCase::benchmark(rate), formulation, 6, 1e-3);
+        let (peak, t, diverged, _) = spin_up(scene, rate);
+        let relative = (peak - reference.peak).abs() / reference.peak;
+        rows.push(format!(
+            "{scene} Ω = {rate}: ritz {peak:.5} m at {t:.2} s, reference {:.5} m at {:.2} s, relative difference {relative:.2e}",
+            reference.peak, reference.t_peak
+        ));
+        assert!(!diverged && !reference.diverged);
+        assert!(relative < tolerance, "{}", rows.last().expect("pushed"));
+    }
+    println!("{}", rows.join("\n"));
+}
