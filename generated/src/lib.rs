@@ -22,6 +22,8 @@ pub mod built {
 /// distinct model key: `scenes::compiled(key)`, `scenes::all()`.
 pub mod scenes;
 
+/// The files `ritz run` writes: `series.csv`, `summary.json`, `tip.svg`.
+pub mod output;
 
 /// Every catalogue model.
 pub fn catalogue() -> &'static [&'static ritz::ModelInfo] {

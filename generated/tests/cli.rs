@@ -429,8 +429,31 @@ fn usage_errors_exit_2() {
 }
 
 #[test]
-fn default_job_is_the_demo() {
-    let output = ritz(&[]);
+fn default_job_runs_the_spin_up_scene() {
+    // From an empty directory: the scene comes from the source tree, outputs go to
+    // ./out/spin_up/.
+    let dir = std::env::temp_dir().join(format!("ritz-default-job-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temporary directory");
+    let output = Command::new(env!("CARGO_BIN_EXE_ritz"))
+        .current_dir(&dir)
+        .output()
+        .expect("ritz runs");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(text.contains("Spin-up"), "{text}");
+    assert!(text.contains("completed"), "{text}");
+    for file in ["series.csv", "summary.json", "tip.svg"] {
+        assert!(
+            dir.join("out/spin_up").join(file).is_file(),
+            "{file} missing"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn demo_prints_the_order_by_order_table() {
+    let output = ritz(&["demo"]);
     assert!(output.status.success(), "{}", stderr(&output));
     let text = stdout(&output);
     for model in listing() {
@@ -443,7 +466,4 @@ fn default_job_is_the_demo() {
     assert!(text.contains("tip error"), "{text}");
     assert!(text.contains("falls with order"), "{text}");
     assert!(text.lines().count() <= 70, "demo too long:\n{text}");
-    let explicit = ritz(&["demo"]);
-    assert!(explicit.status.success());
-    assert_eq!(stdout(&explicit), text);
 }

@@ -355,7 +355,7 @@ fn integrate(
     }
 
     let (peak, t_peak) = refined_peak(&times, &tip, &tip_rate);
-    let diverged = tip.iter().any(|u| !(u.abs() <= case.length));
+    let diverged = tip.iter().any(|u| u.is_nan() || u.abs() > case.length);
     (
         ReferenceRun {
             times,
@@ -467,7 +467,7 @@ mod tests {
             4.694091132974175,
             7.854757438237613,
             10.995540734875467,
-            14.137168391046470,
+            14.13716839104647,
             17.278759532088237,
         ];
         for (k, z) in known.iter().enumerate() {

@@ -1,21 +1,25 @@
 //! The `ritz` command line: argument definitions and dispatch.
 //!
 //! Exit status: 0 on success, 2 on wrong input (one line on stderr; clap's usage errors
-//! exit 2 as well), 1 when stdin or stdout fails.
+//! exit 2 as well), 1 when stdin or stdout fails, or (`ritz run`) when the integration
+//! fails or the outputs cannot be written.
 
 mod demo;
 mod eval;
 mod request;
+mod run;
 
 use std::io::{self, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
 /// Kinematics of a geometrically nonlinear Timoshenko beam from generated Rust code.
 ///
-/// Without a subcommand, runs the demo (`ritz demo`). Exit status: 0 on success, 2 on
-/// wrong input (one line on stderr), 1 if reading stdin or writing stdout fails.
+/// Without a subcommand, runs the default scene (`ritz run scenes/spin_up.toml`). Exit status: 0 on success, 2 on
+/// wrong input (one line on stderr), 1 if reading stdin or writing stdout fails, or if a
+/// simulation fails or its outputs cannot be written.
 #[derive(Debug, Parser)]
 #[command(name = "ritz", version)]
 struct Cli {
@@ -26,7 +30,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Print, for each catalogue model and compiled order, the tip error against the
-    /// exact reference for one fixed strain field (the default job)
+    /// exact reference for one fixed strain field
     Demo,
     /// Evaluate the pose R_ek(ξ), u_k(ξ) of a catalogue model, as JSON
     ///
@@ -46,6 +50,40 @@ enum Command {
     /// Wrong input exits with status 2 and one line on stderr.
     #[command(verbatim_doc_comment)]
     Eval(EvalArgs),
+    /// Simulate a scene file: write series.csv, summary.json and tip.svg
+    ///
+    /// Integrates the scene's flexible link (fixed-step generalized-α, the scene's
+    /// [simulation] step and rho_inf) with the model compiled for it (scenes/ at build
+    /// time), and writes into the output directory:
+    ///   series.csv    t, hub_angle, tip_u1..3, energies, tip_rot1..3, hub_torque, q_…
+    ///   summary.json  scene, model, path, status, steps, timings, extreme tip deflections
+    ///   tip.svg       tip displacement (hub frame) and hub angle against time
+    ///
+    /// A run that diverges (non-finite values, or a tip deflection beyond the beam
+    /// length) stops there, still writes its outputs and exits 0 with status "diverged".
+    /// Scene warnings go to stderr as `warning: …`.
+    ///
+    /// Exit status: 2 for a bad scene or option (one line on stderr, nothing written),
+    /// 1 when the integration fails (Newton, singular matrix) or writing fails.
+    #[command(verbatim_doc_comment)]
+    Run(RunArgs),
+}
+
+/// The options of `ritz run`.
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// The scene file (TOML, docs/SCENES.md)
+    #[arg(value_name = "SCENE")]
+    scene: PathBuf,
+
+    /// Output directory, created if missing [default: out/<scene file stem>]
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Simulated time in s, overriding simulation.duration (finite, > 0 and greater
+    /// than simulation.step)
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    duration: Option<f64>,
 }
 
 /// The options of `ritz eval`.
@@ -104,6 +142,9 @@ pub(crate) enum Failure {
     Io(io::Error),
     /// A batch ran to the end but some lines failed (each already reported): status 2.
     BatchErrors,
+    /// The work itself failed (an integration, writing outputs): the message is printed
+    /// as `error: …`, exit status 1.
+    Failed(String),
 }
 
 impl From<io::Error> for Failure {
@@ -112,12 +153,24 @@ impl From<io::Error> for Failure {
     }
 }
 
+/// The default job's scene: `scenes/spin_up.toml` of the current directory (the workspace
+/// root under `cargo run`), else of the source tree this binary was built from.
+fn default_scene() -> std::path::PathBuf {
+    let local = std::path::Path::new("scenes/spin_up.toml");
+    if local.exists() {
+        return local.to_path_buf();
+    }
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/spin_up.toml")
+}
+
 /// Parses the command line, runs it and reports the outcome.
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        None | Some(Command::Demo) => demo::run(&mut io::stdout().lock()).map_err(Failure::Io),
+        None => run::run(&default_scene(), None, None),
+        Some(Command::Demo) => demo::run(&mut io::stdout().lock()).map_err(Failure::Io),
         Some(Command::Eval(args)) => run_eval(args),
+        Some(Command::Run(args)) => run::run(&args.scene, args.out.as_deref(), args.duration),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -126,6 +179,10 @@ pub fn run() -> ExitCode {
             ExitCode::from(2)
         }
         Err(Failure::BatchErrors) => ExitCode::from(2),
+        Err(Failure::Failed(message)) => {
+            report(&message);
+            ExitCode::from(1)
+        }
         // A closed pipe (`ritz | head`) is not worth a message.
         Err(Failure::Io(e)) if e.kind() == io::ErrorKind::BrokenPipe => ExitCode::from(1),
         Err(Failure::Io(e)) => {
