@@ -164,14 +164,19 @@ impl GeneratedVariant {
 fn stage_slots(
     first: &Program,
     sets: &[[strategy::NodePoly; 12]],
-) -> (std::collections::HashMap<crate::program::NodeId, usize>, Vec<Vec<crate::program::NodeId>>) {
+) -> (
+    std::collections::HashMap<crate::program::NodeId, usize>,
+    Vec<Vec<crate::program::NodeId>>,
+) {
     let mut slots = std::collections::HashMap::new();
     let mut units = Vec::new();
     for set in sets {
         let mut unit = Vec::new();
         for poly in set {
             for &id in poly {
-                if !matches!(first.node(id), crate::program::Node::Const(_)) && !slots.contains_key(&id) {
+                if !matches!(first.node(id), crate::program::Node::Const(_))
+                    && !slots.contains_key(&id)
+                {
                     slots.insert(id, slots.len());
                     unit.push(id);
                 }
@@ -615,8 +620,13 @@ impl Model {
         let mut first = Program::new();
         let sets = strategy::recursive_directional(&mut first, coordinates, order);
         let (slots, units) = stage_slots(&first, &sets);
-        let (stage, _, _) =
-            emit::coefficients_function(&first, "coefficients_directional", &units, 2 * n, self.operation_limit);
+        let (stage, _, _) = emit::coefficients_function(
+            &first,
+            "coefficients_directional",
+            &units,
+            2 * n,
+            self.operation_limit,
+        );
         let (n_lit, two_n) = (lit(n), lit(2 * n));
         let call = quote! {
             let mut qv = [0.0; #two_n];
@@ -624,14 +634,30 @@ impl Model {
             qv[#n_lit..].copy_from_slice(v);
             let c = Self::coefficients_directional(&qv);
         };
-        let inputs = emit::Inputs { array: "c", call: Some(call) };
+        let inputs = emit::Inputs {
+            array: "c",
+            call: Some(call),
+        };
         tally.operations.emitted += stage.operations;
         tally.largest_part = tally.largest_part.max(stage.largest_part);
         tally.functions += stage.parts + 1;
         tally.items.extend(stage.items.clone());
         let mut second = Program::new();
-        let outputs = strategy::evaluate_coefficients(&mut second, &first, &sets, &slots, strategy::Station::General);
-        let f = emit::function(&second, FunctionKind::DirectionalAt, &outputs, n, usize::MAX, &inputs);
+        let outputs = strategy::evaluate_coefficients(
+            &mut second,
+            &first,
+            &sets,
+            &slots,
+            strategy::Station::General,
+        );
+        let f = emit::function(
+            &second,
+            FunctionKind::DirectionalAt,
+            &outputs,
+            n,
+            usize::MAX,
+            &inputs,
+        );
         tally.operations.emitted += f.operations;
         tally.functions += f.parts;
         tally.items.extend(f.items.clone());

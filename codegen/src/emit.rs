@@ -52,7 +52,9 @@ impl FunctionKind {
     pub fn station(self) -> Station {
         match self {
             FunctionKind::Tip | FunctionKind::TipJacobian => Station::Tip,
-            FunctionKind::At | FunctionKind::JacobianAt | FunctionKind::DirectionalAt => Station::General,
+            FunctionKind::At | FunctionKind::JacobianAt | FunctionKind::DirectionalAt => {
+                Station::General
+            }
         }
     }
 
@@ -160,10 +162,12 @@ pub fn function(
         let roots: Vec<NodeId> = units.iter().flat_map(|&u| nodes_of(u)).collect();
         let body = Body::new(program, &roots, inputs.array);
         if kind == FunctionKind::DirectionalAt {
-            let poses = std::iter::once(&outputs.pose).chain(&outputs.jacobian).map(|pose| {
-                let (rotation, displacement) = pose_tokens(&body.names, pose);
-                quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } }
-            });
+            let poses = std::iter::once(&outputs.pose)
+                .chain(&outputs.jacobian)
+                .map(|pose| {
+                    let (rotation, displacement) = pose_tokens(&body.names, pose);
+                    quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } }
+                });
             let tail = quote! { [#(#poses),*] };
             return (body, tail);
         }
