@@ -47,9 +47,10 @@ fn error_at(
     )
 }
 
-/// The amplitude where the error crosses `target`, by bisection on `log s`.
-fn amplitude_for(error: impl Fn(f64) -> f64, target: f64) -> f64 {
-    let (mut lo, mut hi) = (1e-8f64, 20.0f64);
+/// The amplitude in `[1e-8, upper]` where `error` (increasing) crosses `target`, by
+/// bisection on `log s`.
+fn amplitude_for(error: impl Fn(f64) -> f64, target: f64, upper: f64) -> f64 {
+    let (mut lo, mut hi) = (1e-8f64, upper);
     for _ in 0..60 {
         let mid = (lo * hi).sqrt();
         if error(mid) < target {
@@ -72,8 +73,8 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                 let mut rng = rng(1000 * m as u64 + case);
                 let direction = random_direction(&mut rng, model.coordinates);
                 let error = |s: f64| error_at(model, variant.kinematics, &direction, s, xi).0;
-                let s_lo = amplitude_for(error, WINDOW.0);
-                let s_hi = amplitude_for(error, WINDOW.1);
+                let s_lo = amplitude_for(error, WINDOW.0, 20.0);
+                let s_hi = amplitude_for(error, WINDOW.1, 20.0);
                 let points: Vec<(f64, f64)> = (0..6)
                     .map(|k| {
                         let s = s_lo * (s_hi / s_lo).powf(k as f64 / 5.0);
@@ -105,19 +106,10 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                     }
                 }
                 let defect_slope = if m <= 10 && d_hi > 1e-10 {
-                    let bisect = |target: f64| {
-                        let (mut lo, mut hi) = (1e-8f64, s_hi);
-                        for _ in 0..60 {
-                            let mid = (lo * hi).sqrt();
-                            if defect(mid) < target {
-                                lo = mid
-                            } else {
-                                hi = mid
-                            }
-                        }
-                        (lo * hi).sqrt()
-                    };
-                    let (a, b) = (bisect(1e-13), bisect(1e-10));
+                    let (a, b) = (
+                        amplitude_for(defect, 1e-13, s_hi),
+                        amplitude_for(defect, 1e-10, s_hi),
+                    );
                     let points: Vec<(f64, f64)> = (0..5)
                         .map(|k| a * (b / a).powf(k as f64 / 4.0))
                         .map(|s| (s, defect(s)))
