@@ -1,0 +1,201 @@
+//! Dynamics benchmarks: for every model compiled from `scenes/*.toml`
+//! (`ritz_models::scenes::all()`), on the compiled kinematics and on the generic
+//! evaluator of the same coordinates and order:
+//!
+//! - `residual`: one `SecondOrderSystem::residual` of the scene's `FlexibleLink` (mass
+//!   matrix times accelerations minus forces, assembled at the Gauss points);
+//! - `iteration_matrix`: one `SecondOrderSystem::iteration_matrix`, the matrix Newton
+//!   uses (whatever `FlexibleLink` implements);
+//! - `iteration_matrix_fd`: the central-difference iteration matrix,
+//!   `ritz::integrator::finite_difference_iteration_matrix` (`2n` residuals);
+//! - `step`: one `GeneralizedAlpha::step` of the scene's step size, with its Newton
+//!   iterations.
+//!
+//! Benchmark ids are `key/path/function`, `key` the model key (`o2_legendre_m4_bending_z`)
+//! and `path` `compiled` or `generic`. The inputs are a ring of states of the scene's own
+//! trajectory (its first `TRAJECTORY_STEPS` steps, integrated once on the compiled
+//! model), one per iteration. Times and filters as in `benches/kinematics.rs`:
+//!
+//! ```text
+//! cargo bench -p ritz-models --bench dynamics -- 'spin_up|/step'
+//! ```
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+
+use criterion::measurement::WallTime;
+use criterion::{
+    BatchSize, BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main,
+};
+use ritz::dynamics::FlexibleLink;
+use ritz::generic::GenericKinematics;
+use ritz::integrator::{self, GeneralizedAlpha, Newton, SecondOrderSystem, State};
+use ritz::nalgebra::{DMatrix, DVector};
+use ritz::scene::Scene;
+use ritz_models::scenes::CompiledScene;
+
+#[allow(
+    dead_code,
+    reason = "the generator of the kinematics inputs is not used here"
+)]
+mod support;
+
+use support::config;
+
+/// Steps of the trajectory the input states are taken from (fewer if the scene is
+/// shorter).
+const TRAJECTORY_STEPS: usize = 400;
+/// Input states per ring.
+const STATES: usize = 16;
+
+/// The shipped scenes, `scenes/` at the workspace root.
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+}
+
+/// The first scene file that uses `compiled`'s model.
+fn scene_of(compiled: &CompiledScene) -> Scene {
+    let file = compiled
+        .scenes
+        .first()
+        .unwrap_or_else(|| panic!("model {} has no scene", compiled.key));
+    ritz::scene::load(&scenes_dir().join(file)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The scene's link on the compiled kinematics, or on the generic evaluator.
+fn link(scene: &Scene, compiled: &CompiledScene, generic: bool) -> FlexibleLink {
+    let (kinematics, coordinates, _) = ritz_models::scenes::compiled(compiled.key)
+        .unwrap_or_else(|| panic!("model {} is not compiled", compiled.key));
+    let kinematics: Box<dyn ritz::Kinematics> = if generic {
+        Box::new(
+            GenericKinematics::new(coordinates, kinematics.order())
+                .unwrap_or_else(|e| panic!("{}: {e}", compiled.key)),
+        )
+    } else {
+        Box::new(kinematics)
+    };
+    FlexibleLink::new(scene, kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `STATES` states spread evenly over the scene's first `TRAJECTORY_STEPS` steps, and the
+/// mean number of Newton iterations per step there.
+fn trajectory(
+    scene: &Scene,
+    link: &mut FlexibleLink,
+    method: &GeneralizedAlpha,
+) -> (Vec<State>, f64) {
+    let h = scene.simulation.step;
+    let steps = ritz::simulate::step_count(scene.simulation.duration, h).clamp(1, TRAJECTORY_STEPS);
+    let stride = (steps / STATES).max(1);
+    let (q0, v0) = link.initial_state();
+    let mut state =
+        State::new(0.0, q0, v0, &mut *link).unwrap_or_else(|e| panic!("initial state: {e}"));
+    let mut states = Vec::with_capacity(STATES);
+    let mut iterations = 0;
+    for k in 0..steps {
+        if k % stride == 0 && states.len() < STATES {
+            states.push(state.clone());
+        }
+        let report = method
+            .step(&mut *link, &mut state, h, &Newton::default())
+            .unwrap_or_else(|e| panic!("step {k}: {e}"));
+        iterations += report.iterations;
+    }
+    (states, iterations as f64 / steps as f64)
+}
+
+/// The four benchmarks of one link.
+fn bench_link(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    path: &str,
+    link: &mut FlexibleLink,
+    scene: &Scene,
+    method: &GeneralizedAlpha,
+    states: &[State],
+) {
+    let n = link.dimension();
+    let h = scene.simulation.step;
+    let (cq, cv) = method.coefficients(h);
+    let mut residual = DVector::zeros(n);
+    group.bench_function(BenchmarkId::new(path, "residual"), |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let s = black_box(&states[i]);
+            link.residual(s.t, &s.q, &s.v, &s.a, &mut residual);
+            black_box(&residual);
+        });
+    });
+    let mut matrix = DMatrix::zeros(n, n);
+    group.bench_function(BenchmarkId::new(path, "iteration_matrix"), |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let s = black_box(&states[i]);
+            matrix.fill(0.0);
+            link.iteration_matrix(s.t, &s.q, &s.v, &s.a, cq, cv, &mut matrix);
+            black_box(&matrix);
+        });
+    });
+    group.bench_function(BenchmarkId::new(path, "iteration_matrix_fd"), |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let s = black_box(&states[i]);
+            integrator::finite_difference_iteration_matrix(
+                &mut *link,
+                s.t,
+                &s.q,
+                &s.v,
+                &s.a,
+                cq,
+                cv,
+                &mut matrix,
+            );
+            black_box(&matrix);
+        });
+    });
+    group.bench_function(BenchmarkId::new(path, "step"), |b| {
+        let mut i = 0;
+        b.iter_batched_ref(
+            || {
+                i = (i + 1) % states.len();
+                states[i].clone()
+            },
+            |state| {
+                method
+                    .step(&mut *link, state, black_box(h), &Newton::default())
+                    .unwrap_or_else(|e| panic!("step: {e}"))
+            },
+            BatchSize::SmallInput,
+        );
+    });
+}
+
+fn dynamics(c: &mut Criterion) {
+    for compiled in ritz_models::scenes::all() {
+        let scene = scene_of(compiled);
+        let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
+            .unwrap_or_else(|e| panic!("{}: {e}", compiled.key));
+        let mut fast = link(&scene, compiled, false);
+        let (states, iterations) = trajectory(&scene, &mut fast, &method);
+        eprintln!(
+            "{}: scene {}, {} coordinates, {iterations:.2} Newton iterations per step",
+            compiled.key,
+            scene.file.display(),
+            fast.dimension()
+        );
+        let mut group = c.benchmark_group(compiled.key);
+        bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
+        let mut slow = link(&scene, compiled, true);
+        bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
+        group.finish();
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = dynamics
+}
+criterion_main!(benches);
