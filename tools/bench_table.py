@@ -56,7 +56,8 @@ def label_key(label):
     m = re.fullmatch(r"([a-z]+)_(\d+)(.*)", label)
     if not m:
         return (2, label, 0, "")
-    strategy, order, rest = m.group(1), int(m.group(2)), m.group(3)
+    strategy, order = m.group(1), int(m.group(2))
+    rest = tuple(int(x) if x.isdigit() else 0 for x in m.group(3).split("_")[1:])
     return (1 if strategy == "generic" else 0, strategy, order, rest)
 
 
@@ -75,20 +76,41 @@ def kinematics_tables(medians, out):
             out.append(f"| {label} | " + " | ".join(duration(row.get(f)) for f in KINEMATICS) + " |")
         out.append("")
         out.append(f"#### `{group}`: generic / specialised (≥ {TARGET:g} wanted; bold where not)\n")
-        out.append("| variant | " + " | ".join(KINEMATICS) + " |")
-        out.append("|---|" + "---:|" * len(KINEMATICS))
+        out.append("| variant | " + " | ".join(KINEMATICS) + " | min |")
+        out.append("|---|" + "---:|" * (len(KINEMATICS) + 1))
         for label in sorted(labels, key=label_key):
             m = re.fullmatch(r"([a-z]+)_(\d+)(.*)", label)
-            if not m or m.group(1) == "generic":
+            # Magnus orders are orders of a method, not truncation orders: compared with
+            # the exact reference below instead.
+            if not m or m.group(1) in ("generic", "magnus"):
                 continue
             generic = labels.get(f"generic_{m.group(2)}", {})
             row = labels[label]
+            ratios = [
+                generic[f] / row[f]
+                for f in KINEMATICS
+                if generic.get(f) is not None and row.get(f)
+            ]
+            worst = ratio(min(ratios), 1.0) if len(ratios) == len(KINEMATICS) else "–"
             out.append(
                 f"| {label} | "
                 + " | ".join(ratio(generic.get(f), row.get(f)) for f in KINEMATICS)
-                + " |"
+                + f" | {worst} |"
             )
         out.append("")
+        magnus = [label for label in labels if label.startswith("magnus_")]
+        if magnus and "exact" in labels:
+            out.append(f"#### `{group}`: exact / magnus\n")
+            out.append("| variant | tip | at |")
+            out.append("|---|---:|---:|")
+            for label in sorted(magnus, key=label_key):
+                row, exact = labels[label], labels["exact"]
+                out.append(
+                    f"| {label} | "
+                    + " | ".join(ratio(exact.get(f), row.get(f)).replace("**", "") for f in ("tip", "at"))
+                    + " |"
+                )
+            out.append("")
 
 
 def dynamics_tables(medians, out):
