@@ -59,6 +59,7 @@ pub struct Model {
     operation_limit: usize,
     expanded_budget: usize,
     dynamics: bool,
+    magnus: Vec<(usize, usize)>,
     header: String,
 }
 
@@ -79,6 +80,8 @@ pub enum CodegenError {
         operations: usize,
         limit: usize,
     },
+    /// A Magnus variant other than order 4 or 6 on at least one segment.
+    Magnus { order: usize, segments: usize },
     /// Writing the output failed.
     Io {
         path: PathBuf,
@@ -113,6 +116,10 @@ impl fmt::Display for CodegenError {
                 f,
                 "the expanded strategy at order {order} needs a function of {operations} operations, over the limit of {limit}: use Strategy::Recursive or Strategy::Auto"
             ),
+            CodegenError::Magnus { order, segments } => write!(
+                f,
+                "Magnus order {order} on {segments} segments: orders 4 and 6 on 1 or more segments are supported"
+            ),
             CodegenError::Io { path, error } => {
                 write!(f, "cannot write {}: {error}", path.display())
             }
@@ -128,10 +135,12 @@ impl std::error::Error for CodegenError {}
 /// One emitted variant: a strategy at one order.
 #[derive(Clone, Debug)]
 pub struct GeneratedVariant {
-    /// `Expanded` or `Recursive`.
+    /// `Expanded`, `Recursive` or `Magnus`.
     pub path: Path,
-    /// Truncation order.
+    /// Truncation order (for `Magnus`, the order of the method).
     pub order: usize,
+    /// `Magnus`: the number of segments.
+    pub segments: Option<usize>,
     /// Operations of the four functions.
     pub operations: Operations,
     /// Largest single emitted function (after splitting).
@@ -143,14 +152,17 @@ pub struct GeneratedVariant {
 }
 
 impl GeneratedVariant {
-    /// `Expanded3`, `Recursive8`.
+    /// `Expanded3`, `Recursive8`, `Magnus6x8` (order 6 on 8 segments).
     pub fn type_name(&self) -> String {
-        format!("{}{}", capitalised(self.path.name()), self.order)
+        type_name(self.path, self.order, self.segments)
     }
 
-    /// `expanded_3`.
+    /// `expanded_3`, `magnus_6x8`.
     pub fn file_stem(&self) -> String {
-        format!("{}_{}", self.path.name(), self.order)
+        match self.segments {
+            Some(n) => format!("{}_{}x{n}", self.path.name(), self.order),
+            None => format!("{}_{}", self.path.name(), self.order),
+        }
     }
 
     /// Lines of the formatted code.
@@ -219,6 +231,21 @@ fn lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)
 }
 
+fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+fn type_name(path: Path, order: usize, segments: Option<usize>) -> String {
+    match segments {
+        Some(n) => format!("{}{order}x{n}", capitalised(path.name())),
+        None => format!("{}{order}", capitalised(path.name())),
+    }
+}
+
 fn capitalised(s: &str) -> String {
     let mut c = s.chars();
     c.next()
@@ -259,6 +286,7 @@ impl Model {
             operation_limit: DEFAULT_OPERATION_LIMIT,
             expanded_budget: usize::MAX,
             dynamics: false,
+            magnus: Vec::new(),
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
         }
     }
@@ -341,6 +369,22 @@ impl Model {
         self
     }
 
+    /// Also emit the `magnus` strategy (docs/MAGNUS.md): a Magnus integrator of each of
+    /// `orders` (4, 6) on SE(3), on each of `segments` equal segments of `[0, ξ]`.
+    pub fn magnus(
+        mut self,
+        orders: impl IntoIterator<Item = usize>,
+        segments: impl IntoIterator<Item = usize> + Clone,
+    ) -> Model {
+        self.magnus = orders
+            .into_iter()
+            .flat_map(|m| segments.clone().into_iter().map(move |n| (m, n)))
+            .collect();
+        self.magnus.sort_unstable();
+        self.magnus.dedup();
+        self
+    }
+
     /// The text after `@generated` in each file's header (names the regeneration command).
     pub fn generated_by(mut self, text: impl Into<String>) -> Model {
         self.header = text.into();
@@ -386,6 +430,13 @@ impl Model {
         if let Some(s) = specs.iter().find(|s| s.modes == 0) {
             return Err(CodegenError::Modes { field: s.field });
         }
+        if let Some(&(order, segments)) = self
+            .magnus
+            .iter()
+            .find(|(m, n)| !crate::magnus::ORDERS.contains(m) || *n == 0)
+        {
+            return Err(CodegenError::Magnus { order, segments });
+        }
         match self.orders.iter().find(|&&m| m == 0 || m > MAX_ORDER) {
             Some(&m) => Err(CodegenError::Order(m)),
             None if self.orders.is_empty() => Err(CodegenError::Order(0)),
@@ -407,10 +458,10 @@ impl Model {
                 self.strategy,
                 Strategy::Auto | Strategy::Recursive | Strategy::Both
             )
-            .then(|| self.variant(&coordinates, Path::Recursive, order));
+            .then(|| self.variant(&coordinates, Path::Recursive, order, None));
             let expanded = match self.strategy {
                 Strategy::Expanded => {
-                    let v = self.variant(&coordinates, Path::Expanded, order);
+                    let v = self.variant(&coordinates, Path::Expanded, order, None);
                     if v.largest_part > self.operation_limit {
                         return Err(CodegenError::ExpandedTooLarge {
                             order,
@@ -422,7 +473,7 @@ impl Model {
                 }
                 Strategy::Recursive => None,
                 Strategy::Auto | Strategy::Both if expanded_open => {
-                    let v = self.variant(&coordinates, Path::Expanded, order);
+                    let v = self.variant(&coordinates, Path::Expanded, order, None);
                     let fits = v.largest_part <= self.operation_limit
                         && (self.strategy == Strategy::Auto
                             || v.operations.emitted <= self.expanded_budget);
@@ -451,7 +502,10 @@ impl Model {
                 variants.extend(recursive);
             }
         }
-        variants.sort_by_key(|v| (v.path, v.order));
+        for &(order, segments) in &self.magnus {
+            variants.push(self.variant(&coordinates, Path::Magnus, order, Some(segments)));
+        }
+        variants.sort_by_key(|v| (v.path, v.order, v.segments));
         format_variants(&mut variants);
         Ok(GeneratedModel {
             name: self.name.clone(),
@@ -470,10 +524,34 @@ impl Model {
         coordinates: &[CoordinateSpec],
         path: Path,
         order: usize,
+        segments: Option<usize>,
     ) -> GeneratedVariant {
         let n = coordinates.len();
         let mut tally = Tally::default();
         match path {
+            Path::Magnus => {
+                let segments = segments.expect("Magnus variants have segments");
+                for kind in FunctionKind::ALL {
+                    let mut program = Program::new();
+                    let outputs = crate::magnus::magnus(
+                        &mut program,
+                        coordinates,
+                        order,
+                        segments,
+                        kind.station(),
+                        kind.jacobian(),
+                    );
+                    let f = emit::function(
+                        &program,
+                        kind,
+                        &outputs,
+                        n,
+                        self.operation_limit,
+                        &emit::Inputs::coordinates(),
+                    );
+                    tally.record(kind, &f, 0);
+                }
+            }
             Path::Expanded => {
                 let series = series::expand(coordinates, order);
                 for kind in FunctionKind::ALL {
@@ -545,14 +623,16 @@ impl Model {
             largest_part,
             functions,
         } = tally;
-        let type_name = format_ident!("{}{}", capitalised(path.name()), order);
+        let type_name = format_ident!("{}", type_name(path, order, segments));
         let (n, order_lit) = (lit(n), lit(order));
         let path_ident = format_ident!("{}", capitalised(path.name()));
+        let strategy_text = match segments {
+            Some(s) => format!("{} strategy on {}", path.name(), plural(s, "segment")),
+            None => format!("{} strategy", path.name()),
+        };
         let doc = format!(
-            " Model `{}` at order {order}, {} strategy: {} coordinates.",
-            self.name,
-            path.name(),
-            n
+            " Model `{}` at order {order}, {strategy_text}: {} coordinates.",
+            self.name, n
         );
         let directional = (self.dynamics && path == Path::Recursive).then(|| {
             quote! {
@@ -595,7 +675,10 @@ impl Model {
             "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.\n\n",
             self.header,
             self.name,
-            path.name(),
+            match segments {
+                Some(s) => format!("{} on {}", path.name(), plural(s, "segment")),
+                None => path.name().to_string(),
+            },
             operations.emitted,
             operations.tip,
             operations.at,
@@ -605,6 +688,7 @@ impl Model {
         GeneratedVariant {
             path,
             order,
+            segments,
             operations,
             largest_part,
             functions,
@@ -754,23 +838,49 @@ impl GeneratedModel {
                 }
             }
         });
-        let variant_tokens = self.variants.iter().map(|v| {
+        let variant_token = |v: &GeneratedVariant| {
             let path = format_ident!("{}", capitalised(v.path.name()));
             let order = lit(v.order);
-            let Operations { tip, at, tip_jacobian, jacobian_at, emitted } = v.operations;
-            let [tip, at, tip_jacobian, jacobian_at, emitted] = [tip, at, tip_jacobian, jacobian_at, emitted].map(lit);
+            let Operations {
+                tip,
+                at,
+                tip_jacobian,
+                jacobian_at,
+                emitted,
+            } = v.operations;
+            let [tip, at, tip_jacobian, jacobian_at, emitted] =
+                [tip, at, tip_jacobian, jacobian_at, emitted].map(lit);
             let lines = lit(v.lines());
             let ty = format_ident!("{}", v.type_name());
+            let segments = match v.segments {
+                Some(s) => {
+                    let s = lit(s);
+                    quote!(Some(#s))
+                }
+                None => quote!(None),
+            };
             quote! {
                 ::ritz::Variant {
                     path: ::ritz::Path::#path,
                     order: #order,
+                    segments: #segments,
                     operations: ::ritz::Operations { tip: #tip, at: #at, tip_jacobian: #tip_jacobian, jacobian_at: #jacobian_at, emitted: #emitted },
                     lines: #lines,
                     kinematics: &#ty,
                 }
             }
-        });
+        };
+        let variant_tokens = self
+            .variants
+            .iter()
+            .filter(|v| v.segments.is_none())
+            .map(variant_token);
+        let magnus_tokens: Vec<TokenStream> = self
+            .variants
+            .iter()
+            .filter(|v| v.segments.is_some())
+            .map(variant_token)
+            .collect();
         let preferred_tokens = self.preferred.iter().map(|(order, path)| {
             let order = lit(*order);
             let path = format_ident!("{}", capitalised(path.name()));
@@ -809,6 +919,7 @@ impl GeneratedModel {
                 fields: &FIELDS,
                 coordinates: &COORDINATES,
                 variants: &[#(#variant_tokens),*],
+                magnus: &[#(#magnus_tokens),*],
                 preferred: &[#(#preferred_tokens),*],
             };
 
@@ -881,7 +992,7 @@ impl GeneratedModel {
             self.generation_time.as_secs_f64() * 1e3,
             self.total_operations()
         );
-        for v in &self.variants {
+        for v in self.variants.iter().filter(|v| v.segments.is_none()) {
             let o = v.operations;
             s += &format!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
@@ -896,6 +1007,30 @@ impl GeneratedModel {
                 v.functions,
                 v.lines()
             );
+        }
+        let magnus: Vec<&GeneratedVariant> = self
+            .variants
+            .iter()
+            .filter(|v| v.segments.is_some())
+            .collect();
+        if !magnus.is_empty() {
+            s += "\nMagnus on SE(3) (order of the method, equal segments of `[0, ξ]`); besides the\noperations, 3 `ritz::se3` calls per segment in `tip`, `at` and 6 in the Jacobian functions.\n\n| order | segments | emitted | tip | at | tip_jacobian | jacobian_at | largest fn | fns | lines |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+            for v in magnus {
+                let o = v.operations;
+                s += &format!(
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                    v.order,
+                    v.segments.unwrap_or(0),
+                    o.emitted,
+                    o.tip,
+                    o.at,
+                    o.tip_jacobian,
+                    o.jacobian_at,
+                    v.largest_part,
+                    v.functions,
+                    v.lines()
+                );
+            }
         }
         s
     }

@@ -14,6 +14,9 @@ pub const COMMAND: &str = "cargo codegen";
 /// increasing orders while one variant stays within this many operations.
 pub const EXPANDED_BUDGET: usize = 40_000;
 
+/// The Magnus variants of every model: orders 4 and 6, on each of these segment counts.
+pub const MAGNUS_SEGMENTS: [usize; 4] = [1, 2, 4, 8];
+
 /// The catalogue's models.
 pub fn models() -> Vec<Model> {
     let header = format!("by `{COMMAND}` (ritz-codegen's `regenerate`)");
@@ -25,6 +28,7 @@ pub fn models() -> Vec<Model> {
             .orders(1..=8)
             .strategy(Strategy::Both)
             .expanded_budget(EXPANDED_BUDGET)
+            .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header.clone()),
         Model::new("spatial")
             .fields(Field::ALL)
@@ -33,6 +37,7 @@ pub fn models() -> Vec<Model> {
             .orders(1..=6)
             .strategy(Strategy::Both)
             .expanded_budget(EXPANDED_BUDGET)
+            .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header.clone()),
         Model::new("rollup")
             .fields([Field::K3])
@@ -40,6 +45,7 @@ pub fn models() -> Vec<Model> {
             .modes(1)
             .orders(1..=32)
             .strategy(Strategy::Auto)
+            .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header),
     ]
 }

@@ -379,6 +379,14 @@ impl Body {
                     uses_xi = true;
                     quote!(xi)
                 }
+                Node::Call(f, a) => {
+                    let a = operand(&names, *a);
+                    let function = format_ident!("{}", f.name());
+                    let ident = Ident::new(&format!("t{counter}"), Span::call_site());
+                    counter += 1;
+                    statements.extend(quote! { let #ident = ::ritz::se3::#function(#a); });
+                    quote!(#ident)
+                }
                 node => {
                     operations += 1;
                     let value = match node {

@@ -7,6 +7,7 @@
 pub mod basis;
 pub mod builder;
 pub mod emit;
+pub mod magnus;
 pub mod program;
 pub mod qpoly;
 pub mod rational;

@@ -30,6 +30,77 @@ pub enum Node {
     Mul(NodeId, NodeId),
     /// `−a`.
     Neg(NodeId),
+    /// `f(a)` for one of the SE(3) exponential's coefficient functions (a call into
+    /// `ritz::se3`; not counted as an arithmetic operation).
+    Call(Special, NodeId),
+}
+
+/// The scalar functions of `s = θ²` behind the closed-form SE(3) exponential
+/// (`ritz::se3`): `a = sin θ/θ`, `b = (1 − cos θ)/θ²`, `c = (θ − sin θ)/θ³` and their
+/// derivatives in `s`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Special {
+    /// `a(s)`.
+    A,
+    /// `b(s)`.
+    B,
+    /// `c(s)`.
+    C,
+    /// `a'(s)`.
+    DA,
+    /// `b'(s)`.
+    DB,
+    /// `c'(s)`.
+    DC,
+}
+
+impl Special {
+    /// The function's name in `ritz::se3`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Special::A => "exp_a",
+            Special::B => "exp_b",
+            Special::C => "exp_c",
+            Special::DA => "exp_da",
+            Special::DB => "exp_db",
+            Special::DC => "exp_dc",
+        }
+    }
+
+    /// `f(s)` in `f64`, by the function generated code calls.
+    pub fn evaluate(self, s: f64) -> f64 {
+        match self {
+            Special::A => ritz::se3::exp_a(s),
+            Special::B => ritz::se3::exp_b(s),
+            Special::C => ritz::se3::exp_c(s),
+            Special::DA => ritz::se3::exp_da(s),
+            Special::DB => ritz::se3::exp_db(s),
+            Special::DC => ritz::se3::exp_dc(s),
+        }
+    }
+
+    /// `f'`, for forward differentiation (only first derivatives are provided).
+    pub fn derivative(self) -> Option<Special> {
+        match self {
+            Special::A => Some(Special::DA),
+            Special::B => Some(Special::DB),
+            Special::C => Some(Special::DC),
+            _ => None,
+        }
+    }
+
+    /// The exact value at `s = 0`: `1, 1/2, 1/6, −1/6, −1/24, −1/120`.
+    pub fn at_zero(self) -> Rational {
+        use crate::rational::ratio;
+        match self {
+            Special::A => ratio(1, 1),
+            Special::B => ratio(1, 2),
+            Special::C => ratio(1, 6),
+            Special::DA => ratio(-1, 6),
+            Special::DB => ratio(-1, 24),
+            Special::DC => ratio(-1, 120),
+        }
+    }
 }
 
 /// An expression DAG under construction. Nodes are created in topological order.
@@ -148,6 +219,17 @@ impl Program {
         self.intern(Node::Add(a, b))
     }
 
+    /// `a − b` where `a` was built as `b + δ` or `b − δ`: `δ` or `−δ` exactly, with no
+    /// rounding (otherwise the plain [`Program::sub`]).
+    pub fn cancel(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        match *self.node(a) {
+            Node::Add(x, y) if x == b => y,
+            Node::Add(x, y) if y == b => x,
+            Node::Sub(x, y) if x == b => self.neg(y),
+            _ => self.sub(a, b),
+        }
+    }
+
     /// `a − b`, simplified.
     pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
         if b == self.zero {
@@ -244,6 +326,14 @@ impl Program {
         self.mul(k, a)
     }
 
+    /// `f(a)`, folded to the exact value at `a = 0`.
+    pub fn call(&mut self, f: Special, a: NodeId) -> NodeId {
+        if a == self.zero {
+            return self.constant(f.at_zero());
+        }
+        self.intern(Node::Call(f, a))
+    }
+
     /// `Σ terms`.
     pub fn sum(&mut self, terms: &[NodeId]) -> NodeId {
         let mut acc = self.zero;
@@ -257,7 +347,7 @@ impl Program {
     pub fn operands(&self, id: NodeId) -> Vec<NodeId> {
         match *self.node(id) {
             Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) => vec![a, b],
-            Node::Neg(a) => vec![a],
+            Node::Neg(a) | Node::Call(_, a) => vec![a],
             _ => Vec::new(),
         }
     }
@@ -282,6 +372,53 @@ impl Program {
             .enumerate()
             .filter(|&(i, &r)| r && self.is_operation(NodeId(i as u32)))
             .count()
+    }
+
+    /// Number of `ritz::se3` calls needed for `outputs`.
+    pub fn call_count(&self, outputs: &[NodeId]) -> usize {
+        self.reachable(outputs)
+            .iter()
+            .enumerate()
+            .filter(|&(i, &r)| r && matches!(self.nodes[i], Node::Call(..)))
+            .count()
+    }
+
+    /// Forward differentiation: `∂/∂q_wrt` of each of `outputs`, as new nodes (the
+    /// chain rule node by node, in topological order, over the cone of `outputs`).
+    ///
+    /// # Panics
+    /// On a call whose derivative is not provided (second derivatives).
+    pub fn derivative(&mut self, outputs: &[NodeId], wrt: usize) -> Vec<NodeId> {
+        let reachable = self.reachable(outputs);
+        let mut d: Vec<NodeId> = vec![self.zero; reachable.len()];
+        for (index, &is_reachable) in reachable.iter().enumerate() {
+            if !is_reachable {
+                continue;
+            }
+            d[index] = match self.nodes[index].clone() {
+                Node::Coordinate(i) if i == wrt => self.one,
+                Node::Coordinate(_) | Node::Xi | Node::Const(_) => self.zero,
+                Node::Add(a, b) => self.add(d[a.0 as usize], d[b.0 as usize]),
+                Node::Sub(a, b) => self.sub(d[a.0 as usize], d[b.0 as usize]),
+                Node::Mul(a, b) => {
+                    let left = self.mul(d[a.0 as usize], b);
+                    let right = self.mul(a, d[b.0 as usize]);
+                    self.add(left, right)
+                }
+                Node::Neg(a) => self.neg(d[a.0 as usize]),
+                Node::Call(f, a) => {
+                    let da = d[a.0 as usize];
+                    if self.is_zero(da) {
+                        self.zero
+                    } else {
+                        let g = f.derivative().expect("first derivatives only");
+                        let fa = self.call(g, a);
+                        self.mul(fa, da)
+                    }
+                }
+            };
+        }
+        outputs.iter().map(|id| d[id.0 as usize]).collect()
     }
 
     /// `true` for `Add`, `Sub`, `Mul`, `Neg`.

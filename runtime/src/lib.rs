@@ -22,6 +22,7 @@ pub mod integrator;
 mod model;
 pub mod motion;
 pub mod scene;
+pub mod se3;
 pub mod simulate;
 pub mod support;
 

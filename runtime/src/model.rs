@@ -112,6 +112,9 @@ pub enum Path {
     Expanded,
     /// Generated code: the recursion `R_j = ∫ R_{j−1} K̃` unrolled on `ξ`-polynomials.
     Recursive,
+    /// Generated code: a Magnus integrator of order 4 or 6 on SE(3) over `N` equal
+    /// segments of `[0, ξ]` (the variant's `segments`), untruncated in the strains.
+    Magnus,
     /// The generic evaluator: the same recursion in plain loops (the baseline).
     Generic,
     /// The untruncated reference (`exact`).
@@ -124,6 +127,7 @@ impl Path {
         match self {
             Path::Expanded => "expanded",
             Path::Recursive => "recursive",
+            Path::Magnus => "magnus",
             Path::Generic => "generic",
             Path::Exact => "exact",
         }
@@ -131,9 +135,15 @@ impl Path {
 
     /// Parses a name as printed by [`Path::name`].
     pub fn from_name(name: &str) -> Option<Path> {
-        [Path::Expanded, Path::Recursive, Path::Generic, Path::Exact]
-            .into_iter()
-            .find(|p| p.name() == name)
+        [
+            Path::Expanded,
+            Path::Recursive,
+            Path::Magnus,
+            Path::Generic,
+            Path::Exact,
+        ]
+        .into_iter()
+        .find(|p| p.name() == name)
     }
 }
 
@@ -220,7 +230,7 @@ pub struct Operations {
 /// slices of Jacobian columns must have that length too. Callers validate user input
 /// first.
 pub trait Kinematics {
-    /// Truncation order `m`.
+    /// Truncation order `m` (for [`Path::Magnus`], the order of the method, 4 or 6).
     fn order(&self) -> usize;
     /// How the pose is computed.
     fn path(&self) -> Path;
@@ -294,12 +304,15 @@ impl<T: Kinematics + ?Sized> Kinematics for &T {
     }
 }
 
-/// One compiled variant of a model: a strategy at one order.
+/// One compiled variant of a model: a strategy at one order (and, for Magnus, one
+/// number of segments).
 pub struct Variant {
-    /// `Expanded` or `Recursive`.
+    /// `Expanded`, `Recursive` or `Magnus`.
     pub path: Path,
-    /// Truncation order `m`.
+    /// Truncation order `m`; for `Magnus` the order of the method (4 or 6).
     pub order: usize,
+    /// `Magnus`: the number `N` of equal segments of `[0, ξ]`; `None` otherwise.
+    pub segments: Option<usize>,
     /// Emitted operation counts.
     pub operations: Operations,
     /// Lines of the emitted file.
@@ -316,8 +329,12 @@ pub struct ModelInfo {
     pub fields: &'static [FieldSpec],
     /// The coordinates, field-major.
     pub coordinates: &'static [Coordinate],
-    /// Compiled variants, by strategy then order.
+    /// Compiled variants of the series strategies (`Expanded`, `Recursive`), by strategy
+    /// then order.
     pub variants: &'static [Variant],
+    /// Compiled Magnus variants, by order then segments (kept apart: their order is that
+    /// of a method, not a truncation order).
+    pub magnus: &'static [Variant],
     /// The builder's choice of strategy for each compiled order: `(order, path)`.
     pub preferred: &'static [(usize, Path)],
 }
@@ -341,19 +358,27 @@ impl ModelInfo {
             .then_some(first)
     }
 
-    /// The compiled orders of one strategy, ascending.
+    /// The variants of `path`: [`ModelInfo::magnus`] for `Magnus`, else from
+    /// [`ModelInfo::variants`].
+    fn of_path(&self, path: Path) -> impl Iterator<Item = &Variant> {
+        let list = if path == Path::Magnus {
+            self.magnus
+        } else {
+            self.variants
+        };
+        list.iter().filter(move |v| v.path == path)
+    }
+
+    /// The compiled orders of one strategy, ascending (for `Magnus`, each order once).
     pub fn orders(&self, path: Path) -> Vec<usize> {
-        let mut orders: Vec<usize> = self
-            .variants
-            .iter()
-            .filter(|v| v.path == path)
-            .map(|v| v.order)
-            .collect();
+        let mut orders: Vec<usize> = self.of_path(path).map(|v| v.order).collect();
         orders.sort_unstable();
+        orders.dedup();
         orders
     }
 
-    /// Every compiled order, ascending.
+    /// Every compiled truncation order of the series strategies, ascending (Magnus
+    /// orders are orders of a method, not truncation orders: see [`ModelInfo::segments`]).
     pub fn all_orders(&self) -> Vec<usize> {
         let mut orders: Vec<usize> = self.variants.iter().map(|v| v.order).collect();
         orders.sort_unstable();
@@ -361,11 +386,32 @@ impl ModelInfo {
         orders
     }
 
-    /// The variant of `path` at `order`, if compiled.
+    /// The variant of `path` at `order`, if compiled (for `Magnus`, the one with the
+    /// fewest segments; see [`ModelInfo::magnus`]).
     pub fn variant(&self, path: Path, order: usize) -> Option<&Variant> {
-        self.variants
+        self.of_path(path)
+            .filter(|v| v.order == order)
+            .min_by_key(|v| v.segments)
+    }
+
+    /// The Magnus variant of `order` (4 or 6) on `segments` segments, if compiled.
+    pub fn magnus(&self, order: usize, segments: usize) -> Option<&Variant> {
+        self.magnus
             .iter()
-            .find(|v| v.path == path && v.order == order)
+            .find(|v| v.order == order && v.segments == Some(segments))
+    }
+
+    /// The compiled segment counts of the Magnus variants of `order`, ascending.
+    pub fn segments(&self, order: usize) -> Vec<usize> {
+        let mut segments: Vec<usize> = self
+            .magnus
+            .iter()
+            .filter(|v| v.order == order)
+            .filter_map(|v| v.segments)
+            .collect();
+        segments.sort_unstable();
+        segments.dedup();
+        segments
     }
 
     /// The builder's choice at `order`, if compiled.

@@ -269,6 +269,7 @@ pub fn interpret(program: &Program, inputs: &[f64], xi: f64) -> Vec<f64> {
             Node::Sub(a, b) => v[a.0 as usize] - v[b.0 as usize],
             Node::Mul(a, b) => v[a.0 as usize] * v[b.0 as usize],
             Node::Neg(a) => -v[a.0 as usize],
+            Node::Call(f, a) => f.evaluate(v[a.0 as usize]),
         };
         v.push(value);
     }

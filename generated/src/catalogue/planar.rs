@@ -69,6 +69,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 1,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 5,
                 at: 46,
@@ -82,6 +83,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 2,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 36,
                 at: 191,
@@ -95,6 +97,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 3,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 102,
                 at: 581,
@@ -108,6 +111,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 4,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 211,
                 at: 1306,
@@ -121,6 +125,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 5,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 378,
                 at: 2712,
@@ -134,6 +139,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 6,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 611,
                 at: 4880,
@@ -147,6 +153,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 7,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 929,
                 at: 8459,
@@ -160,6 +167,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 1,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 53,
                 at: 72,
@@ -173,6 +181,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 2,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 215,
                 at: 259,
@@ -186,6 +195,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 3,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 485,
                 at: 553,
@@ -199,6 +209,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 4,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 857,
                 at: 949,
@@ -212,6 +223,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 5,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 1330,
                 at: 1446,
@@ -225,6 +237,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 6,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 1911,
                 at: 2051,
@@ -238,6 +251,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 7,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 2601,
                 at: 2765,
@@ -251,6 +265,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 8,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 3393,
                 at: 3581,
@@ -260,6 +275,120 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
             },
             lines: 23412,
             kinematics: &Recursive8,
+        },
+    ],
+    magnus: &[
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 36,
+                at: 62,
+                tip_jacobian: 109,
+                jacobian_at: 251,
+                emitted: 458,
+            },
+            lines: 778,
+            kinematics: &Magnus4x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 109,
+                at: 147,
+                tip_jacobian: 515,
+                jacobian_at: 669,
+                emitted: 1440,
+            },
+            lines: 1782,
+            kinematics: &Magnus4x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 260,
+                at: 328,
+                tip_jacobian: 1489,
+                jacobian_at: 1594,
+                emitted: 3671,
+            },
+            lines: 4049,
+            kinematics: &Magnus4x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 560,
+                at: 692,
+                tip_jacobian: 3278,
+                jacobian_at: 3482,
+                emitted: 8012,
+            },
+            lines: 8462,
+            kinematics: &Magnus4x8,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 82,
+                at: 115,
+                tip_jacobian: 300,
+                jacobian_at: 438,
+                emitted: 935,
+            },
+            lines: 1259,
+            kinematics: &Magnus6x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 199,
+                at: 250,
+                tip_jacobian: 939,
+                jacobian_at: 1040,
+                emitted: 2428,
+            },
+            lines: 2770,
+            kinematics: &Magnus6x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 436,
+                at: 535,
+                tip_jacobian: 2132,
+                jacobian_at: 2337,
+                emitted: 5440,
+            },
+            lines: 5818,
+            kinematics: &Magnus6x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 912,
+                at: 1105,
+                tip_jacobian: 4553,
+                jacobian_at: 4967,
+                emitted: 11537,
+            },
+            lines: 11987,
+            kinematics: &Magnus6x8,
         },
     ],
     preferred: &[
@@ -288,3 +417,11 @@ include!("planar/recursive_5.rs");
 include!("planar/recursive_6.rs");
 include!("planar/recursive_7.rs");
 include!("planar/recursive_8.rs");
+include!("planar/magnus_4x1.rs");
+include!("planar/magnus_4x2.rs");
+include!("planar/magnus_4x4.rs");
+include!("planar/magnus_4x8.rs");
+include!("planar/magnus_6x1.rs");
+include!("planar/magnus_6x2.rs");
+include!("planar/magnus_6x4.rs");
+include!("planar/magnus_6x8.rs");

@@ -29,6 +29,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 1,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 2,
                 at: 5,
@@ -42,6 +43,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 2,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 7,
                 at: 12,
@@ -55,6 +57,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 3,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 12,
                 at: 19,
@@ -68,6 +71,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 4,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 16,
                 at: 25,
@@ -81,6 +85,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 5,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 22,
                 at: 33,
@@ -94,6 +99,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 6,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 27,
                 at: 40,
@@ -107,6 +113,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 7,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 33,
                 at: 48,
@@ -120,6 +127,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 8,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 38,
                 at: 55,
@@ -133,6 +141,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 9,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 44,
                 at: 63,
@@ -146,6 +155,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 10,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 49,
                 at: 70,
@@ -159,6 +169,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 11,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 55,
                 at: 78,
@@ -172,6 +183,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 12,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 60,
                 at: 85,
@@ -185,6 +197,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 13,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 66,
                 at: 93,
@@ -198,6 +211,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 14,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 71,
                 at: 100,
@@ -211,6 +225,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 15,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 77,
                 at: 108,
@@ -224,6 +239,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 16,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 82,
                 at: 115,
@@ -237,6 +253,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 17,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 88,
                 at: 123,
@@ -250,6 +267,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 18,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 93,
                 at: 130,
@@ -263,6 +281,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 19,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 99,
                 at: 138,
@@ -276,6 +295,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 20,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 104,
                 at: 145,
@@ -289,6 +309,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 21,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 110,
                 at: 153,
@@ -302,6 +323,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 22,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 115,
                 at: 160,
@@ -315,6 +337,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 23,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 121,
                 at: 168,
@@ -328,6 +351,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 24,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 126,
                 at: 175,
@@ -341,6 +365,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 25,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 132,
                 at: 183,
@@ -354,6 +379,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 26,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 137,
                 at: 190,
@@ -367,6 +393,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 27,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 143,
                 at: 198,
@@ -380,6 +407,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 28,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 148,
                 at: 205,
@@ -393,6 +421,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 29,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 154,
                 at: 213,
@@ -406,6 +435,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 30,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 159,
                 at: 220,
@@ -419,6 +449,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 31,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 165,
                 at: 228,
@@ -432,6 +463,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 32,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 170,
                 at: 235,
@@ -441,6 +473,120 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
             },
             lines: 1250,
             kinematics: &Expanded32,
+        },
+    ],
+    magnus: &[
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 10,
+                at: 13,
+                tip_jacobian: 27,
+                jacobian_at: 36,
+                emitted: 86,
+            },
+            lines: 270,
+            kinematics: &Magnus4x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 36,
+                at: 37,
+                tip_jacobian: 90,
+                jacobian_at: 92,
+                emitted: 255,
+            },
+            lines: 439,
+            kinematics: &Magnus4x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 99,
+                at: 100,
+                tip_jacobian: 259,
+                jacobian_at: 261,
+                emitted: 719,
+            },
+            lines: 903,
+            kinematics: &Magnus4x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 227,
+                at: 228,
+                tip_jacobian: 611,
+                jacobian_at: 613,
+                emitted: 1679,
+            },
+            lines: 1863,
+            kinematics: &Magnus4x8,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 25,
+                at: 28,
+                tip_jacobian: 49,
+                jacobian_at: 57,
+                emitted: 159,
+            },
+            lines: 343,
+            kinematics: &Magnus6x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 51,
+                at: 53,
+                tip_jacobian: 113,
+                jacobian_at: 116,
+                emitted: 333,
+            },
+            lines: 517,
+            kinematics: &Magnus6x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 114,
+                at: 116,
+                tip_jacobian: 282,
+                jacobian_at: 285,
+                emitted: 797,
+            },
+            lines: 981,
+            kinematics: &Magnus6x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 242,
+                at: 244,
+                tip_jacobian: 634,
+                jacobian_at: 637,
+                emitted: 1757,
+            },
+            lines: 1941,
+            kinematics: &Magnus6x8,
         },
     ],
     preferred: &[
@@ -510,3 +656,11 @@ include!("rollup/expanded_29.rs");
 include!("rollup/expanded_30.rs");
 include!("rollup/expanded_31.rs");
 include!("rollup/expanded_32.rs");
+include!("rollup/magnus_4x1.rs");
+include!("rollup/magnus_4x2.rs");
+include!("rollup/magnus_4x4.rs");
+include!("rollup/magnus_4x8.rs");
+include!("rollup/magnus_6x1.rs");
+include!("rollup/magnus_6x2.rs");
+include!("rollup/magnus_6x4.rs");
+include!("rollup/magnus_6x8.rs");

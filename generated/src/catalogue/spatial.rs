@@ -112,6 +112,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 1,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 11,
                 at: 46,
@@ -125,6 +126,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 2,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 120,
                 at: 264,
@@ -138,6 +140,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 3,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 475,
                 at: 1049,
@@ -151,6 +154,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Expanded,
             order: 4,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 1400,
                 at: 3038,
@@ -164,6 +168,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 1,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 70,
                 at: 95,
@@ -177,6 +182,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 2,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 466,
                 at: 528,
@@ -190,6 +196,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 3,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 1299,
                 at: 1389,
@@ -203,6 +210,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 4,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 2451,
                 at: 2569,
@@ -216,6 +224,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 5,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 3921,
                 at: 4067,
@@ -229,6 +238,7 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         ::ritz::Variant {
             path: ::ritz::Path::Recursive,
             order: 6,
+            segments: None,
             operations: ::ritz::Operations {
                 tip: 5709,
                 at: 5883,
@@ -238,6 +248,120 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
             },
             lines: 57523,
             kinematics: &Recursive6,
+        },
+    ],
+    magnus: &[
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 122,
+                at: 138,
+                tip_jacobian: 904,
+                jacobian_at: 957,
+                emitted: 2121,
+            },
+            lines: 2557,
+            kinematics: &Magnus4x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 336,
+                at: 357,
+                tip_jacobian: 2994,
+                jacobian_at: 3015,
+                emitted: 6702,
+            },
+            lines: 7156,
+            kinematics: &Magnus4x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 754,
+                at: 793,
+                tip_jacobian: 7090,
+                jacobian_at: 7129,
+                emitted: 15766,
+            },
+            lines: 16256,
+            kinematics: &Magnus4x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 4,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 1590,
+                at: 1665,
+                tip_jacobian: 15282,
+                jacobian_at: 15357,
+                emitted: 33894,
+            },
+            lines: 34456,
+            kinematics: &Magnus4x8,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(1),
+            operations: ::ritz::Operations {
+                tip: 256,
+                at: 288,
+                tip_jacobian: 1755,
+                jacobian_at: 1920,
+                emitted: 4219,
+            },
+            lines: 4655,
+            kinematics: &Magnus6x1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(2),
+            operations: ::ritz::Operations {
+                tip: 627,
+                at: 657,
+                tip_jacobian: 4898,
+                jacobian_at: 4941,
+                emitted: 11123,
+            },
+            lines: 11577,
+            kinematics: &Magnus6x2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(4),
+            operations: ::ritz::Operations {
+                tip: 1336,
+                at: 1393,
+                tip_jacobian: 10830,
+                jacobian_at: 10981,
+                emitted: 24540,
+            },
+            lines: 25030,
+            kinematics: &Magnus6x4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Magnus,
+            order: 6,
+            segments: Some(8),
+            operations: ::ritz::Operations {
+                tip: 2754,
+                at: 2865,
+                tip_jacobian: 25915,
+                jacobian_at: 26493,
+                emitted: 58027,
+            },
+            lines: 58722,
+            kinematics: &Magnus6x8,
         },
     ],
     preferred: &[
@@ -259,3 +383,11 @@ include!("spatial/recursive_3.rs");
 include!("spatial/recursive_4.rs");
 include!("spatial/recursive_5.rs");
 include!("spatial/recursive_6.rs");
+include!("spatial/magnus_4x1.rs");
+include!("spatial/magnus_4x2.rs");
+include!("spatial/magnus_4x4.rs");
+include!("spatial/magnus_4x8.rs");
+include!("spatial/magnus_6x1.rs");
+include!("spatial/magnus_6x2.rs");
+include!("spatial/magnus_6x4.rs");
+include!("spatial/magnus_6x8.rs");
