@@ -861,3 +861,65 @@ fn high_order_programs_stay_exact_and_correctly_rounded() {
         );
     }
 }
+
+/// The individual terms of the generic evaluator at high order: an error `δ` made at
+/// order `i` (spread over `[0, 1]`, like any rounding error) is integrated `j − i` more
+/// times into `δ θ^(j−i)/(j−i)!`, while the exact term is `θ^j ξ^j/j!`, concentrated at
+/// the tip. Relative to the term, the error is amplified by up to `C(j, i)`: the terms
+/// lose relative accuracy like `2^j ε` although their sum does not (the propagated errors
+/// sum to an orthogonal propagator). The absolute bound is
+/// `|Δt_j| ≤ n ε Σ_{i≤j} |t_i| θ^(j−i)/(j−i)!`. What matters for the a-posteriori estimate
+/// `|t_m|`: it is accurate to `~ε Σ|t_j|` absolutely, not relatively.
+#[test]
+fn high_order_terms_lose_relative_but_not_absolute_accuracy() {
+    let rollup = model("rollup");
+    let coordinates = specs(rollup);
+    let m = 64;
+    for theta in [4.0 * PI, 20.0] {
+        let q = [theta];
+        let mut g = GenericEvaluator::new(rollup.coordinates, m).unwrap();
+        g.pose(1.0, &q);
+        let exact = exact_terms(&coordinates, &q, 1.0, m);
+        let terms: Vec<f64> = (0..=m).map(|j| exact.term_norm(j)).collect();
+        let mut line = format!("rollup θ = {theta:.3}, generic 64, relative error of t_j:");
+        for j in 1..=m {
+            let (r, u) = g.terms()[j - 1];
+            let pose = Pose {
+                rotation: r,
+                displacement: u,
+            };
+            let mut error = 0.0f64;
+            for a in 0..3 {
+                for b in 0..3 {
+                    error = error.max(ritz_tests::distance(
+                        pose.rotation[(a, b)],
+                        &exact.rotation[j][a][b],
+                    ));
+                }
+                error = error.max(ritz_tests::distance(
+                    pose.displacement[a],
+                    &exact.displacement[j][a],
+                ));
+            }
+            let propagated: f64 = (0..=j)
+                .map(|i| terms[i] * theta.powi((j - i) as i32) / factorial(j - i))
+                .sum();
+            let bound = n_recursion(j) * EPSILON * propagated;
+            assert!(
+                error <= bound,
+                "θ = {theta}, j = {j}: {error:e} > {bound:e}"
+            );
+            if [8, 16, 24, 32, 48, 64].contains(&j) {
+                line += &format!(
+                    " j = {j}: {:.1e} (abs {error:.1e} ≤ {bound:.1e});",
+                    error / terms[j]
+                );
+            }
+        }
+        println!("{line}");
+    }
+}
+
+fn factorial(k: usize) -> f64 {
+    (1..=k).map(|i| i as f64).product()
+}
