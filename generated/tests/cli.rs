@@ -139,7 +139,157 @@ fn list_describes_the_catalogue() {
             assert!(name == "expanded" || name == "recursive", "{name}");
             assert!(!usizes(orders).is_empty(), "empty {name} in {model}");
         }
+        assert_eq!(
+            model["magnus"],
+            serde_json::json!([
+                {"order": 4, "segments": [1, 2, 4, 8]},
+                {"order": 6, "segments": [1, 2, 4, 8]}
+            ]),
+            "{model}"
+        );
     }
+}
+
+#[test]
+fn magnus_is_selected_by_order_and_segments() {
+    let q = "--q=0.3,-0.2,0.1,0.04,0.02,-0.01";
+    for xi in ["--xi=1", "--xi=0.7"] {
+        let exact = pose(&eval(&["--model", "planar", "--order", "exact", q, xi]));
+        let mut errors = Vec::new();
+        for (order, segments) in [("4", "1"), ("4", "8"), ("6", "2"), ("6", "8")] {
+            let result = eval(&[
+                "--model",
+                "planar",
+                "--order",
+                order,
+                "--strategy",
+                "magnus",
+                "--segments",
+                segments,
+                q,
+                xi,
+            ]);
+            assert_eq!(result["path"], "magnus");
+            assert_eq!(result["order"], order.parse::<u64>().unwrap());
+            assert_eq!(result["segments"], segments.parse::<u64>().unwrap());
+            errors.push(max_abs_difference(&pose(&result), &exact));
+        }
+        // More segments and a higher order are closer to the exact pose.
+        assert!(errors[1] < errors[0] / 100.0, "{errors:?}");
+        assert!(errors[3] < 1e-9, "{errors:?}");
+    }
+    // The series strategies report no segments.
+    let series = eval(&["--model", "planar", "--order", "2", q]);
+    assert!(series.get("segments").is_none(), "{series}");
+
+    let input = concat!(
+        r#"{"model": "rollup", "order": 6, "strategy": "magnus", "segments": 4, "q": [1.0]}"#,
+        "\n",
+        r#"{"model": "rollup", "order": 6, "strategy": "magnus", "segments": 3, "q": [1.0]}"#,
+        "\n",
+    );
+    let output = ritz_with_stdin(&["eval", "--batch"], input);
+    assert_eq!(output.status.code(), Some(2));
+    let lines: Vec<Value> = stdout(&output)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON"))
+        .collect();
+    assert_eq!(lines[0]["segments"], 4);
+    let (s, c) = 1.0f64.sin_cos();
+    let expected = [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0, s - 1.0, 1.0 - c, 0.0];
+    assert!(max_abs_difference(&pose(&lines[0]), &expected) < 1e-14);
+    let message = lines[1]["error"].as_str().expect("an error object");
+    assert!(message.starts_with("segments 3 "), "{message}");
+    assert!(message.contains("1, 2, 4 or 8"), "{message}");
+}
+
+#[test]
+fn bad_magnus_combinations_exit_2_naming_the_flag() {
+    let q6 = "--q=0.1,0,0,0,0,0";
+    let magnus = |order: &'static str, rest: &[&'static str]| -> Vec<&'static str> {
+        let mut args = vec![
+            "eval",
+            "--model",
+            "planar",
+            "--order",
+            order,
+            "--strategy",
+            "magnus",
+            q6,
+        ];
+        args.extend_from_slice(rest);
+        args
+    };
+    let cases: Vec<(Vec<&str>, &[&str])> = vec![
+        (magnus("5", &["--segments", "8"]), &["--order 5", "4 or 6"]),
+        (
+            magnus("4", &["--segments", "3"]),
+            &["--segments 3", "1, 2, 4 or 8"],
+        ),
+        (magnus("6", &[]), &["--segments", "1, 2, 4 or 8"]),
+        (
+            magnus("4", &["--segments", "x"]),
+            &["--segments \"x\"", "positive integer"],
+        ),
+        (magnus("4", &["--segments=-1"]), &["--segments \"-1\""]),
+        (
+            vec![
+                "eval",
+                "--model",
+                "planar",
+                "--order",
+                "4",
+                "--strategy",
+                "recursive",
+                "--segments",
+                "4",
+                q6,
+            ],
+            &["--segments 4", "--strategy magnus"],
+        ),
+        (
+            vec![
+                "eval",
+                "--model",
+                "planar",
+                "--order",
+                "4",
+                "--segments",
+                "4",
+                q6,
+            ],
+            &["--segments 4", "--strategy magnus"],
+        ),
+        (
+            vec![
+                "eval",
+                "--model",
+                "planar",
+                "--order",
+                "exact",
+                "--strategy",
+                "magnus",
+                "--segments",
+                "4",
+                q6,
+            ],
+            &["exact"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let output = ritz(&args);
+        let err = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {err}");
+        assert!(output.stdout.is_empty(), "{args:?} wrote to stdout");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err:?}");
+        assert!(err.starts_with("error: "), "{args:?}: {err}");
+        for needle in needles {
+            assert!(err.contains(needle), "{args:?}: {err} lacks {needle:?}");
+        }
+    }
+    // --segments belongs to a single request: not with --list.
+    let output = ritz(&["eval", "--list", "--segments", "4"]);
+    assert_eq!(output.status.code(), Some(2));
 }
 
 #[test]

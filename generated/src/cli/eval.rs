@@ -17,16 +17,18 @@ pub fn list(out: &mut impl Write) -> io::Result<()> {
     out.flush()
 }
 
-/// `ritz eval --model … --order … [--strategy …] [--xi …] --q …`: one JSON line.
+/// `ritz eval --model … --order … [--strategy … [--segments …]] [--xi …] --q …`: one
+/// JSON line.
 pub fn single(
     out: &mut impl Write,
     model: &str,
     order: &str,
     strategy: Option<&str>,
+    segments: Option<&str>,
     xi: Option<&str>,
     q: &str,
 ) -> Result<(), Failure> {
-    let response = request::from_args(model, order, strategy, xi, q)
+    let response = request::from_args(model, order, strategy, segments, xi, q)
         .and_then(|r| request::evaluate(&r))
         .map_err(Failure::Input)?;
     write_response(out, &response)?;

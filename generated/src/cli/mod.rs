@@ -91,11 +91,11 @@ struct RunArgs {
 struct EvalArgs {
     /// Print the catalogue as a JSON array: fields, basis, modes and compiled orders
     /// of each model
-    #[arg(long, conflicts_with_all = ["batch", "model", "order", "strategy", "xi", "q"])]
+    #[arg(long, conflicts_with_all = ["batch", "model", "order", "strategy", "segments", "xi", "q"])]
     list: bool,
 
     /// Read JSON requests from stdin, one per line, and write one JSON result per line
-    #[arg(long, conflicts_with_all = ["model", "order", "strategy", "xi", "q"])]
+    #[arg(long, conflicts_with_all = ["model", "order", "strategy", "segments", "xi", "q"])]
     batch: bool,
 
     /// Catalogue model (see --list)
@@ -111,12 +111,16 @@ struct EvalArgs {
     )]
     order: Option<String>,
 
-    /// How the order-m pose is computed [possible values: expanded, recursive, generic].
-    /// Default: the builder's choice for that order. `expanded` and `recursive` need a
-    /// compiled variant; `generic` (the generic evaluator) takes any order 1..=64.
-    /// Not allowed with `--order exact`
+    /// How the order-m pose is computed [possible values: expanded, recursive, magnus,
+    /// generic]. Default: the builder's choice for that order. `expanded` and `recursive`
+    /// need a compiled variant; `magnus` (order 4 or 6, with --segments) too; `generic`
+    /// (the generic evaluator) takes any order 1..=64. Not allowed with `--order exact`
     #[arg(long, value_name = "STRATEGY")]
     strategy: Option<String>,
+
+    /// With `--strategy magnus`: the number of equal segments of [0, ξ] (see --list)
+    #[arg(long, value_name = "N")]
+    segments: Option<String>,
 
     /// Position along the beam, ξ = X1/L in [0, 1] [default: 1, the tip]
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
@@ -211,6 +215,7 @@ fn run_eval(args: EvalArgs) -> Result<(), Failure> {
         &model,
         &order,
         args.strategy.as_deref(),
+        args.segments.as_deref(),
         args.xi.as_deref(),
         &q,
     )

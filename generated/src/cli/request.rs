@@ -54,8 +54,10 @@ pub struct Request {
     pub model: String,
     /// Truncation order.
     pub order: Order,
-    /// `expanded`, `recursive` or `generic`; `None` for the builder's choice.
+    /// `expanded`, `recursive`, `magnus` or `generic`; `None` for the builder's choice.
     pub strategy: Option<String>,
+    /// With `magnus`: the number of segments.
+    pub segments: Option<usize>,
     /// `ξ`; `None` for the tip, `ξ = 1`.
     pub xi: Option<f64>,
     /// Generalised coordinates.
@@ -95,8 +97,11 @@ pub struct Response {
     pub model: &'static str,
     /// Order `m`, or `"exact"`.
     pub order: Order,
-    /// `expanded`, `recursive`, `generic` or `exact`.
+    /// `expanded`, `recursive`, `magnus`, `generic` or `exact`.
     pub path: &'static str,
+    /// `magnus`: the number of segments.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segments: Option<usize>,
     /// `ξ`.
     pub xi: f64,
     /// The model's coordinates, in `q` order.
@@ -107,18 +112,20 @@ pub struct Response {
     pub displacement: [f64; 3],
 }
 
-/// Builds a request from the command line's strings (`--order`, `--strategy`, `--xi`,
-/// `--q`); malformed numbers are errors here, everything else is checked by
-/// [`evaluate`].
+/// Builds a request from the command line's strings (`--order`, `--strategy`,
+/// `--segments`, `--xi`, `--q`); malformed numbers are errors here, everything else is
+/// checked by [`evaluate`].
 pub fn from_args(
     model: &str,
     order: &str,
     strategy: Option<&str>,
+    segments: Option<&str>,
     xi: Option<&str>,
     q: &str,
 ) -> Result<Request, String> {
     let source = Source::CommandLine;
     let order = parse_order(order, source)?;
+    let segments = segments.map(parse_segments).transpose()?;
     let xi = xi.map(|x| parse_number(x, "--xi")).transpose()?;
     let q = if q.trim().is_empty() {
         Vec::new()
@@ -132,6 +139,7 @@ pub fn from_args(
         model: model.to_string(),
         order,
         strategy: strategy.map(str::to_string),
+        segments,
         xi,
         q,
         source,
@@ -147,12 +155,15 @@ struct BatchLine {
     #[serde(default)]
     strategy: Option<String>,
     #[serde(default)]
+    segments: Option<usize>,
+    #[serde(default)]
     xi: Option<f64>,
     q: Vec<f64>,
 }
 
 /// Parses one `--batch` line: `{"model", "order" (a number or "exact"), "strategy"
-/// (optional), "xi" (optional), "q"}`, no other keys.
+/// (optional), "segments" (optional, with "magnus"), "xi" (optional), "q"}`, no other
+/// keys.
 pub fn from_json(line: &str) -> Result<Request, String> {
     let source = Source::Batch;
     let raw: BatchLine =
@@ -173,6 +184,7 @@ pub fn from_json(line: &str) -> Result<Request, String> {
         model: raw.model,
         order,
         strategy: raw.strategy,
+        segments: raw.segments,
         xi: raw.xi,
         q: raw.q,
         source,
@@ -190,6 +202,12 @@ fn parse_order(text: &str, source: Source) -> Result<Order, String> {
             source.key("order")
         )
     })
+}
+
+fn parse_segments(text: &str) -> Result<usize, String> {
+    let text = text.trim();
+    text.parse::<usize>()
+        .map_err(|_| format!("--segments \"{text}\" is not a positive integer"))
 }
 
 fn parse_number(text: &str, what: &str) -> Result<f64, String> {
@@ -230,6 +248,15 @@ pub fn evaluate(request: &Request) -> Result<Response, String> {
         }
         _ => {}
     }
+    if let Some(n) = request.segments
+        && strategy != Some(Path::Magnus)
+    {
+        return Err(format!(
+            "{} {n} applies only to {} magnus (the series strategies have no segments)",
+            key("segments"),
+            key("strategy")
+        ));
+    }
 
     let xi = request.xi.unwrap_or(1.0);
     if !xi.is_finite() {
@@ -259,6 +286,10 @@ pub fn evaluate(request: &Request) -> Result<Response, String> {
 
     let (pose, path) = match (request.order, strategy) {
         (Order::Exact, _) => (exact_pose(model, xi, q)?, Path::Exact),
+        (Order::Truncated(m), Some(Path::Magnus)) => {
+            let variant = magnus_variant(model, m, request.segments, &key)?;
+            (pose_of(variant.kinematics, xi, q), Path::Magnus)
+        }
         (Order::Truncated(m), Some(Path::Generic)) => {
             let kinematics = GenericKinematics::new(model.coordinates, m)
                 .map_err(|e| format!("model \"{}\": {e}", model.name))?;
@@ -301,11 +332,67 @@ pub fn evaluate(request: &Request) -> Result<Response, String> {
         model: model.name,
         order: request.order,
         path: path.name(),
+        segments: request.segments.filter(|_| path == Path::Magnus),
         xi,
         coordinates: model.coordinates.iter().map(CoordinateJson::of).collect(),
         rotation: [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]),
         displacement: [u.x, u.y, u.z],
     })
+}
+
+/// The Magnus variant of order `m` on `segments`, or a message naming the flag, the
+/// value and what is compiled.
+fn magnus_variant(
+    model: &'static ModelInfo,
+    m: usize,
+    segments: Option<usize>,
+    key: &dyn Fn(&str) -> String,
+) -> Result<&'static ritz::Variant, String> {
+    let orders = model.orders(Path::Magnus);
+    if !orders.contains(&m) {
+        return Err(format!(
+            "{} {m} is not a compiled Magnus order of model \"{}\": {} magnus takes {} {}",
+            key("order"),
+            model.name,
+            key("strategy"),
+            key("order"),
+            list_or(&orders)
+        ));
+    }
+    let compiled = model.segments(m);
+    let Some(n) = segments else {
+        return Err(format!(
+            "{} magnus needs {} N: model \"{}\" compiles order {m} on {} segments",
+            key("strategy"),
+            key("segments"),
+            model.name,
+            list_or(&compiled)
+        ));
+    };
+    model.magnus(m, n).ok_or_else(|| {
+        format!(
+            "{} {n} is not compiled for Magnus order {m} of model \"{}\": {} takes {}",
+            key("segments"),
+            model.name,
+            key("segments"),
+            list_or(&compiled)
+        )
+    })
+}
+
+/// `4 or 6`, `1, 2, 4 or 8`, `none`.
+fn list_or(values: &[usize]) -> String {
+    match values {
+        [] => "none".to_string(),
+        [one] => one.to_string(),
+        [init @ .., last] => format!(
+            "{} or {last}",
+            init.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
 }
 
 /// `tip(q)` at `ξ = 1`, else `at(ξ, q)`.
@@ -347,12 +434,12 @@ fn find_model(name: &str) -> Result<&'static ModelInfo, String> {
 
 fn parse_strategy(name: &str, key: &str) -> Result<Path, String> {
     match Path::from_name(name) {
-        Some(p @ (Path::Expanded | Path::Recursive | Path::Generic)) => Ok(p),
+        Some(p @ (Path::Expanded | Path::Recursive | Path::Magnus | Path::Generic)) => Ok(p),
         Some(Path::Exact) => Err(format!(
             "{key} exact is not a strategy: ask for the order \"exact\" instead"
         )),
         None => Err(format!(
-            "unknown {key} \"{name}\": expected expanded, recursive or generic"
+            "unknown {key} \"{name}\": expected expanded, recursive, magnus or generic"
         )),
     }
 }
@@ -437,11 +524,22 @@ pub struct Listing {
     pub modes: Option<usize>,
     /// Every compiled order.
     pub orders: Vec<usize>,
-    /// Compiled orders by strategy (strategies with at least one order).
+    /// Compiled orders by strategy (strategies with at least one order; Magnus apart).
     pub strategies: BTreeMap<&'static str, Vec<usize>>,
+    /// The compiled Magnus variants: each order with its segment counts.
+    pub magnus: Vec<MagnusListing>,
     /// Each field's basis and modes, when they are not uniform.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field_bases: Option<Vec<FieldBasis>>,
+}
+
+/// One Magnus order of a model in `ritz eval --list`.
+#[derive(Debug, Serialize)]
+pub struct MagnusListing {
+    /// Order of the method (4 or 6).
+    pub order: usize,
+    /// Compiled segment counts, ascending.
+    pub segments: Vec<usize>,
 }
 
 /// The listing of one model.
@@ -463,6 +561,14 @@ pub fn listing(model: &'static ModelInfo) -> Listing {
         modes,
         orders: model.all_orders(),
         strategies,
+        magnus: model
+            .orders(Path::Magnus)
+            .into_iter()
+            .map(|order| MagnusListing {
+                order,
+                segments: model.segments(order),
+            })
+            .collect(),
         field_bases: (!uniform).then(|| {
             model
                 .fields
@@ -486,6 +592,14 @@ mod tests {
         assert_eq!(ranges(&[]), "none");
         assert_eq!(ranges(&[1, 2, 3, 5]), "1..=3, 5");
         assert_eq!(ranges(&[4]), "4");
+    }
+
+    #[test]
+    fn list_or_joins() {
+        assert_eq!(list_or(&[]), "none");
+        assert_eq!(list_or(&[4]), "4");
+        assert_eq!(list_or(&[4, 6]), "4 or 6");
+        assert_eq!(list_or(&[1, 2, 4, 8]), "1, 2, 4 or 8");
     }
 
     #[test]
