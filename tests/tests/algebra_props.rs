@@ -303,3 +303,50 @@ proptest! {
         }
     }
 }
+
+/// The margins behind the last two properties, on fixed seeds (printed with
+/// `--nocapture`): the worst `error / tolerance` per model.
+#[test]
+fn margins_of_jacobians_and_compiled_vs_generic() {
+    for name in ["planar", "spatial", "rollup"] {
+        let model = model(name);
+        let n = model.coordinates.len();
+        let d1 = model
+            .coordinates
+            .iter()
+            .map(|c| c.chebyshev.len())
+            .max()
+            .unwrap() as f64;
+        let (mut jac, mut gen_margin) = (0.0f64, 0.0f64);
+        for seed in 0..8u64 {
+            let mut rng = ritz_tests::rng(9000 + seed);
+            let q = ritz_tests::random_direction(&mut rng, model.coordinates);
+            let xi = 0.1 + 0.1 * seed as f64;
+            for variant in series_variants(model) {
+                let k = variant.kinematics;
+                let mut dr = vec![Matrix3::zeros(); n];
+                let mut du = vec![Vector3::zeros(); n];
+                k.jacobian_at(xi, &q, &mut dr, &mut du);
+                if variant.order <= 8 {
+                    for i in 0..n {
+                        let (fr, fu) = finite_difference(|x| k.at(xi, x), &q, i, 1e-3);
+                        let e = (dr[i] - fr).abs().max().max((du[i] - fu).abs().max());
+                        jac = jac.max(e / 1e-9);
+                    }
+                }
+                let mut g = GenericEvaluator::new(model.coordinates, variant.order).unwrap();
+                let generic = g.pose(xi, &q);
+                let m = variant.order;
+                let bound = 2.0 * (m * m).max(4) as f64 * d1 * EPSILON * g.term_magnitude();
+                let e = pose_difference(&k.at(xi, &q), &generic);
+                assert!(e <= bound);
+                gen_margin = gen_margin.max(e / bound);
+            }
+        }
+        assert!(jac <= 1.0);
+        println!(
+            "{name}: Jacobian vs finite differences, worst error / 1e-9 = {jac:.3e}; compiled vs \
+             generic, worst error / bound = {gen_margin:.3e}"
+        );
+    }
+}
