@@ -541,13 +541,17 @@ impl Model {
                         kind.station(),
                         kind.jacobian(),
                     );
+                    let inputs = emit::Inputs {
+                        pose: "`R_ek` and `u_k` by the Magnus method",
+                        ..emit::Inputs::coordinates()
+                    };
                     let f = emit::function(
                         &program,
                         kind,
                         &outputs,
                         n,
                         self.operation_limit,
-                        &emit::Inputs::coordinates(),
+                        &inputs,
                     );
                     tally.record(kind, &f, 0);
                 }
@@ -594,6 +598,7 @@ impl Model {
                     let inputs = emit::Inputs {
                         array: "c",
                         call: Some(quote!(let c = Self::#stage_ident(q);)),
+                        ..emit::Inputs::coordinates()
                     };
                     tally.operations.emitted += stage.operations;
                     tally.largest_part = tally.largest_part.max(stage.largest_part);
@@ -721,6 +726,7 @@ impl Model {
         let inputs = emit::Inputs {
             array: "c",
             call: Some(call),
+            ..emit::Inputs::coordinates()
         };
         tally.operations.emitted += stage.operations;
         tally.largest_part = tally.largest_part.max(stage.largest_part);

@@ -118,6 +118,8 @@ pub struct Inputs {
     pub array: &'static str,
     /// Statements run first, in the main function only.
     pub call: Option<TokenStream>,
+    /// What the pose functions' doc comments call the pose (`R_ek^(m)` and `u_k^(m)`).
+    pub pose: &'static str,
 }
 
 impl Inputs {
@@ -126,6 +128,7 @@ impl Inputs {
         Inputs {
             array: "q",
             call: None,
+            pose: "`R_ek^(m)` and `u_k^(m)`",
         }
     }
 }
@@ -224,17 +227,18 @@ pub fn function(
     } else {
         body.xi_param(general)
     };
+    let pose = inputs.pose;
     let doc = match kind {
-        FunctionKind::Tip => " `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.",
-        FunctionKind::At => " `R_ek^(m)` and `u_k^(m)` at `ξ`.",
+        FunctionKind::Tip => format!(" {pose} at the tip, `ξ = 1`."),
+        FunctionKind::At => format!(" {pose} at `ξ`."),
         FunctionKind::TipJacobian => {
-            " The pose at the tip and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`."
+            " The pose at the tip and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`.".to_string()
         }
         FunctionKind::JacobianAt => {
-            " The pose at `ξ` and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`."
+            " The pose at `ξ` and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`.".to_string()
         }
         FunctionKind::DirectionalAt => {
-            " At `ξ`: the pose, its derivative along `v` (`D[v]`) and its second derivative along `v` (`D²[v, v]`)."
+            " At `ξ`: the pose, its derivative along `v` (`D[v]`) and its second derivative along `v` (`D²[v, v]`).".to_string()
         }
     };
     let ops_doc = format!(" {operations} operations here.");

@@ -213,7 +213,19 @@ impl Twist {
 /// `Ω = h (A1 + A2)/2 + (√3/12) h² [A1, A2]` (for `Y' = A Y` the commutator is
 /// `[A2, A1]`; right multiplication reverses it).
 fn magnus4(p: &mut Program, a: &[Twist], h: NodeId) -> Twist {
-    let mean = a[0].add(p, a[1]).scale(p, &ratio(1, 2));
+    // (A1 + A2)/2; where they are equal (a constant field), A1 itself.
+    let half = ratio(1, 2);
+    let mut average = |x: NodeId, y: NodeId| {
+        if x == y {
+            x
+        } else {
+            let sum = p.add(x, y);
+            p.scale(&half, sum)
+        }
+    };
+    let w = map3(|i| average(a[0].w[i], a[1].w[i]));
+    let v = map3(|i| average(a[0].v[i], a[1].v[i]));
+    let mean = Twist { w, v };
     let first = mean.times(p, h);
     let root3_12 = Quadratic::new(Rational::zero(), ratio(1, 12), 3).rounded();
     let h2 = p.mul(h, h);

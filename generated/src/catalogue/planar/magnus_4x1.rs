@@ -7,7 +7,7 @@ pub struct Magnus4x1;
 impl Magnus4x1 {
     /// Number of generalised coordinates.
     pub const N: usize = 6;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 36 operations here.
     pub fn tip(q: &[f64; 6]) -> ::ritz::Pose {
@@ -22,9 +22,9 @@ impl Magnus4x1 {
         let t4 = q0 + t0;
         let t5 = q3 + t2;
         let t6 = t1 + t4;
-        let t7 = t3 + t5;
-        let t8 = t6 * 0.5;
-        let t9 = t7 * 0.5;
+        let t7 = t6 * 0.5;
+        let t8 = t3 + t5;
+        let t9 = 0.5 * t8;
         let t10 = t1 * t5;
         let t11 = t3 * t4;
         let t12 = t11 - t10;
@@ -33,17 +33,17 @@ impl Magnus4x1 {
         let t15 = 0.14433756729740643 * t13;
         let t16 = 1.0 + t14;
         let t17 = t9 + t15;
-        let t18 = t8 * t8;
+        let t18 = t7 * t7;
         let t19 = ::ritz::se3::exp_a(t18);
         let t20 = ::ritz::se3::exp_b(t18);
         let t21 = ::ritz::se3::exp_c(t18);
         let t22 = t18 * t20;
-        let t23 = t8 * t19;
+        let t23 = t7 * t19;
         let t24 = -t23;
-        let t25 = t8 * t17;
-        let t26 = t8 * t16;
-        let t27 = t8 * t26;
-        let t28 = t8 * t25;
+        let t25 = t7 * t17;
+        let t26 = t7 * t16;
+        let t27 = t7 * t26;
+        let t28 = t7 * t25;
         let t29 = t20 * t25;
         let t30 = -t29;
         let t31 = t21 * t27;
@@ -69,7 +69,7 @@ impl Magnus4x1 {
             displacement: ::ritz::nalgebra::Vector3::new(t33, t37, 0.0),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 62 operations here.
     pub fn at(xi: f64, q: &[f64; 6]) -> ::ritz::Pose {
@@ -109,10 +109,10 @@ impl Magnus4x1 {
         let t27 = q5 * t22;
         let t28 = t26 + t27;
         let t29 = t10 + t24;
-        let t30 = t14 + t28;
-        let t31 = t29 * 0.5;
-        let t32 = t30 * 0.5;
-        let t33 = xi * t31;
+        let t30 = t29 * 0.5;
+        let t31 = t14 + t28;
+        let t32 = 0.5 * t31;
+        let t33 = xi * t30;
         let t34 = xi * t32;
         let t35 = t5 * 0.14433756729740643;
         let t36 = t10 * t28;
@@ -178,9 +178,9 @@ impl Magnus4x1 {
         let t4 = q0 + t0;
         let t5 = q3 + t2;
         let t6 = t1 + t4;
-        let t7 = t3 + t5;
-        let t8 = t6 * 0.5;
-        let t9 = t7 * 0.5;
+        let t7 = t6 * 0.5;
+        let t8 = t3 + t5;
+        let t9 = 0.5 * t8;
         let t10 = t1 * t5;
         let t11 = t3 * t4;
         let t12 = t11 - t10;
@@ -189,17 +189,17 @@ impl Magnus4x1 {
         let t15 = 0.14433756729740643 * t13;
         let t16 = 1.0 + t14;
         let t17 = t9 + t15;
-        let t18 = t8 * t8;
+        let t18 = t7 * t7;
         let t19 = ::ritz::se3::exp_a(t18);
         let t20 = ::ritz::se3::exp_b(t18);
         let t21 = ::ritz::se3::exp_c(t18);
         let t22 = t18 * t20;
-        let t23 = t8 * t19;
+        let t23 = t7 * t19;
         let t24 = -t23;
-        let t25 = t8 * t17;
-        let t26 = t8 * t16;
-        let t27 = t8 * t26;
-        let t28 = t8 * t25;
+        let t25 = t7 * t17;
+        let t26 = t7 * t16;
+        let t27 = t7 * t26;
+        let t28 = t7 * t25;
         let t29 = t20 * t25;
         let t30 = -t29;
         let t31 = t21 * t27;
@@ -212,7 +212,7 @@ impl Magnus4x1 {
         let t38 = 1.0 - t22;
         let t39 = t3 - t5;
         let t40 = 0.14433756729740643 * t39;
-        let t41 = t8 + t8;
+        let t41 = t7 + t7;
         let t42 = ::ritz::se3::exp_da(t18);
         let t43 = t41 * t42;
         let t44 = ::ritz::se3::exp_db(t18);
@@ -222,12 +222,12 @@ impl Magnus4x1 {
         let t48 = t20 * t41;
         let t49 = t18 * t45;
         let t50 = t48 + t49;
-        let t51 = t8 * t43;
+        let t51 = t7 * t43;
         let t52 = t19 + t51;
         let t53 = -t52;
-        let t54 = t8 * t40;
+        let t54 = t7 * t40;
         let t55 = t16 + t54;
-        let t56 = t8 * t55;
+        let t56 = t7 * t55;
         let t57 = t26 + t56;
         let t58 = t25 + t25;
         let t59 = t25 * t45;
@@ -251,10 +251,10 @@ impl Magnus4x1 {
         let t77 = 0.5773502691896257 * t3;
         let t78 = t76 + t77;
         let t79 = 0.14433756729740643 * t78;
-        let t80 = t8 * 0.16666666666666666;
-        let t81 = t8 * t79;
-        let t82 = t8 * t81;
-        let t83 = t8 * t80;
+        let t80 = t7 * 0.16666666666666666;
+        let t81 = t7 * t79;
+        let t82 = t7 * t81;
+        let t83 = t7 * t80;
         let t84 = t20 * t80;
         let t85 = t21 * t82;
         let t86 = t84 - t85;
@@ -265,9 +265,9 @@ impl Magnus4x1 {
         let t91 = t90 - 0.16666666666666666;
         let t92 = t4 - t1;
         let t93 = 0.14433756729740643 * t92;
-        let t94 = t8 * t93;
-        let t95 = t8 * t94;
-        let t96 = t8 * t20;
+        let t94 = t7 * t93;
+        let t95 = t7 * t94;
+        let t96 = t7 * t20;
         let t97 = -t96;
         let t98 = t21 * t95;
         let t99 = t97 - t98;
@@ -281,8 +281,8 @@ impl Magnus4x1 {
         let t107 = -t106;
         let t108 = t107 - t105;
         let t109 = 0.14433756729740643 * t108;
-        let t110 = t8 * t109;
-        let t111 = t8 * t110;
+        let t110 = t7 * t109;
+        let t111 = t7 * t110;
         let t112 = t21 * t111;
         let t113 = t109 - t112;
         let t114 = t20 * t110;
@@ -418,10 +418,10 @@ impl Magnus4x1 {
         let t27 = q5 * t22;
         let t28 = t26 + t27;
         let t29 = t10 + t24;
-        let t30 = t14 + t28;
-        let t31 = t29 * 0.5;
-        let t32 = t30 * 0.5;
-        let t33 = xi * t31;
+        let t30 = t29 * 0.5;
+        let t31 = t14 + t28;
+        let t32 = 0.5 * t31;
+        let t33 = xi * t30;
         let t34 = xi * t32;
         let t35 = t5 * 0.14433756729740643;
         let t36 = t10 * t28;

@@ -7,7 +7,7 @@ pub struct Magnus4x2;
 impl Magnus4x2 {
     /// Number of generalised coordinates.
     pub const N: usize = 6;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 109 operations here.
     pub fn tip(q: &[f64; 6]) -> ::ritz::Pose {
@@ -32,10 +32,10 @@ impl Magnus4x2 {
         let t12 = q3 - t11;
         let t13 = t12 - t6;
         let t14 = t3 + t10;
-        let t15 = t7 + t13;
-        let t16 = 0.5 * t14;
-        let t17 = 0.5 * t15;
-        let t18 = 0.5 * t16;
+        let t15 = 0.5 * t14;
+        let t16 = t7 + t13;
+        let t17 = 0.5 * t16;
+        let t18 = 0.5 * t15;
         let t19 = 0.5 * t17;
         let t20 = t3 * t13;
         let t21 = t7 * t10;
@@ -73,10 +73,10 @@ impl Magnus4x2 {
         let t53 = q3 + t4;
         let t54 = t6 + t53;
         let t55 = t48 + t52;
-        let t56 = t50 + t54;
-        let t57 = 0.5 * t55;
-        let t58 = 0.5 * t56;
-        let t59 = 0.5 * t57;
+        let t56 = 0.5 * t55;
+        let t57 = t50 + t54;
+        let t58 = 0.5 * t57;
+        let t59 = 0.5 * t56;
         let t60 = 0.5 * t58;
         let t61 = t48 * t54;
         let t62 = t50 * t52;
@@ -147,7 +147,7 @@ impl Magnus4x2 {
             displacement: ::ritz::nalgebra::Vector3::new(t94, t99, 0.0),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 147 operations here.
     pub fn at(xi: f64, q: &[f64; 6]) -> ::ritz::Pose {
@@ -188,10 +188,10 @@ impl Magnus4x2 {
         let t28 = q5 * t23;
         let t29 = t27 + t28;
         let t30 = t11 + t25;
-        let t31 = t15 + t29;
-        let t32 = 0.5 * t30;
-        let t33 = 0.5 * t31;
-        let t34 = t0 * t32;
+        let t31 = 0.5 * t30;
+        let t32 = t15 + t29;
+        let t33 = 0.5 * t32;
+        let t34 = t0 * t31;
         let t35 = t0 * t33;
         let t36 = t0 * t0;
         let t37 = t36 * 0.14433756729740643;
@@ -251,10 +251,10 @@ impl Magnus4x2 {
         let t91 = q5 * t86;
         let t92 = t90 + t91;
         let t93 = t74 + t88;
-        let t94 = t78 + t92;
-        let t95 = 0.5 * t93;
-        let t96 = 0.5 * t94;
-        let t97 = t0 * t95;
+        let t94 = 0.5 * t93;
+        let t95 = t78 + t92;
+        let t96 = 0.5 * t95;
+        let t97 = t0 * t94;
         let t98 = t0 * t96;
         let t99 = t74 * t92;
         let t100 = t78 * t88;
@@ -354,10 +354,10 @@ impl Magnus4x2 {
         let t12 = q3 - t11;
         let t13 = t12 - t6;
         let t14 = t3 + t10;
-        let t15 = t7 + t13;
-        let t16 = 0.5 * t14;
-        let t17 = 0.5 * t15;
-        let t18 = 0.5 * t16;
+        let t15 = 0.5 * t14;
+        let t16 = t7 + t13;
+        let t17 = 0.5 * t16;
+        let t18 = 0.5 * t15;
         let t19 = 0.5 * t17;
         let t20 = t3 * t13;
         let t21 = t7 * t10;
@@ -395,10 +395,10 @@ impl Magnus4x2 {
         let t53 = q3 + t4;
         let t54 = t6 + t53;
         let t55 = t48 + t52;
-        let t56 = t50 + t54;
-        let t57 = 0.5 * t55;
-        let t58 = 0.5 * t56;
-        let t59 = 0.5 * t57;
+        let t56 = 0.5 * t55;
+        let t57 = t50 + t54;
+        let t58 = 0.5 * t57;
+        let t59 = 0.5 * t56;
         let t60 = 0.5 * t58;
         let t61 = t48 * t54;
         let t62 = t50 * t52;
@@ -999,10 +999,10 @@ impl Magnus4x2 {
         let t28 = q5 * t23;
         let t29 = t27 + t28;
         let t30 = t11 + t25;
-        let t31 = t15 + t29;
-        let t32 = 0.5 * t30;
-        let t33 = 0.5 * t31;
-        let t34 = t0 * t32;
+        let t31 = 0.5 * t30;
+        let t32 = t15 + t29;
+        let t33 = 0.5 * t32;
+        let t34 = t0 * t31;
         let t35 = t0 * t33;
         let t36 = t0 * t0;
         let t37 = t36 * 0.14433756729740643;
@@ -1062,10 +1062,10 @@ impl Magnus4x2 {
         let t91 = q5 * t86;
         let t92 = t90 + t91;
         let t93 = t74 + t88;
-        let t94 = t78 + t92;
-        let t95 = 0.5 * t93;
-        let t96 = 0.5 * t94;
-        let t97 = t0 * t95;
+        let t94 = 0.5 * t93;
+        let t95 = t78 + t92;
+        let t96 = 0.5 * t95;
+        let t97 = t0 * t94;
         let t98 = t0 * t96;
         let t99 = t74 * t92;
         let t100 = t78 * t88;

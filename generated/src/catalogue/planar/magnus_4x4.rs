@@ -7,7 +7,7 @@ pub struct Magnus4x4;
 impl Magnus4x4 {
     /// Number of generalised coordinates.
     pub const N: usize = 6;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 260 operations here.
     pub fn tip(q: &[f64; 6]) -> ::ritz::Pose {
@@ -34,10 +34,10 @@ impl Magnus4x4 {
         let t14 = q5 * 0.050240473580835505;
         let t15 = t13 + t14;
         let t16 = t3 + t11;
-        let t17 = t7 + t15;
-        let t18 = t16 * 0.5;
-        let t19 = t17 * 0.5;
-        let t20 = 0.25 * t18;
+        let t17 = t16 * 0.5;
+        let t18 = t7 + t15;
+        let t19 = 0.5 * t18;
+        let t20 = 0.25 * t17;
         let t21 = 0.25 * t19;
         let t22 = t3 * t15;
         let t23 = t7 * t11;
@@ -83,10 +83,10 @@ impl Magnus4x4 {
         let t63 = q5 * 0.48325317547305485;
         let t64 = t62 - t63;
         let t65 = t52 + t60;
-        let t66 = t56 + t64;
-        let t67 = 0.5 * t65;
-        let t68 = 0.5 * t66;
-        let t69 = 0.25 * t67;
+        let t66 = 0.5 * t65;
+        let t67 = t56 + t64;
+        let t68 = 0.5 * t67;
+        let t69 = 0.25 * t66;
         let t70 = 0.25 * t68;
         let t71 = t52 * t64;
         let t72 = t56 * t60;
@@ -150,10 +150,10 @@ impl Magnus4x4 {
         let t130 = q3 + t53;
         let t131 = t130 - t55;
         let t132 = t125 + t129;
-        let t133 = t127 + t131;
-        let t134 = 0.5 * t132;
-        let t135 = 0.5 * t133;
-        let t136 = 0.25 * t134;
+        let t133 = 0.5 * t132;
+        let t134 = t127 + t131;
+        let t135 = 0.5 * t134;
+        let t136 = 0.25 * t133;
         let t137 = 0.25 * t135;
         let t138 = t125 * t131;
         let t139 = t127 * t129;
@@ -222,10 +222,10 @@ impl Magnus4x4 {
         let t202 = q3 + t4;
         let t203 = t6 + t202;
         let t204 = t197 + t201;
-        let t205 = t199 + t203;
-        let t206 = 0.5 * t204;
-        let t207 = 0.5 * t205;
-        let t208 = 0.25 * t206;
+        let t205 = 0.5 * t204;
+        let t206 = t199 + t203;
+        let t207 = 0.5 * t206;
+        let t208 = 0.25 * t205;
         let t209 = 0.25 * t207;
         let t210 = t197 * t203;
         let t211 = t199 * t201;
@@ -304,7 +304,7 @@ impl Magnus4x4 {
             displacement: ::ritz::nalgebra::Vector3::new(t242, t247, 0.0),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 328 operations here.
     pub fn at(xi: f64, q: &[f64; 6]) -> ::ritz::Pose {
@@ -345,10 +345,10 @@ impl Magnus4x4 {
         let t28 = q5 * t23;
         let t29 = t27 + t28;
         let t30 = t11 + t25;
-        let t31 = t15 + t29;
-        let t32 = t30 * 0.5;
-        let t33 = t31 * 0.5;
-        let t34 = t0 * t32;
+        let t31 = t30 * 0.5;
+        let t32 = t15 + t29;
+        let t33 = 0.5 * t32;
+        let t34 = t0 * t31;
         let t35 = t0 * t33;
         let t36 = t0 * t0;
         let t37 = t36 * 0.14433756729740643;
@@ -408,10 +408,10 @@ impl Magnus4x4 {
         let t91 = q5 * t86;
         let t92 = t90 + t91;
         let t93 = t74 + t88;
-        let t94 = t78 + t92;
-        let t95 = 0.5 * t93;
-        let t96 = 0.5 * t94;
-        let t97 = t0 * t95;
+        let t94 = 0.5 * t93;
+        let t95 = t78 + t92;
+        let t96 = 0.5 * t95;
+        let t97 = t0 * t94;
         let t98 = t0 * t96;
         let t99 = t74 * t92;
         let t100 = t78 * t88;
@@ -495,10 +495,10 @@ impl Magnus4x4 {
         let t178 = q5 * t173;
         let t179 = t177 + t178;
         let t180 = t161 + t175;
-        let t181 = t165 + t179;
-        let t182 = 0.5 * t180;
-        let t183 = 0.5 * t181;
-        let t184 = t0 * t182;
+        let t181 = 0.5 * t180;
+        let t182 = t165 + t179;
+        let t183 = 0.5 * t182;
+        let t184 = t0 * t181;
         let t185 = t0 * t183;
         let t186 = t161 * t179;
         let t187 = t165 * t175;
@@ -587,10 +587,10 @@ impl Magnus4x4 {
         let t270 = q5 * t265;
         let t271 = t269 + t270;
         let t272 = t253 + t267;
-        let t273 = t257 + t271;
-        let t274 = 0.5 * t272;
-        let t275 = 0.5 * t273;
-        let t276 = t0 * t274;
+        let t273 = 0.5 * t272;
+        let t274 = t257 + t271;
+        let t275 = 0.5 * t274;
+        let t276 = t0 * t273;
         let t277 = t0 * t275;
         let t278 = t253 * t271;
         let t279 = t257 * t267;
@@ -700,10 +700,10 @@ impl Magnus4x4 {
         let t14 = q5 * 0.050240473580835505;
         let t15 = t13 + t14;
         let t16 = t3 + t11;
-        let t17 = t7 + t15;
-        let t18 = t16 * 0.5;
-        let t19 = t17 * 0.5;
-        let t20 = 0.25 * t18;
+        let t17 = t16 * 0.5;
+        let t18 = t7 + t15;
+        let t19 = 0.5 * t18;
+        let t20 = 0.25 * t17;
         let t21 = 0.25 * t19;
         let t22 = t3 * t15;
         let t23 = t7 * t11;
@@ -749,10 +749,10 @@ impl Magnus4x4 {
         let t63 = q5 * 0.48325317547305485;
         let t64 = t62 - t63;
         let t65 = t52 + t60;
-        let t66 = t56 + t64;
-        let t67 = 0.5 * t65;
-        let t68 = 0.5 * t66;
-        let t69 = 0.25 * t67;
+        let t66 = 0.5 * t65;
+        let t67 = t56 + t64;
+        let t68 = 0.5 * t67;
+        let t69 = 0.25 * t66;
         let t70 = 0.25 * t68;
         let t71 = t52 * t64;
         let t72 = t56 * t60;
@@ -816,10 +816,10 @@ impl Magnus4x4 {
         let t130 = q3 + t53;
         let t131 = t130 - t55;
         let t132 = t125 + t129;
-        let t133 = t127 + t131;
-        let t134 = 0.5 * t132;
-        let t135 = 0.5 * t133;
-        let t136 = 0.25 * t134;
+        let t133 = 0.5 * t132;
+        let t134 = t127 + t131;
+        let t135 = 0.5 * t134;
+        let t136 = 0.25 * t133;
         let t137 = 0.25 * t135;
         let t138 = t125 * t131;
         let t139 = t127 * t129;
@@ -888,10 +888,10 @@ impl Magnus4x4 {
         let t202 = q3 + t4;
         let t203 = t6 + t202;
         let t204 = t197 + t201;
-        let t205 = t199 + t203;
-        let t206 = 0.5 * t204;
-        let t207 = 0.5 * t205;
-        let t208 = 0.25 * t206;
+        let t205 = 0.5 * t204;
+        let t206 = t199 + t203;
+        let t207 = 0.5 * t206;
+        let t208 = 0.25 * t205;
         let t209 = 0.25 * t207;
         let t210 = t197 * t203;
         let t211 = t199 * t201;
@@ -2329,10 +2329,10 @@ impl Magnus4x4 {
         let t28 = q5 * t23;
         let t29 = t27 + t28;
         let t30 = t11 + t25;
-        let t31 = t15 + t29;
-        let t32 = t30 * 0.5;
-        let t33 = t31 * 0.5;
-        let t34 = t0 * t32;
+        let t31 = t30 * 0.5;
+        let t32 = t15 + t29;
+        let t33 = 0.5 * t32;
+        let t34 = t0 * t31;
         let t35 = t0 * t33;
         let t36 = t0 * t0;
         let t37 = t36 * 0.14433756729740643;
@@ -2392,10 +2392,10 @@ impl Magnus4x4 {
         let t91 = q5 * t86;
         let t92 = t90 + t91;
         let t93 = t74 + t88;
-        let t94 = t78 + t92;
-        let t95 = 0.5 * t93;
-        let t96 = 0.5 * t94;
-        let t97 = t0 * t95;
+        let t94 = 0.5 * t93;
+        let t95 = t78 + t92;
+        let t96 = 0.5 * t95;
+        let t97 = t0 * t94;
         let t98 = t0 * t96;
         let t99 = t74 * t92;
         let t100 = t78 * t88;
@@ -2479,10 +2479,10 @@ impl Magnus4x4 {
         let t178 = q5 * t173;
         let t179 = t177 + t178;
         let t180 = t161 + t175;
-        let t181 = t165 + t179;
-        let t182 = 0.5 * t180;
-        let t183 = 0.5 * t181;
-        let t184 = t0 * t182;
+        let t181 = 0.5 * t180;
+        let t182 = t165 + t179;
+        let t183 = 0.5 * t182;
+        let t184 = t0 * t181;
         let t185 = t0 * t183;
         let t186 = t161 * t179;
         let t187 = t165 * t175;
@@ -2571,10 +2571,10 @@ impl Magnus4x4 {
         let t270 = q5 * t265;
         let t271 = t269 + t270;
         let t272 = t253 + t267;
-        let t273 = t257 + t271;
-        let t274 = 0.5 * t272;
-        let t275 = 0.5 * t273;
-        let t276 = t0 * t274;
+        let t273 = 0.5 * t272;
+        let t274 = t257 + t271;
+        let t275 = 0.5 * t274;
+        let t276 = t0 * t273;
         let t277 = t0 * t275;
         let t278 = t253 * t271;
         let t279 = t257 * t267;

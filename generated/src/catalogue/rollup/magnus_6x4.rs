@@ -7,7 +7,7 @@ pub struct Magnus6x4;
 impl Magnus6x4 {
     /// Number of generalised coordinates.
     pub const N: usize = 1;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 114 operations here.
     pub fn tip(q: &[f64; 1]) -> ::ritz::Pose {
@@ -144,7 +144,7 @@ impl Magnus6x4 {
             displacement: ::ritz::nalgebra::Vector3::new(t87, t92, 0.0),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 116 operations here.
     pub fn at(xi: f64, q: &[f64; 1]) -> ::ritz::Pose {

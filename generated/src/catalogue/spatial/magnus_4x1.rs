@@ -7,7 +7,7 @@ pub struct Magnus4x1;
 impl Magnus4x1 {
     /// Number of generalised coordinates.
     pub const N: usize = 10;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 122 operations here.
     pub fn tip(q: &[f64; 10]) -> ::ritz::Pose {
@@ -37,15 +37,15 @@ impl Magnus4x1 {
         let t13 = q6 + t6;
         let t14 = q8 + t8;
         let t15 = t1 + t10;
-        let t16 = t3 + t11;
-        let t17 = t5 + t12;
-        let t18 = t7 + t13;
-        let t19 = t9 + t14;
-        let t20 = t15 * 0.5;
-        let t21 = t16 * 0.5;
-        let t22 = t17 * 0.5;
-        let t23 = t18 * 0.5;
-        let t24 = t19 * 0.5;
+        let t16 = t15 * 0.5;
+        let t17 = t3 + t11;
+        let t18 = 0.5 * t17;
+        let t19 = t5 + t12;
+        let t20 = 0.5 * t19;
+        let t21 = t7 + t13;
+        let t22 = 0.5 * t21;
+        let t23 = t9 + t14;
+        let t24 = 0.5 * t23;
         let t25 = t3 * t12;
         let t26 = t5 * t11;
         let t27 = t25 - t26;
@@ -78,11 +78,11 @@ impl Magnus4x1 {
         let t54 = 0.14433756729740643 * t48;
         let t55 = 0.14433756729740643 * t49;
         let t56 = 0.14433756729740643 * t50;
-        let t57 = t20 + t51;
-        let t58 = t21 + t52;
-        let t59 = t22 + t53;
+        let t57 = t16 + t51;
+        let t58 = t18 + t52;
+        let t59 = t20 + t53;
         let t60 = 1.0 + t54;
-        let t61 = t23 + t55;
+        let t61 = t22 + t55;
         let t62 = t24 + t56;
         let t63 = t57 * t57;
         let t64 = t58 * t58;
@@ -161,7 +161,7 @@ impl Magnus4x1 {
             displacement: ::ritz::nalgebra::Vector3::new(t113, t117, t121),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 138 operations here.
     pub fn at(xi: f64, q: &[f64; 10]) -> ::ritz::Pose {
@@ -200,19 +200,19 @@ impl Magnus4x1 {
         let t22 = q9 * t13;
         let t23 = q8 + t22;
         let t24 = t3 + t15;
-        let t25 = t5 + t17;
-        let t26 = t7 + t19;
-        let t27 = t9 + t21;
-        let t28 = t11 + t23;
-        let t29 = t24 * 0.5;
-        let t30 = t25 * 0.5;
-        let t31 = t26 * 0.5;
-        let t32 = t27 * 0.5;
-        let t33 = t28 * 0.5;
-        let t34 = xi * t29;
-        let t35 = xi * t30;
-        let t36 = xi * t31;
-        let t37 = xi * t32;
+        let t25 = t24 * 0.5;
+        let t26 = t5 + t17;
+        let t27 = 0.5 * t26;
+        let t28 = t7 + t19;
+        let t29 = 0.5 * t28;
+        let t30 = t9 + t21;
+        let t31 = 0.5 * t30;
+        let t32 = t11 + t23;
+        let t33 = 0.5 * t32;
+        let t34 = xi * t25;
+        let t35 = xi * t27;
+        let t36 = xi * t29;
+        let t37 = xi * t31;
         let t38 = xi * t33;
         let t39 = xi * xi;
         let t40 = t39 * 0.14433756729740643;
@@ -365,15 +365,15 @@ impl Magnus4x1 {
         let t13 = q6 + t6;
         let t14 = q8 + t8;
         let t15 = t1 + t10;
-        let t16 = t3 + t11;
-        let t17 = t5 + t12;
-        let t18 = t7 + t13;
-        let t19 = t9 + t14;
-        let t20 = t15 * 0.5;
-        let t21 = t16 * 0.5;
-        let t22 = t17 * 0.5;
-        let t23 = t18 * 0.5;
-        let t24 = t19 * 0.5;
+        let t16 = t15 * 0.5;
+        let t17 = t3 + t11;
+        let t18 = 0.5 * t17;
+        let t19 = t5 + t12;
+        let t20 = 0.5 * t19;
+        let t21 = t7 + t13;
+        let t22 = 0.5 * t21;
+        let t23 = t9 + t14;
+        let t24 = 0.5 * t23;
         let t25 = t3 * t12;
         let t26 = t5 * t11;
         let t27 = t25 - t26;
@@ -406,11 +406,11 @@ impl Magnus4x1 {
         let t54 = 0.14433756729740643 * t48;
         let t55 = 0.14433756729740643 * t49;
         let t56 = 0.14433756729740643 * t50;
-        let t57 = t20 + t51;
-        let t58 = t21 + t52;
-        let t59 = t22 + t53;
+        let t57 = t16 + t51;
+        let t58 = t18 + t52;
+        let t59 = t20 + t53;
         let t60 = 1.0 + t54;
-        let t61 = t23 + t55;
+        let t61 = t22 + t55;
         let t62 = t24 + t56;
         let t63 = t57 * t57;
         let t64 = t58 * t58;
@@ -1438,19 +1438,19 @@ impl Magnus4x1 {
         let t22 = q9 * t13;
         let t23 = q8 + t22;
         let t24 = t3 + t15;
-        let t25 = t5 + t17;
-        let t26 = t7 + t19;
-        let t27 = t9 + t21;
-        let t28 = t11 + t23;
-        let t29 = t24 * 0.5;
-        let t30 = t25 * 0.5;
-        let t31 = t26 * 0.5;
-        let t32 = t27 * 0.5;
-        let t33 = t28 * 0.5;
-        let t34 = xi * t29;
-        let t35 = xi * t30;
-        let t36 = xi * t31;
-        let t37 = xi * t32;
+        let t25 = t24 * 0.5;
+        let t26 = t5 + t17;
+        let t27 = 0.5 * t26;
+        let t28 = t7 + t19;
+        let t29 = 0.5 * t28;
+        let t30 = t9 + t21;
+        let t31 = 0.5 * t30;
+        let t32 = t11 + t23;
+        let t33 = 0.5 * t32;
+        let t34 = xi * t25;
+        let t35 = xi * t27;
+        let t36 = xi * t29;
+        let t37 = xi * t31;
         let t38 = xi * t33;
         let t39 = xi * xi;
         let t40 = t39 * 0.14433756729740643;

@@ -7,7 +7,7 @@ pub struct Magnus6x2;
 impl Magnus6x2 {
     /// Number of generalised coordinates.
     pub const N: usize = 10;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 627 operations here.
     pub fn tip(q: &[f64; 10]) -> ::ritz::Pose {
@@ -669,7 +669,7 @@ impl Magnus6x2 {
             displacement: ::ritz::nalgebra::Vector3::new(t552, t559, t566),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 657 operations here.
     pub fn at(xi: f64, q: &[f64; 10]) -> ::ritz::Pose {

@@ -7,7 +7,7 @@ pub struct Magnus6x4;
 impl Magnus6x4 {
     /// Number of generalised coordinates.
     pub const N: usize = 10;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 1336 operations here.
     pub fn tip(q: &[f64; 10]) -> ::ritz::Pose {
@@ -1384,7 +1384,7 @@ impl Magnus6x4 {
             displacement: ::ritz::nalgebra::Vector3::new(t1267, t1274, t1281),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 1393 operations here.
     pub fn at(xi: f64, q: &[f64; 10]) -> ::ritz::Pose {

@@ -7,7 +7,7 @@ pub struct Magnus6x8;
 impl Magnus6x8 {
     /// Number of generalised coordinates.
     pub const N: usize = 10;
-    /// `R_ek^(m)` and `u_k^(m)` at the tip, `ξ = 1`.
+    /// `R_ek` and `u_k` by the Magnus method at the tip, `ξ = 1`.
     ///
     /// 2754 operations here.
     pub fn tip(q: &[f64; 10]) -> ::ritz::Pose {
@@ -2814,7 +2814,7 @@ impl Magnus6x8 {
             displacement: ::ritz::nalgebra::Vector3::new(t2697, t2704, t2711),
         }
     }
-    /// `R_ek^(m)` and `u_k^(m)` at `ξ`.
+    /// `R_ek` and `u_k` by the Magnus method at `ξ`.
     ///
     /// 2865 operations here.
     pub fn at(xi: f64, q: &[f64; 10]) -> ::ritz::Pose {
