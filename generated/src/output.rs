@@ -178,6 +178,9 @@ pub struct Summary {
     pub steps: usize,
     /// Newton corrections over all steps.
     pub newton_iterations: usize,
+    /// Steps that fell back to the finite-difference iteration matrix (the generated one
+    /// did not contract).
+    pub refined_steps: usize,
     /// Samples in `series.csv`.
     pub samples: usize,
     /// Simulated time reached, s.
@@ -293,6 +296,7 @@ pub fn summary(report: &Report) -> Summary {
         rho_inf: scene.simulation.rho_inf,
         steps: run.steps,
         newton_iterations: run.newton_iterations,
+        refined_steps: run.refined_steps,
         samples: run.samples.len(),
         simulated_time: run.simulated,
         wall_time_s: run.wall_time.as_secs_f64(),
@@ -598,6 +602,7 @@ mod tests {
             status,
             steps: 4,
             newton_iterations: 9,
+            refined_steps: 0,
             wall_time: Duration::from_millis(20),
             simulated: 0.04,
         }

@@ -84,6 +84,23 @@ pub trait SecondOrderSystem {
     ) {
         finite_difference_iteration_matrix(self, t, q, v, a, coefficient_q, coefficient_v, out);
     }
+
+    /// The iteration matrix [`GeneralizedAlpha::step`] falls back to when Newton does not
+    /// contract on [`SecondOrderSystem::iteration_matrix`] (an approximate tangent): by
+    /// default [`finite_difference_iteration_matrix`], accurate to about `1e-10` relative.
+    #[allow(clippy::too_many_arguments)]
+    fn refined_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        finite_difference_iteration_matrix(self, t, q, v, a, coefficient_q, coefficient_v, out);
+    }
 }
 
 /// The iteration matrix of [`SecondOrderSystem::iteration_matrix`] by central differences of
@@ -243,7 +260,13 @@ impl Default for Newton {
 pub struct StepReport {
     /// Newton corrections (iteration-matrix evaluations and solves) made.
     pub iterations: usize,
+    /// Whether Newton fell back to [`SecondOrderSystem::refined_iteration_matrix`].
+    pub refined: bool,
 }
+
+/// Newton switches to the refined iteration matrix when a correction reduces the residual
+/// by less than this factor.
+pub const CONTRACTION: f64 = 0.25;
 
 /// The generalized-α method with its parameters (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -346,6 +369,8 @@ impl GeneralizedAlpha {
         w.a.copy_from(a0);
         let mut scale = 0.0;
         let mut iterations = 0;
+        let mut previous = f64::INFINITY;
+        let mut refined = false;
         loop {
             for i in 0..n {
                 w.q[i] = w.q_base[i] + cq * w.a[i];
@@ -373,8 +398,16 @@ impl GeneralizedAlpha {
                     residual: if scale > 0.0 { norm / scale } else { norm },
                 });
             }
+            // A correction that barely reduced the residual: the approximate tangent is
+            // not good enough here; use the refined one for the rest of the step.
+            refined |= iterations > 0 && norm > CONTRACTION * previous;
+            previous = norm;
             w.s.fill(0.0);
-            system.iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
+            if refined {
+                system.refined_iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
+            } else {
+                system.iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
+            }
             Factors::new(&w.s, t1)?.solve(&w.r, &mut w.delta)?;
             w.a += &w.delta;
             iterations += 1;
@@ -391,7 +424,10 @@ impl GeneralizedAlpha {
         a0.copy_from(&w.a);
         abar0.copy_from(&w.abar);
         state.t = t1;
-        Ok(StepReport { iterations })
+        Ok(StepReport {
+            iterations,
+            refined,
+        })
     }
 }
 

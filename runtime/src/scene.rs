@@ -395,6 +395,12 @@ pub struct Simulation {
     /// Spectral radius of the integrator at infinite frequency, in `[0, 1]` (1: no
     /// numerical dissipation; default 0.9).
     pub rho_inf: f64,
+    /// Newton's convergence test: residual ≤ this × the step's residual scale (default
+    /// 1e-10, in [1e-14, 1e-2]).
+    pub newton_tolerance: f64,
+    /// Most Newton corrections per step before the run stops with an error (default 20,
+    /// in 1..=1000).
+    pub newton_iterations: usize,
 }
 
 impl Scene {
@@ -700,6 +706,8 @@ struct RawSimulation {
     duration: Option<f64>,
     step: Option<f64>,
     rho_inf: Option<f64>,
+    newton_tolerance: Option<f64>,
+    newton_iterations: Option<i64>,
 }
 
 // ---------------------------------------------------------------------------------------
@@ -709,6 +717,9 @@ struct RawSimulation {
 const DEFAULT_ORDER: usize = 2;
 const DEFAULT_MODES: usize = 4;
 const DEFAULT_RHO_INF: f64 = 0.9;
+const DEFAULT_NEWTON_TOLERANCE: f64 = 1e-10;
+const DEFAULT_NEWTON_ITERATIONS: usize = 20;
+const MAX_NEWTON_ITERATIONS: i64 = 1000;
 const MAX_ORDER: i64 = 64;
 const MAX_MODES: i64 = 64;
 
@@ -1435,10 +1446,27 @@ impl Ctx<'_, '_> {
             }
             None => DEFAULT_RHO_INF,
         };
+        let newton_tolerance = match raw.newton_tolerance {
+            Some(x) if x.is_finite() && (1e-14..=1e-2).contains(&x) => x,
+            Some(x) => {
+                return Err(self.bad_number(
+                    "simulation.newton_tolerance",
+                    x,
+                    "must be a number in [1e-14, 1e-2] (relative residual)",
+                ));
+            }
+            None => DEFAULT_NEWTON_TOLERANCE,
+        };
+        let newton_iterations = match raw.newton_iterations {
+            Some(n) => self.integer_in("simulation.newton_iterations", n, MAX_NEWTON_ITERATIONS)?,
+            None => DEFAULT_NEWTON_ITERATIONS,
+        };
         Ok(Simulation {
             duration,
             step,
             rho_inf,
+            newton_tolerance,
+            newton_iterations,
         })
     }
 }

@@ -76,6 +76,9 @@ pub struct Run {
     pub steps: usize,
     /// Newton corrections over all steps.
     pub newton_iterations: usize,
+    /// Steps whose Newton iterations fell back to the refined (finite-difference)
+    /// iteration matrix.
+    pub refined_steps: usize,
     /// Wall-clock time of the run (initial state, steps and sampling).
     pub wall_time: Duration,
     /// Simulated time reached, s: the time of the last successful step.
@@ -199,6 +202,10 @@ pub fn simulate(
         step: scene.simulation.step,
         rho_inf: scene.simulation.rho_inf,
         duration,
+        newton: Newton {
+            tolerance: scene.simulation.newton_tolerance,
+            max_iterations: scene.simulation.newton_iterations,
+        },
     };
     drive(link, &settings, on_step)
 }
@@ -244,6 +251,7 @@ struct Settings {
     step: f64,
     rho_inf: f64,
     duration: f64,
+    newton: Newton,
 }
 
 fn drive<S: Recorded>(
@@ -253,7 +261,7 @@ fn drive<S: Recorded>(
 ) -> Result<Run, IntegratorError> {
     let start = Instant::now();
     let method = GeneralizedAlpha::new(settings.rho_inf)?;
-    let newton = Newton::default();
+    let newton = settings.newton;
     let (q0, v0) = system.initial();
     let mut state = State::new(0.0, q0, v0, system)?;
 
@@ -262,6 +270,7 @@ fn drive<S: Recorded>(
     let mut samples = Vec::with_capacity(n / stride + 2);
     let mut steps = 0;
     let mut newton_iterations = 0;
+    let mut refined_steps = 0;
 
     let mut status = record(system, &state, settings.length, &mut samples);
     if status == Status::Completed {
@@ -279,6 +288,7 @@ fn drive<S: Recorded>(
                     state.t = target;
                     steps += 1;
                     newton_iterations += report.iterations;
+                    refined_steps += usize::from(report.refined);
                 }
                 Err(IntegratorError::NonFinite { .. }) => {
                     let t = target;
@@ -311,6 +321,7 @@ fn drive<S: Recorded>(
         status,
         steps,
         newton_iterations,
+        refined_steps,
         wall_time: start.elapsed(),
         simulated: state.t,
     })
@@ -558,6 +569,7 @@ mod tests {
             step,
             rho_inf: 1.0,
             duration,
+            newton: Newton::default(),
         }
     }
 

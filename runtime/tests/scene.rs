@@ -88,6 +88,8 @@ fn scene_full_example_parses() {
     assert_eq!(scene.simulation.duration, 20.0);
     assert_eq!(scene.simulation.step, 0.005);
     assert_eq!(scene.simulation.rho_inf, 0.9);
+    assert_eq!(scene.simulation.newton_tolerance, 1e-10);
+    assert_eq!(scene.simulation.newton_iterations, 20);
     assert_eq!(m.key(), "o2_legendre_m4_bending_z_gravity_payload");
     scene.validate_initial(4).unwrap();
 }
@@ -366,6 +368,18 @@ fn scene_rejects_bad_numbers() {
     rejects(
         &minimal().replace("step = 0.01", "step = 0.01\nrho_inf = 1.5"),
         &["simulation.rho_inf = 1.5: must be a finite number in [0, 1]"],
+    );
+    rejects(
+        &minimal().replace("step = 0.01", "step = 0.01\nnewton_tolerance = 0.5"),
+        &["simulation.newton_tolerance = 0.5: must be a number in [1e-14, 1e-2]"],
+    );
+    rejects(
+        &minimal().replace("step = 0.01", "step = 0.01\nnewton_iterations = 0"),
+        &["simulation.newton_iterations = 0: must be an integer in 1..=1000"],
+    );
+    rejects(
+        &minimal().replace("step = 0.01", "step = 0.01\nnewton_iterations = 2.5"),
+        &["simulation.newton_iterations"],
     );
     rejects(
         &minimal().replace("step = 0.01", "step = 2.0"),

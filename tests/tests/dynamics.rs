@@ -159,3 +159,114 @@ fn free_vibration_conserves_energy_without_numerical_dissipation() {
     println!("energy drift over 400 steps: {worst:.3e} (E0 = {e0:.4e} J)");
     assert!(worst < 1e-6);
 }
+
+/// The generated iteration matrix against central differences of the residual
+/// (`finite_difference_iteration_matrix`): `∂r/∂a = M` agrees to difference accuracy, and
+/// the full matrix at a step's coefficients differs only by the left-out terms, which
+/// are `O(c_v)` and `O(c_q)` (a few per cent of `‖S‖` at most at `h = 1e-3`).
+fn check_tangent(link: &mut FlexibleLink, label: &str) {
+    use ritz::integrator::finite_difference_iteration_matrix;
+    use ritz::nalgebra::DMatrix;
+    let n = link.dimension();
+    let q = DVector::from_fn(n, |i, _| 0.2 * ((i as f64) * 1.3 + 0.4).sin());
+    let v = DVector::from_fn(n, |i, _| 0.5 * ((i as f64) * 0.7 + 1.1).cos());
+    let a = DVector::from_fn(n, |i, _| 1.1 * ((i as f64) * 2.1 + 0.2).sin());
+    let t = 0.7;
+    let mass = link.mass_matrix(t, &q, &v);
+    let mut reference = DMatrix::zeros(n, n);
+    finite_difference_iteration_matrix(link, t, &q, &v, &a, 0.0, 0.0, &mut reference);
+    let mass_error = (&mass - &reference).amax() / reference.amax();
+    let asymmetry = (&mass - mass.transpose()).amax() / mass.amax();
+    println!("{label}: |M − M_fd| / |M| = {mass_error:.2e}, asymmetry {asymmetry:.2e}");
+    assert!(
+        mass_error < 1e-7,
+        "{label}: mass matrix {mass} vs {reference}"
+    );
+    assert!(asymmetry < 1e-12, "{label}: M is not symmetric");
+    assert!(
+        mass.clone().cholesky().is_some(),
+        "{label}: M not positive definite"
+    );
+
+    let (cq, cv) = GeneralizedAlpha::new(0.9).unwrap().coefficients(1e-3);
+    let mut generated = DMatrix::zeros(n, n);
+    link.generated_iteration_matrix(t, &q, &v, &a, cq, cv, &mut generated);
+    finite_difference_iteration_matrix(link, t, &q, &v, &a, cq, cv, &mut reference);
+    let error = (&generated - &reference).amax() / reference.amax();
+    // Newton's contraction rate on the generated matrix: the spectral radius of
+    // I − S⁻¹ S_fd, bounded by its largest singular value.
+    let rate = (DMatrix::identity(n, n) - generated.clone().lu().solve(&reference).unwrap())
+        .singular_values()
+        .max();
+    println!("{label}: |S − S_fd| / |S| = {error:.2e}, contraction ≤ {rate:.2e}");
+    assert!(error < 2e-2, "{label}: iteration matrix too far from S_fd");
+    assert!(rate < 0.1, "{label}: Newton would contract at {rate}");
+}
+
+#[test]
+fn generated_iteration_matrix_matches_finite_differences() {
+    let spinning = scene_text(
+        "{ kind = \"spin_up\", rate = 3.0, ramp = 2.0 }",
+        ", \"payload\", \"gravity\"",
+        "[payload]\nmass = 0.4\ninertia = [1e-3, 2e-3, 3e-3]\n[gravity]\ng = [0.5, -1.0, -9.81]\n",
+    );
+    check_tangent(&mut link(&spinning), "spin-up");
+    let torque = scene_text(
+        "{ kind = \"torque\", inertia = 0.5, profile = { kind = \"bang_bang\", amplitude = 0.3, duration = 1.0 } }",
+        ", \"payload\", \"gravity\"",
+        "[payload]\nmass = 0.4\ninertia = [1e-3, 2e-3, 3e-3]\n[gravity]\ng = [0.5, -1.0, -9.81]\n",
+    );
+    check_tangent(&mut link(&torque), "torque-driven hub");
+}
+
+/// Newton on the generated matrix converges to the same steps as Newton on the
+/// finite-difference matrix (the solution does not depend on the tangent, only the path
+/// to it).
+#[test]
+fn runs_on_the_generated_and_the_finite_difference_tangent_agree() {
+    struct FiniteDifference<'a>(&'a mut FlexibleLink);
+    impl SecondOrderSystem for FiniteDifference<'_> {
+        fn dimension(&self) -> usize {
+            self.0.dimension()
+        }
+        fn residual(
+            &mut self,
+            t: f64,
+            q: &DVector<f64>,
+            v: &DVector<f64>,
+            a: &DVector<f64>,
+            out: &mut DVector<f64>,
+        ) {
+            self.0.residual(t, q, v, a, out);
+        }
+    }
+    let text = scene_text(
+        "{ kind = \"torque\", inertia = 0.5, profile = { kind = \"bang_bang\", amplitude = 0.3, duration = 0.2 } }",
+        ", \"gravity\"",
+        "[gravity]\ng = [0.0, 0.0, -9.81]\n",
+    );
+    let mut generated = link(&text);
+    let mut reference = link(&text);
+    let (q0, v0) = generated.initial_state();
+    let integrator = GeneralizedAlpha::new(0.8).unwrap();
+    let mut a = State::new(0.0, q0.clone(), v0.clone(), &mut generated).unwrap();
+    let mut fd = FiniteDifference(&mut reference);
+    let mut b = State::new(0.0, q0, v0, &mut fd).unwrap();
+    let (mut iterations_generated, mut iterations_fd) = (0, 0);
+    for _ in 0..300 {
+        let ra = integrator
+            .step(&mut generated, &mut a, 1e-3, &Newton::default())
+            .unwrap();
+        let rb = integrator
+            .step(&mut fd, &mut b, 1e-3, &Newton::default())
+            .unwrap();
+        iterations_generated += ra.iterations;
+        iterations_fd += rb.iterations;
+    }
+    let difference = (&a.q - &b.q).amax() / b.q.amax();
+    println!(
+        "300 steps: |q − q_fd| / |q| = {difference:.2e}; Newton corrections {iterations_generated} \
+         (generated) vs {iterations_fd} (finite differences)"
+    );
+    assert!(difference < 1e-8);
+}

@@ -220,10 +220,18 @@ fn print_summary(out: &mut impl Write, report: &Report, dir: &Path) -> io::Resul
     writeln!(out, "  model       {} ({path})", scene.model.key())?;
     writeln!(
         out,
-        "  steps       {} of {} s ({} Newton iterations)",
+        "  steps       {} of {} s ({} Newton iterations{})",
         run.steps,
         output::number(scene.simulation.step),
-        run.newton_iterations
+        run.newton_iterations,
+        if run.refined_steps > 0 {
+            format!(
+                ", {} steps on the finite-difference tangent",
+                run.refined_steps
+            )
+        } else {
+            String::new()
+        }
     )?;
     let factor = run.real_time_factor();
     let factor = if factor.is_finite() {
