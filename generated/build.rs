@@ -1,12 +1,13 @@
 //! Generates the models this crate compiles from a build script, with the
 //! `ritz_codegen::Model` builder (prost-build style); written only to `OUT_DIR`.
 //!
-//! 1. `demo_arm`, the usage shown in README.md.
-//! 2. One model per distinct `ModelSpec::key()` of the scenes under `scenes/` (workspace
+//! 1. One model per distinct `ModelSpec::key()` of the scenes under `scenes/` (workspace
 //!    root), specialised to exactly the fields, basis, modes and order a scene calls for,
 //!    and `OUT_DIR/scenes.rs`: a module per model and the `COMPILED` table (pulled in by
 //!    `src/scenes.rs`). A scene that does not parse fails the build with its one-line
-//!    message.
+//!    message (the same line `ritz run` prints for it; checked before anything is
+//!    generated, so a bad scene fails the build at once).
+//! 2. `demo_arm`, the usage shown in README.md.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -17,18 +18,6 @@ use ritz_codegen::{Basis, Field};
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    let result = ritz_codegen::Model::new("demo_arm")
-        .fields([Field::K3, Field::Phi12])
-        .basis(Basis::ClampedFree)
-        .field(Field::Phi12, Basis::Legendre, 2)
-        .modes(3)
-        .orders([2, 3])
-        .dynamics(true)
-        .write_to_out_dir();
-    if let Err(e) = result {
-        fail(&format!("model `demo_arm`: {e}"));
-    }
-
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let manifest_dir =
         PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"));
@@ -70,6 +59,18 @@ fn main() {
             .or_insert_with(|| (scene.model.clone(), Vec::new()))
             .1
             .push(name);
+    }
+
+    let result = ritz_codegen::Model::new("demo_arm")
+        .fields([Field::K3, Field::Phi12])
+        .basis(Basis::ClampedFree)
+        .field(Field::Phi12, Basis::Legendre, 2)
+        .modes(3)
+        .orders([2, 3])
+        .dynamics(true)
+        .write_to_out_dir();
+    if let Err(e) = result {
+        fail(&format!("model `demo_arm`: {e}"));
     }
 
     let mut table = String::new();

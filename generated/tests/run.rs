@@ -368,3 +368,99 @@ fn an_unwritable_output_directory_exits_1() {
     assert!(stdout(&output).is_empty());
     fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A step whose Newton iterations do not converge within `simulation.newton_iterations`
+/// stops the run: status 1, one line on stderr naming the time and the residual, and no
+/// output files.
+#[test]
+fn a_newton_failure_exits_1_without_outputs() {
+    let dir = scratch("newton");
+    // The spin-up benchmark (order 2, compiled): a correction on the generated tangent
+    // cannot reach a relative residual of 1e-14 in one go.
+    let shipped = fs::read_to_string(root().join("scenes/spin_up.toml")).unwrap();
+    let last_table = shipped.rfind("\n[").expect("tables");
+    assert!(
+        shipped[last_table..].starts_with("\n[simulation]"),
+        "keys are appended to it"
+    );
+    let text = format!("{shipped}\nnewton_tolerance = 1e-14\nnewton_iterations = 1\n");
+    let file = scene_file(&dir, "stiff.toml", &text);
+    let output = ritz_run(&dir, &[&file, "--out", "custom"]);
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(err.starts_with("error: stiff.toml: "), "{err:?}");
+    assert!(err.contains("Newton"), "{err:?}");
+    assert!(stdout(&output).is_empty());
+    assert!(!dir.join("custom").exists(), "--out was created");
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The build script of `ritz-models` rejects a bad scene under `scenes/` with the line
+/// `ritz run` prints for it. The test runs the compiled build script itself (the
+/// `build-script-build` cargo built for this test run) on a scratch workspace whose
+/// `scenes/` holds the bad scene.
+#[test]
+fn the_build_script_rejects_a_bad_scene_with_the_run_message() {
+    let dir = scratch("build-script");
+    let scenes = dir.join("scenes");
+    fs::create_dir_all(&scenes).unwrap();
+    fs::create_dir_all(dir.join("generated")).unwrap();
+    fs::create_dir_all(dir.join("out")).unwrap();
+    let bad = MINIMAL.replace("length = 1", "length = -1");
+    fs::write(scenes.join("bad.toml"), &bad).unwrap();
+
+    let script = build_script();
+    let built = Command::new(&script)
+        .env("CARGO_MANIFEST_DIR", dir.join("generated"))
+        .env("OUT_DIR", dir.join("out"))
+        .current_dir(&dir)
+        .output()
+        .expect("the build script runs");
+    let build_err = stderr(&built);
+    assert_eq!(built.status.code(), Some(1), "{build_err}");
+    assert_eq!(build_err.lines().count(), 1, "{build_err:?}");
+    assert!(
+        fs::read_dir(dir.join("out")).unwrap().next().is_none(),
+        "the build script wrote to OUT_DIR"
+    );
+
+    let run = ritz_run(&dir, &["scenes/bad.toml"]);
+    let run_err = stderr(&run);
+    assert_eq!(run.status.code(), Some(2), "{run_err}");
+    assert!(
+        run_err.starts_with("error: scenes/bad.toml:") && run_err.contains("beam.length = -1"),
+        "{run_err:?}"
+    );
+    assert_eq!(build_err, run_err);
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The newest `build-script-build` of `ritz-models` in this test binary's target
+/// directory (`target/<profile>/build/ritz-models-*/`).
+fn build_script() -> PathBuf {
+    let exe = std::env::current_exe().expect("test binary path");
+    // target/<profile>/deps/<test binary>
+    let profile = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
+    let mut scripts: Vec<(std::time::SystemTime, PathBuf)> = fs::read_dir(profile.join("build"))
+        .expect("target/<profile>/build")
+        .filter_map(|entry| {
+            let entry = entry.ok()?;
+            let name = entry.file_name();
+            if !name.to_string_lossy().starts_with("ritz-models-") {
+                return None;
+            }
+            let script = entry.path().join("build-script-build");
+            let modified = fs::metadata(&script).ok()?.modified().ok()?;
+            Some((modified, script))
+        })
+        .collect();
+    scripts.sort();
+    scripts
+        .pop()
+        .expect("cargo built ritz-models' build script")
+        .1
+}
