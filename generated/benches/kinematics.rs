@@ -3,14 +3,15 @@
 //!
 //! Benchmark ids are `model/label/function`:
 //!
-//! - `label` is `strategy_order` for a compiled variant (`recursive_4`, `expanded_2`; a
-//!   variant that repeats a strategy and order gets `_2`, `_3`, … appended), `generic_order`
-//!   for the generic evaluator, `exact` for the exact reference (`ritz::exact::pose`);
+//! - `label` is `strategy_order[_segments]` for a compiled variant (`recursive_4`,
+//!   `expanded_2`, `magnus_4_8`), `generic_order` for the generic evaluator at every
+//!   truncation order the model compiles, `exact` for the exact reference
+//!   (`ritz::exact::pose`);
 //! - `function` is `tip`, `at` (general `ξ`), `tip_jacobian` or `jacobian_at` (the exact
 //!   reference has no Jacobian: `tip` and `at` only).
 //!
-//! The variants come from `ModelInfo::variants`, so a new strategy is benchmarked as soon
-//! as the catalogue has it. Each iteration takes the next `q` (and `ξ`) from a ring of
+//! The variants come from `ModelInfo::variants` and `ModelInfo::magnus`, so a new variant
+//! is benchmarked as soon as the catalogue has it. Each iteration takes the next `q` (and `ξ`) from a ring of
 //! pre-generated random inputs, through `std::hint::black_box`, so nothing is hoisted out
 //! of the loop.
 //!
@@ -31,7 +32,7 @@ use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criteri
 use ritz::exact::{self, RitzField};
 use ritz::generic::GenericKinematics;
 use ritz::nalgebra::{Matrix3, Vector3};
-use ritz::{Kinematics, ModelInfo};
+use ritz::{Kinematics, ModelInfo, Variant};
 
 mod support;
 
@@ -140,17 +141,20 @@ fn bench_exact(group: &mut BenchmarkGroup<'_, WallTime>, model: &ModelInfo, inpu
     });
 }
 
-/// `strategy_order`, with `_2`, `_3`, … for a strategy and order that repeat (so ids stay
-/// unique if a strategy is compiled in several forms at one order).
-fn variant_labels(model: &ModelInfo) -> Vec<String> {
-    let mut labels: Vec<String> = Vec::with_capacity(model.variants.len());
-    for variant in model.variants {
-        let base = format!("{}_{}", variant.path.name(), variant.order);
+/// `strategy_order`, or `strategy_order_segments` for a variant with segments (Magnus),
+/// with `_v2`, `_v3`, … appended should a label repeat (criterion wants unique ids).
+fn variant_labels(variants: &[&Variant]) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::with_capacity(variants.len());
+    for variant in variants {
+        let base = match variant.segments {
+            Some(segments) => format!("{}_{}_{segments}", variant.path.name(), variant.order),
+            None => format!("{}_{}", variant.path.name(), variant.order),
+        };
         let mut label = base.clone();
         let mut k = 1;
         while labels.contains(&label) {
             k += 1;
-            label = format!("{base}_{k}");
+            label = format!("{base}_v{k}");
         }
         labels.push(label);
     }
@@ -161,7 +165,9 @@ fn kinematics(c: &mut Criterion) {
     for &model in ritz_models::catalogue() {
         let inputs = Inputs::new(model);
         let mut group = c.benchmark_group(model.name);
-        for (variant, label) in model.variants.iter().zip(variant_labels(model)) {
+        // The series strategies, then Magnus (kept apart in `ModelInfo`).
+        let variants: Vec<&Variant> = model.variants.iter().chain(model.magnus).collect();
+        for (variant, label) in variants.iter().zip(variant_labels(&variants)) {
             bench_kinematics(&mut group, &label, variant.kinematics, &inputs);
         }
         for order in model.all_orders() {
