@@ -154,7 +154,7 @@ mod tests {
     fn derivatives_match_differences() {
         let fs: [fn(f64) -> f64; 3] = [exp_a, exp_b, exp_c];
         let ds: [fn(f64) -> f64; 3] = [exp_da, exp_db, exp_dc];
-        for s in [0.01, 0.3, 0.99, 1.01, 4.0, 40.0] {
+        for s in [0.01f64, 0.3, 0.99, 1.01, 4.0, 40.0] {
             for (f, d) in fs.iter().zip(ds) {
                 let h = 1e-5 * s.max(1.0);
                 let fd = (f(s + h) - f(s - h)) / (2.0 * h);
