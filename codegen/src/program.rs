@@ -455,4 +455,53 @@ mod tests {
         assert!(p.is_zero(zero));
         assert_eq!(p.operation_count(&[s, a]), 2);
     }
+
+    /// Evaluates node `id` at `q` in `f64` (calls through `ritz::se3`).
+    fn value(p: &Program, id: NodeId, q: &[f64]) -> f64 {
+        match p.node(id) {
+            Node::Coordinate(i) => q[*i],
+            Node::Xi => 0.5,
+            Node::Const(c) => crate::rational::to_f64(c),
+            Node::Add(a, b) => value(p, *a, q) + value(p, *b, q),
+            Node::Sub(a, b) => value(p, *a, q) - value(p, *b, q),
+            Node::Mul(a, b) => value(p, *a, q) * value(p, *b, q),
+            Node::Neg(a) => -value(p, *a, q),
+            Node::Call(f, a) => f.evaluate(value(p, *a, q)),
+        }
+    }
+
+    #[test]
+    fn forward_derivatives_and_calls() {
+        // f = q0 q1 + b(q0² + q1²) · q1 − a(q0²): ∂f/∂q_i against central differences.
+        let mut p = Program::new();
+        let (q0, q1) = (p.coordinate(0), p.coordinate(1));
+        let product = p.mul(q0, q1);
+        let (s0, s1) = (p.mul(q0, q0), p.mul(q1, q1));
+        let s = p.add(s0, s1);
+        let b = p.call(Special::B, s);
+        let a = p.call(Special::A, s0);
+        let bq = p.mul(b, q1);
+        let sum = p.add(product, bq);
+        let f = p.sub(sum, a);
+        let q = [0.7, -1.3];
+        for i in 0..2 {
+            let d = p.derivative(&[f], i)[0];
+            let h = 1e-6;
+            let (mut plus, mut minus) = (q, q);
+            plus[i] += h;
+            minus[i] -= h;
+            let fd = (value(&p, f, &plus) - value(&p, f, &minus)) / (2.0 * h);
+            assert!((value(&p, d, &q) - fd).abs() < 1e-8, "∂/∂q{i}");
+        }
+        // A call of the constant 0 folds to its exact value; its derivative is 0.
+        let zero = p.zero();
+        let c0 = p.call(Special::C, zero);
+        assert_eq!(p.node(c0), &Node::Const(crate::rational::ratio(1, 6)));
+        let dc0 = p.derivative(&[c0], 0)[0];
+        assert!(p.is_zero(dc0));
+        assert_eq!(p.call_count(&[f]), 2);
+        // `cancel` undoes an addition exactly.
+        let h_plus = p.add(q1, product);
+        assert_eq!(p.cancel(h_plus, q1), product);
+    }
 }
