@@ -428,6 +428,7 @@ fn several_turns_no_nan_and_the_next_term_flags_the_error() {
         "| case | path | order | error vs exact | next-term estimate | ε Σ|t_j| | bound (tail + rounding) | useful (< 1e-6) |"
     );
     println!("|---|---|---:|---:|---:|---:|---:|---|");
+    let mut worst_reliability = 0.0f64;
     for case in several_turn_cases() {
         let compiled_order = series_variants(case.model).map(|v| v.order).max().unwrap();
         let compiled = case.model.preferred_variant(compiled_order).unwrap();
@@ -481,8 +482,23 @@ fn several_turns_no_nan_and_the_next_term_flags_the_error() {
             if estimate < 1e-9 {
                 assert!(error < 1e-6, "{} {path} {m}", case.label);
             }
+            // Where the terms decay at least geometrically (θ ≤ (m + 2)/2, so the tail is at
+            // most twice the first omitted term for the majorant), the estimate with the
+            // rounding scaled by the propagation weight `1 + θ` bounds the error.
+            if case.theta <= (m + 2) as f64 / 2.0 {
+                let reliable = 2.0 * next + (1.0 + case.theta) * scale;
+                assert!(
+                    error <= reliable,
+                    "{} {path} {m}: error {error:e} > 2 |t_(m+1)| + (1 + θ) ε Σ|t_j| = {reliable:e}",
+                    case.label
+                );
+                worst_reliability = worst_reliability.max(error / reliable);
+            }
         }
     }
+    println!(
+        "where θ ≤ (m + 2)/2: error / (2 |t_(m+1)| + (1 + θ) ε Σ|t_j|) ≤ {worst_reliability:.3}"
+    );
 }
 
 /// `‖R_ekᵀ R_ek − I‖_F` and `det R_ek − 1` order by order for the hard cases, against the
