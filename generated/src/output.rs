@@ -192,7 +192,11 @@ pub struct Summary {
     /// Extreme tip displacements (absent without samples).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extremes: Option<ExtremesSummary>,
-    /// The scene's warnings.
+    /// The largest next series term at the tip over the samples and when (an
+    /// a-posteriori estimate of the truncation error; absent at order 64).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truncation_estimate: Option<PeakSummary>,
+    /// The scene's warnings, then the run's ([`run_warnings`]).
     pub warnings: Vec<String>,
 }
 
@@ -207,6 +211,10 @@ pub struct ModelSummary {
     pub coordinates: usize,
     /// Truncation order.
     pub order: usize,
+    /// Whether `order = "auto"` chose it (from `tolerance` and `max_curvature`).
+    pub auto_order: bool,
+    /// The accuracy asked: `[model] tolerance`.
+    pub tolerance: f64,
     /// Basis name.
     pub basis: &'static str,
     /// Modes per field.
@@ -282,6 +290,8 @@ pub fn summary(report: &Report) -> Summary {
             fields: spec.fields().iter().map(|f| f.name()).collect(),
             coordinates: report.dimension,
             order: spec.order,
+            auto_order: scene.accuracy.auto_order,
+            tolerance: scene.accuracy.tolerance,
             basis: spec.basis.name(),
             modes: spec.modes,
             effects: spec.effects.iter().map(|e| e.name()).collect(),
@@ -310,8 +320,37 @@ pub fn summary(report: &Report) -> Summary {
                 t_max: e.tip_deflection.t_max,
             },
         }),
-        warnings: scene.warnings.clone(),
+        truncation_estimate: run.truncation_estimate.map(|p| PeakSummary {
+            max: p.max,
+            t_max: p.t,
+        }),
+        warnings: scene
+            .warnings
+            .iter()
+            .cloned()
+            .chain(run_warnings(report))
+            .collect(),
     }
+}
+
+/// Warnings about the run: a next series term at the tip above `[model] tolerance`
+/// (the order is no longer enough for the curvature the run reached).
+pub fn run_warnings(report: &Report) -> Vec<String> {
+    let scene = report.scene;
+    let mut warnings = Vec::new();
+    if let Some(peak) = report.run.truncation_estimate
+        && peak.max > scene.accuracy.tolerance
+    {
+        warnings.push(format!(
+            "{}: the next series term at the tip reached {:.3e} at t = {} s, above model.tolerance = {}: order {} is not enough for this motion (raise model.order, or use order = \"auto\" with a larger max_curvature)",
+            scene.file.display(),
+            peak.max,
+            number(peak.t),
+            scene.accuracy.tolerance,
+            scene.model.order
+        ));
+    }
+    warnings
 }
 
 /// `summary.json`: [`summary`] as pretty JSON, with a final line break.
@@ -603,6 +642,7 @@ mod tests {
             steps: 4,
             newton_iterations: 9,
             refined_steps: 0,
+            truncation_estimate: None,
             wall_time: Duration::from_millis(20),
             simulated: 0.04,
         }

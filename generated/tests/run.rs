@@ -464,3 +464,69 @@ fn build_script() -> PathBuf {
         .expect("cargo built ritz-models' build script")
         .1
 }
+
+/// The a-posteriori truncation estimate: released from a tip rotation of 0.5 rad, the
+/// order-2 free vibration has a next series term at the tip of about `θ³/6 ≈ 2e-2`;
+/// with `model.tolerance = 1e-4` the run warns (stderr and `summary.json`), and at the
+/// shipped 0.02 rad (term about 1.3e-6) it does not.
+#[test]
+fn a_run_beyond_its_order_warns_from_the_next_series_term() {
+    let dir = scratch("truncation");
+    let shipped = fs::read_to_string(root().join("scenes/free_vibration.toml")).unwrap();
+    let large = shipped
+        .replace("tip_rotation = 0.02", "tip_rotation = 0.5")
+        .replace(
+            "effects = [\"bending_z\"]",
+            "effects = [\"bending_z\"]\ntolerance = 1e-4",
+        );
+    assert!(large.contains("tip_rotation = 0.5") && large.contains("tolerance = 1e-4"));
+    let file = scene_file(&dir, "large.toml", &large);
+    let output = ritz_run(&dir, &[&file, "--duration", "1", "--out", "large"]);
+    let err = stderr(&output);
+    assert!(output.status.success(), "{err}");
+    assert!(
+        err.contains("warning: large.toml: the next series term at the tip reached")
+            && err.contains("above model.tolerance = 0.0001: order 2 is not enough"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("large/summary.json")).unwrap()).unwrap();
+    let estimate = summary["truncation_estimate"]["max"].as_f64().unwrap();
+    assert!(estimate > 5e-3 && estimate < 5e-2, "{estimate}");
+    assert_eq!(
+        summary["warnings"].as_array().unwrap().len(),
+        1,
+        "{summary}"
+    );
+
+    let small = fs::read_to_string(root().join("scenes/free_vibration.toml")).unwrap();
+    let file = scene_file(&dir, "small.toml", &small);
+    let output = ritz_run(&dir, &[&file, "--duration", "1", "--out", "small"]);
+    assert!(!stderr(&output).contains("warning"), "{}", stderr(&output));
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("small/summary.json")).unwrap()).unwrap();
+    let estimate = summary["truncation_estimate"]["max"].as_f64().unwrap();
+    assert!(estimate < 1e-5, "{estimate}");
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `order = "auto"`: the scene's tolerance and max_curvature choose the order (here 4:
+/// the tail after m = 3 at θ = 0.5 is 2.9e-3, after m = 4 2.8e-4, so 1e-3 needs 4); the
+/// model is not compiled, so it runs on the generic path, and the summary says so.
+#[test]
+fn an_automatic_order_scene_runs_at_the_chosen_order() {
+    let dir = scratch("auto");
+    let text = MINIMAL.replace(
+        "[model]\n",
+        "[model]\norder = \"auto\"\ntolerance = 1e-3\nmax_curvature = 0.5\nmodes = 2\n",
+    );
+    let file = scene_file(&dir, "auto.toml", &text);
+    let output = ritz_run(&dir, &[&file, "--duration", "0.1", "--out", "auto"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("auto/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["model"]["order"], 4, "{summary}");
+    assert_eq!(summary["model"]["auto_order"], true);
+    assert_eq!(summary["model"]["tolerance"], 1e-3);
+    fs::remove_dir_all(&dir).unwrap();
+}

@@ -27,7 +27,11 @@
 //! `2m(d + 1) + 1` the rotary ones exactly. The stiffness `K_ik = (S_f / L) ∫ ψ_i ψ_k dξ`
 //! (curvatures, `S_f` = GJ, EI2, EI3) or `κGA_f L ∫ ψ_i ψ_k dξ` (shear) uses the same rule.
 
+use std::cell::RefCell;
+
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+
+use crate::generic::GenericEvaluator;
 
 use crate::integrator::SecondOrderSystem;
 use crate::motion::Prescribed;
@@ -93,6 +97,9 @@ pub struct FlexibleLink {
     gauss: Vec<(f64, f64)>,
     initial_q: Vec<f64>,
     tip_rotation: f64,
+    /// The generic recursion at order `m + 1`, for the next series term (none at the
+    /// generator's highest order).
+    next_term: Option<RefCell<GenericEvaluator>>,
 }
 
 /// Kinematics at one station: pose, Jacobian columns, `D[q̇]`, `D²[q̇, q̇]`.
@@ -279,6 +286,9 @@ impl FlexibleLink {
             gauss,
             initial_q,
             tip_rotation: 0.0,
+            next_term: GenericEvaluator::new(coordinates, m + 1)
+                .ok()
+                .map(RefCell::new),
         };
         if tip_rotation != 0.0 {
             link.initial_q = link.lowest_mode_with_tip_rotation(tip_rotation)?;
@@ -634,6 +644,16 @@ impl FlexibleLink {
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub_column, &self.hub) {
             out[(h, h)] += inertia;
         }
+    }
+
+    /// The a-posteriori estimate of the truncation error at the tip: the largest entry of
+    /// the next series term, `max(|R_ek(m+1)(1)|, |u_k(m+1)(1)|)` at the elastic
+    /// coordinates of `q` (the generic recursion at order `m + 1`). `None` at order 64.
+    pub fn truncation_estimate(&self, q: &[f64]) -> Option<f64> {
+        let mut evaluator = self.next_term.as_ref()?.borrow_mut();
+        evaluator.pose(1.0, &q[..self.n]);
+        let (rotation, displacement) = evaluator.terms().last()?;
+        Some(rotation.amax().max(displacement.amax()))
     }
 
     /// The mass matrix `M(q) = ∂r/∂a` (exact; see [`FlexibleLink::generated_iteration_matrix`]).

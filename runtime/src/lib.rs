@@ -25,6 +25,7 @@ pub mod scene;
 pub mod se3;
 pub mod simulate;
 pub mod support;
+pub mod truncation;
 
 pub use model::{
     Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,

@@ -42,6 +42,8 @@ pub struct Scene {
     pub beam: Beam,
     /// The model to compile, `[model]`.
     pub model: ModelSpec,
+    /// The accuracy asked of the kinematics, `[model] tolerance` and `max_curvature`.
+    pub accuracy: Accuracy,
     /// Hub geometry and motion, `[hub]` (default: radius 0, fixed).
     pub hub: Hub,
     /// Rigid tip mass, `[payload]`: `Some` exactly when the `payload` effect is on.
@@ -203,6 +205,25 @@ impl ModelSpec {
         key
     }
 }
+
+/// The accuracy a scene asks of its kinematics (`[model]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accuracy {
+    /// `tolerance`: the largest acceptable truncation error of `R_ek` (absolute, the
+    /// rotation has unit size). With `order = "auto"` it chooses the order; in every
+    /// simulation, a next series term at the tip above it is reported as a warning
+    /// (default [`DEFAULT_TOLERANCE`]).
+    pub tolerance: f64,
+    /// `max_curvature`: the largest total curvature `θ = ∫|K| dξ` (rad) the scene expects;
+    /// required with `order = "auto"`.
+    pub max_curvature: Option<f64>,
+    /// `true` when the order was chosen by `order = "auto"`: the smallest with
+    /// `Σ_{j>m} θ^j/j! ≤ tolerance` (`crate::truncation::order_for`).
+    pub auto_order: bool,
+}
+
+/// Tolerance of the truncation warning when `[model] tolerance` is not given.
+pub const DEFAULT_TOLERANCE: f64 = 1e-3;
 
 /// The hub (`[hub]`): it turns about the body axis `e3`, which is fixed in space (the
 /// inertial `Z` axis).
@@ -629,11 +650,13 @@ struct RawModel {
     basis: Option<String>,
     modes: Option<i64>,
     effects: Option<Vec<String>>,
+    tolerance: Option<f64>,
+    max_curvature: Option<f64>,
 }
 
-/// An integer order, or (in future) a string such as `"auto"`.
+/// An integer order, or the string `"auto"`.
 #[derive(Deserialize)]
-#[serde(untagged, expecting = "must be an integer in 1..=64")]
+#[serde(untagged, expecting = "must be an integer in 1..=64 or \"auto\"")]
 enum RawOrder {
     Integer(i64),
     Text(String),
@@ -916,7 +939,7 @@ impl Ctx<'_, '_> {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "untitled".to_string()),
         };
-        let model = self.model(self.need(
+        let (model, accuracy) = self.model(self.need(
             raw.model,
             "model",
             "a table [model] with at least `effects`",
@@ -958,6 +981,7 @@ impl Ctx<'_, '_> {
         Ok(Scene {
             file: self.file.to_path_buf(),
             title,
+            accuracy,
             beam,
             model,
             hub,
@@ -998,7 +1022,7 @@ impl Ctx<'_, '_> {
         }
     }
 
-    fn model(&self, raw: RawModel) -> Result<ModelSpec, SceneError> {
+    fn model(&self, raw: RawModel) -> Result<(ModelSpec, Accuracy), SceneError> {
         let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
         let names = self.need(
             raw.effects,
@@ -1052,16 +1076,56 @@ impl Ctx<'_, '_> {
                 ));
             }
         }
-        let order = match raw.order {
-            None => DEFAULT_ORDER,
-            Some(RawOrder::Integer(n)) => self.integer_in("model.order", n, MAX_ORDER)?,
-            Some(RawOrder::Text(text)) => {
-                let message = if text == "auto" {
-                    "must be an integer in 1..=64 (\"auto\" is not supported yet)"
-                } else {
-                    "must be an integer in 1..=64"
+        let tolerance = match raw.tolerance {
+            Some(x) if x.is_finite() && x > 0.0 && x < 1.0 => x,
+            Some(x) => {
+                return Err(self.bad_number(
+                    "model.tolerance",
+                    x,
+                    "must be a number in (0, 1) (absolute truncation error of the rotation)",
+                ));
+            }
+            None => DEFAULT_TOLERANCE,
+        };
+        let max_curvature = match raw.max_curvature {
+            Some(x) if x.is_finite() && x > 0.0 => Some(x),
+            Some(x) => {
+                return Err(self.bad_number(
+                    "model.max_curvature",
+                    x,
+                    "must be a finite number > 0 (rad, the largest ∫|K| dξ expected)",
+                ));
+            }
+            None => None,
+        };
+        let (order, auto_order) = match raw.order {
+            None => (DEFAULT_ORDER, false),
+            Some(RawOrder::Integer(n)) => (self.integer_in("model.order", n, MAX_ORDER)?, false),
+            Some(RawOrder::Text(text)) if text == "auto" => {
+                if raw.tolerance.is_none() {
+                    return Err(self.missing(
+                        "model.tolerance",
+                        "order = \"auto\" needs a tolerance (the largest acceptable \
+                         truncation error, e.g. 1e-6)",
+                    ));
+                }
+                let Some(theta) = max_curvature else {
+                    return Err(self.missing(
+                        "model.max_curvature",
+                        "order = \"auto\" needs max_curvature (rad, the largest ∫|K| dξ \
+                         expected)",
+                    ));
                 };
-                return Err(self.bad("model.order", Some(format!("{text:?}")), message));
+                let order = crate::truncation::order_for(tolerance, theta)
+                    .map_err(|e| self.bad("model.order", Some("\"auto\"".into()), e))?;
+                (order, true)
+            }
+            Some(RawOrder::Text(text)) => {
+                return Err(self.bad(
+                    "model.order",
+                    Some(format!("{text:?}")),
+                    "must be an integer in 1..=64 or \"auto\"",
+                ));
             }
         };
         let basis = match raw.basis {
@@ -1079,12 +1143,19 @@ impl Ctx<'_, '_> {
             None => DEFAULT_MODES,
             Some(n) => self.integer_in("model.modes", n, MAX_MODES)?,
         };
-        Ok(ModelSpec {
-            order,
-            basis,
-            modes,
-            effects,
-        })
+        Ok((
+            ModelSpec {
+                order,
+                basis,
+                modes,
+                effects,
+            },
+            Accuracy {
+                tolerance,
+                max_curvature,
+                auto_order,
+            },
+        ))
     }
 
     fn beam(&self, raw: RawBeam, model: &ModelSpec) -> Result<Beam, SceneError> {

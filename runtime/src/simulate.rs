@@ -65,6 +65,15 @@ impl Status {
     }
 }
 
+/// The largest value of a sampled quantity and its time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// The value.
+    pub max: f64,
+    /// When, s.
+    pub t: f64,
+}
+
 /// A finished (completed or diverged) run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Run {
@@ -76,6 +85,9 @@ pub struct Run {
     pub steps: usize,
     /// Newton corrections over all steps.
     pub newton_iterations: usize,
+    /// The largest a-posteriori truncation estimate over the samples
+    /// (`FlexibleLink::truncation_estimate`) and when; `None` without one.
+    pub truncation_estimate: Option<Peak>,
     /// Steps whose Newton iterations fell back to the refined (finite-difference)
     /// iteration matrix.
     pub refined_steps: usize,
@@ -221,6 +233,10 @@ trait Recorded: SecondOrderSystem {
         v: &DVector<f64>,
         a: &DVector<f64>,
     ) -> Observables;
+    /// The a-posteriori truncation estimate at `q` (none by default).
+    fn truncation_estimate_at(&self, _q: &[f64]) -> Option<f64> {
+        None
+    }
 }
 
 impl Recorded for FlexibleLink {
@@ -240,6 +256,10 @@ impl Recorded for FlexibleLink {
         a: &DVector<f64>,
     ) -> Observables {
         self.observe(t, q, v, a)
+    }
+
+    fn truncation_estimate_at(&self, q: &[f64]) -> Option<f64> {
+        self.truncation_estimate(q)
     }
 }
 
@@ -316,8 +336,16 @@ fn drive<S: Recorded>(
         }
     }
 
+    let truncation_estimate = samples
+        .iter()
+        .filter_map(|s| {
+            let max = system.truncation_estimate_at(&s.q)?;
+            max.is_finite().then_some(Peak { max, t: s.t })
+        })
+        .reduce(|a, b| if b.max > a.max { b } else { a });
     Ok(Run {
         samples,
+        truncation_estimate,
         status,
         steps,
         newton_iterations,

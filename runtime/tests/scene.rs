@@ -277,14 +277,30 @@ fn scene_rejects_wrong_types() {
     );
     rejects(
         &minimal().replace("[model]\n", "[model]\norder = \"auto\"\n"),
-        &[
-            "model.order = \"auto\": must be an integer in 1..=64",
-            "not supported yet",
-        ],
+        &["model.tolerance", "order = \"auto\" needs a tolerance"],
+    );
+    rejects(
+        &minimal().replace("[model]\n", "[model]\norder = \"auto\"\ntolerance = 1e-6\n"),
+        &["model.max_curvature", "needs max_curvature"],
+    );
+    rejects(
+        &minimal().replace(
+            "[model]\n",
+            "[model]\norder = \"auto\"\ntolerance = 1e-12\nmax_curvature = 80.0\n",
+        ),
+        &["model.order = \"auto\": no order up to 64 meets the tolerance 1e-12"],
+    );
+    rejects(
+        &minimal().replace("[model]\n", "[model]\ntolerance = 2.0\n"),
+        &["model.tolerance = 2.0: must be a number in (0, 1)"],
+    );
+    rejects(
+        &minimal().replace("[model]\n", "[model]\nmax_curvature = -1.0\n"),
+        &["model.max_curvature = -1.0: must be a finite number > 0"],
     );
     rejects(
         &minimal().replace("[model]\n", "[model]\norder = \"high\"\n"),
-        &["model.order = \"high\": must be an integer in 1..=64"],
+        &["model.order = \"high\": must be an integer in 1..=64 or \"auto\""],
     );
     rejects(
         &("beam = 3\n".to_string() + &minimal()),
@@ -299,7 +315,7 @@ fn scene_rejects_wrong_types() {
     );
     rejects(
         &minimal().replace("[simulation]", "title = 3\n[simulation]"),
-        &["scenes/x.toml:8: unknown key model.title (allowed: order, basis, modes, effects)"],
+        &["scenes/x.toml:8: unknown key model.title (allowed: order, basis, modes, effects, tolerance, max_curvature)"],
     );
     rejects(
         &("title = 3\n".to_string() + &minimal()),
@@ -822,4 +838,24 @@ fn scene_torque_profiles() {
         duration: 0.2,
     };
     assert_eq!([p.torque(0.1), p.torque(0.2)], [1.5, 0.0]);
+}
+
+/// `order = "auto"` picks the smallest order whose bound `Σ_{j>m} θ^j/j!` meets the
+/// tolerance: at θ = 1 and 1e-6 the tail after m = 8 is 3.06e-6 (e − Σ_{j≤8} 1/j!),
+/// after m = 9 3.03e-7, so order 9; the key follows the chosen order.
+#[test]
+fn automatic_order_meets_the_series_bound() {
+    let text = minimal().replace(
+        "[model]\n",
+        "[model]\norder = \"auto\"\ntolerance = 1e-6\nmax_curvature = 1.0\n",
+    );
+    let scene = scene::parse(&text, Path::new("scenes/x.toml")).unwrap();
+    assert_eq!(scene.model.order, 9);
+    assert!(scene.accuracy.auto_order);
+    assert_eq!(scene.accuracy.tolerance, 1e-6);
+    assert_eq!(scene.accuracy.max_curvature, Some(1.0));
+    assert!(scene.model.key().starts_with("o9_"));
+    let plain = scene::parse(&minimal(), Path::new("scenes/x.toml")).unwrap();
+    assert!(!plain.accuracy.auto_order);
+    assert_eq!(plain.accuracy.tolerance, scene::DEFAULT_TOLERANCE);
 }

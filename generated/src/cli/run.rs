@@ -71,6 +71,9 @@ pub fn run(scene_file: &Path, out: Option<&Path>, duration: Option<f64>) -> Resu
         source: chosen.source,
         run: &run,
     };
+    for warning in output::run_warnings(&report) {
+        eprintln!("warning: {warning}");
+    }
     output::write(&out, &report).map_err(Failure::Failed)?;
     print_summary(&mut io::stdout().lock(), &report, &out)?;
     Ok(())
