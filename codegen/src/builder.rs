@@ -61,6 +61,8 @@ pub struct Model {
     dynamics: bool,
     magnus: Vec<(usize, usize)>,
     header: String,
+    /// Why [`Model::order_for`] found no order.
+    tolerance_error: Option<String>,
 }
 
 /// Why a model cannot be generated.
@@ -82,6 +84,8 @@ pub enum CodegenError {
     },
     /// A Magnus variant other than order 4 or 6 on at least one segment.
     Magnus { order: usize, segments: usize },
+    /// [`Model::order_for`]: no order up to `MAX_ORDER` meets the tolerance, or bad input.
+    Tolerance(String),
     /// Writing the output failed.
     Io {
         path: PathBuf,
@@ -120,6 +124,7 @@ impl fmt::Display for CodegenError {
                 f,
                 "Magnus order {order} on {segments} segments: orders 4 and 6 on 1 or more segments are supported"
             ),
+            CodegenError::Tolerance(message) => write!(f, "order_for: {message}"),
             CodegenError::Io { path, error } => {
                 write!(f, "cannot write {}: {error}", path.display())
             }
@@ -287,6 +292,7 @@ impl Model {
             expanded_budget: usize::MAX,
             dynamics: false,
             magnus: Vec::new(),
+            tolerance_error: None,
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
         }
     }
@@ -326,6 +332,33 @@ impl Model {
     /// A single truncation order `m`.
     pub fn order(mut self, order: usize) -> Model {
         self.orders = vec![order];
+        self
+    }
+
+    /// The order from a tolerance: the smallest `m` whose truncation bound
+    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::truncation`) at `θ = max_curvature` (the largest
+    /// `∫|K| dξ` expected, rad) is at most `tolerance`; with [`Strategy::Auto`] (the
+    /// default) the variant is the one with fewer operations. `generate` reports
+    /// [`CodegenError::Tolerance`] when no order up to 64 meets it.
+    pub fn order_for(mut self, tolerance: f64, max_curvature: f64) -> Model {
+        let valid = tolerance.is_finite()
+            && tolerance > 0.0
+            && max_curvature.is_finite()
+            && max_curvature >= 0.0;
+        let order = if valid {
+            ritz::truncation::order_for(tolerance, max_curvature)
+        } else {
+            Err(format!(
+                "tolerance {tolerance} must be > 0 and max_curvature {max_curvature} finite and ≥ 0"
+            ))
+        };
+        match order {
+            Ok(order) => {
+                self.orders = vec![order];
+                self.tolerance_error = None;
+            }
+            Err(message) => self.tolerance_error = Some(message),
+        }
         self
     }
 
@@ -429,6 +462,9 @@ impl Model {
         }
         if let Some(s) = specs.iter().find(|s| s.modes == 0) {
             return Err(CodegenError::Modes { field: s.field });
+        }
+        if let Some(message) = &self.tolerance_error {
+            return Err(CodegenError::Tolerance(message.clone()));
         }
         if let Some(&(order, segments)) = self
             .magnus
