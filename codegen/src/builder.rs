@@ -581,14 +581,8 @@ impl Model {
                         pose: "`R_ek` and `u_k` by the Magnus method",
                         ..emit::Inputs::coordinates()
                     };
-                    let f = emit::function(
-                        &program,
-                        kind,
-                        &outputs,
-                        n,
-                        self.operation_limit,
-                        &inputs,
-                    );
+                    let f =
+                        emit::function(&program, kind, &outputs, n, self.operation_limit, &inputs);
                     tally.record(kind, &f, 0);
                 }
             }

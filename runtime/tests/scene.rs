@@ -315,7 +315,9 @@ fn scene_rejects_wrong_types() {
     );
     rejects(
         &minimal().replace("[simulation]", "title = 3\n[simulation]"),
-        &["scenes/x.toml:8: unknown key model.title (allowed: order, basis, modes, effects, tolerance, max_curvature)"],
+        &[
+            "scenes/x.toml:8: unknown key model.title (allowed: order, basis, modes, effects, tolerance, max_curvature)",
+        ],
     );
     rejects(
         &("title = 3\n".to_string() + &minimal()),
