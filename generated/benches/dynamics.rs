@@ -9,7 +9,7 @@
 //! - `iteration_matrix_fd`: the central-difference iteration matrix,
 //!   `ritz::integrator::finite_difference_iteration_matrix` (`2n` residuals);
 //! - `step`: one `GeneralizedAlpha::step` of the scene's step size, with its Newton
-//!   iterations.
+//!   iterations (the scene's `newton_tolerance` and `newton_iterations`).
 //!
 //! Benchmark ids are `key/path/function`, `key` the model key (`o2_legendre_m4_bending_z`)
 //! and `path` `compiled` or `generic`. The inputs are a ring of states of the scene's own
@@ -48,6 +48,14 @@ const TRAJECTORY_STEPS: usize = 400;
 /// Input states per ring.
 const STATES: usize = 16;
 
+/// The scene's Newton settings, as `ritz run` uses them.
+fn newton(scene: &Scene) -> Newton {
+    Newton {
+        tolerance: scene.simulation.newton_tolerance,
+        max_iterations: scene.simulation.newton_iterations,
+    }
+}
+
 /// The shipped scenes, `scenes/` at the workspace root.
 fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
@@ -77,31 +85,34 @@ fn link(scene: &Scene, compiled: &CompiledScene, generic: bool) -> FlexibleLink 
     FlexibleLink::new(scene, kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// `STATES` states spread evenly over the scene's first `TRAJECTORY_STEPS` steps, and the
-/// mean number of Newton iterations per step there.
+/// `STATES` states spread evenly over the scene's first `TRAJECTORY_STEPS` steps, the mean
+/// number of Newton iterations per step there and how many steps fell back to the refined
+/// iteration matrix.
 fn trajectory(
     scene: &Scene,
     link: &mut FlexibleLink,
     method: &GeneralizedAlpha,
-) -> (Vec<State>, f64) {
+) -> (Vec<State>, f64, usize) {
     let h = scene.simulation.step;
+    let newton = newton(scene);
     let steps = ritz::simulate::step_count(scene.simulation.duration, h).clamp(1, TRAJECTORY_STEPS);
     let stride = (steps / STATES).max(1);
     let (q0, v0) = link.initial_state();
     let mut state =
         State::new(0.0, q0, v0, &mut *link).unwrap_or_else(|e| panic!("initial state: {e}"));
     let mut states = Vec::with_capacity(STATES);
-    let mut iterations = 0;
+    let (mut iterations, mut refined) = (0, 0);
     for k in 0..steps {
         if k % stride == 0 && states.len() < STATES {
             states.push(state.clone());
         }
         let report = method
-            .step(&mut *link, &mut state, h, &Newton::default())
+            .step(&mut *link, &mut state, h, &newton)
             .unwrap_or_else(|e| panic!("step {k}: {e}"));
         iterations += report.iterations;
+        refined += usize::from(report.refined);
     }
-    (states, iterations as f64 / steps as f64)
+    (states, iterations as f64 / steps as f64, refined)
 }
 
 /// The four benchmarks of one link.
@@ -115,6 +126,7 @@ fn bench_link(
 ) {
     let n = link.dimension();
     let h = scene.simulation.step;
+    let newton = newton(scene);
     let (cq, cv) = method.coefficients(h);
     let mut residual = DVector::zeros(n);
     group.bench_function(BenchmarkId::new(path, "residual"), |b| {
@@ -164,7 +176,7 @@ fn bench_link(
             },
             |state| {
                 method
-                    .step(&mut *link, state, black_box(h), &Newton::default())
+                    .step(&mut *link, state, black_box(h), &newton)
                     .unwrap_or_else(|e| panic!("step: {e}"))
             },
             BatchSize::SmallInput,
@@ -178,12 +190,15 @@ fn dynamics(c: &mut Criterion) {
         let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
             .unwrap_or_else(|e| panic!("{}: {e}", compiled.key));
         let mut fast = link(&scene, compiled, false);
-        let (states, iterations) = trajectory(&scene, &mut fast, &method);
+        let (states, iterations, refined) = trajectory(&scene, &mut fast, &method);
         eprintln!(
-            "{}: scene {}, {} coordinates, {iterations:.2} Newton iterations per step",
+            "{}: scene {}, {} coordinates; its first {} steps: {iterations:.2} Newton \
+             iterations per step, {refined} steps on the refined iteration matrix",
             compiled.key,
             scene.file.display(),
-            fast.dimension()
+            fast.dimension(),
+            ritz::simulate::step_count(scene.simulation.duration, scene.simulation.step)
+                .clamp(1, TRAJECTORY_STEPS),
         );
         let mut group = c.benchmark_group(compiled.key);
         bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
