@@ -4,6 +4,7 @@
 //! exit 2 as well), 1 when stdin or stdout fails, or (`ritz run`) when the integration
 //! fails or the outputs cannot be written.
 
+mod accuracy;
 mod demo;
 mod eval;
 mod request;
@@ -67,6 +68,18 @@ enum Command {
     /// 1 when the integration fails (Newton, singular matrix) or writing fails.
     #[command(verbatim_doc_comment)]
     Run(RunArgs),
+    /// Measure every path's tip error against the exact reference and its time; write
+    /// ACCURACY.md and accuracy.svg (`ritz accuracy --help`)
+    #[command(disable_help_flag = true)]
+    Accuracy(AccuracyArgs),
+}
+
+/// The words after `ritz accuracy`, parsed by `accuracy::main` (so that its usage errors
+/// are one line).
+#[derive(Debug, Args)]
+struct AccuracyArgs {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+    args: Vec<String>,
 }
 
 /// The options of `ritz run`.
@@ -175,6 +188,7 @@ pub fn run() -> ExitCode {
         Some(Command::Demo) => demo::run(&mut io::stdout().lock()).map_err(Failure::Io),
         Some(Command::Eval(args)) => run_eval(args),
         Some(Command::Run(args)) => run::run(&args.scene, args.out.as_deref(), args.duration),
+        Some(Command::Accuracy(args)) => accuracy::main(&args.args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
