@@ -20,23 +20,25 @@ fn order_for_picks_the_smallest_order_meeting_the_bound() {
 
 #[test]
 fn order_for_reports_an_unreachable_tolerance() {
-    let error = Model::new("tolerance")
+    let Err(error) = Model::new("tolerance")
         .fields([Field::K3])
         .order_for(1e-12, 80.0)
         .generate()
-        .err()
-        .expect("no order meets it");
+    else {
+        panic!("no order meets 1e-12 at 80 rad");
+    };
     assert!(matches!(error, CodegenError::Tolerance(_)));
     let message = error.to_string();
     assert!(
         message.contains("no order up to 64 meets the tolerance 1e-12"),
         "{message}"
     );
-    let error = Model::new("tolerance")
+    let Err(error) = Model::new("tolerance")
         .fields([Field::K3])
         .order_for(-1.0, 1.0)
         .generate()
-        .err()
-        .expect("bad tolerance");
+    else {
+        panic!("a negative tolerance is rejected");
+    };
     assert!(error.to_string().contains("must be > 0"), "{error}");
 }
