@@ -61,6 +61,12 @@ def label_key(label):
     return (1 if strategy == "generic" else 0, strategy, order, rest)
 
 
+def series_label(label):
+    """The match of a series strategy's label (`expanded_3`, `recursive_4`), else None."""
+    m = re.fullmatch(r"([a-z]+)_(\d+)", label)
+    return m if m and m.group(1) not in ("generic", "magnus") else None
+
+
 def kinematics_tables(medians, out):
     groups = defaultdict(dict)
     for (group, label, function), ns in medians.items():
@@ -98,6 +104,30 @@ def kinematics_tables(medians, out):
                 + f" | {worst} |"
             )
         out.append("")
+        # Per order: the fastest series strategy for each function against generic.
+        orders = sorted({int(m.group(2)) for m in map(series_label, labels) if m})
+        if orders:
+            out.append(f"#### `{group}`: generic / fastest specialised, per order\n")
+            out.append("| order | " + " | ".join(KINEMATICS) + " | min |")
+            out.append("|---:|" + "---:|" * (len(KINEMATICS) + 1))
+            for order in orders:
+                generic = labels.get(f"generic_{order}", {})
+                cells, ratios = [], []
+                for f in KINEMATICS:
+                    best = [
+                        (row[f], m.group(1))
+                        for label, row in labels.items()
+                        if (m := series_label(label)) and int(m.group(2)) == order and row.get(f)
+                    ]
+                    if not best or generic.get(f) is None:
+                        cells.append("–")
+                        continue
+                    ns, strategy = min(best)
+                    ratios.append(generic[f] / ns)
+                    cells.append(f"{ratio(generic[f], ns)} ({strategy[0]})")
+                worst = ratio(min(ratios), 1.0) if len(ratios) == len(KINEMATICS) else "–"
+                out.append(f"| {order} | " + " | ".join(cells) + f" | {worst} |")
+            out.append("")
         magnus = [label for label in labels if label.startswith("magnus_")]
         if magnus and "exact" in labels:
             out.append(f"#### `{group}`: exact / magnus\n")
