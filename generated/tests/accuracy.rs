@@ -135,9 +135,17 @@ fn the_json_has_every_model_order_and_path() {
                 .unwrap_or_else(|| panic!("{} generic {order} missing", info.name));
             assert!(c["operations"].is_null());
         }
+        let mut keys: Vec<_> = info
+            .variants
+            .iter()
+            .chain(info.magnus)
+            .map(|v| (v.path, v.order, v.segments))
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
         assert_eq!(
             configs.len(),
-            info.variants.len() + info.magnus.len() + info.all_orders().len(),
+            keys.len() + info.all_orders().len(),
             "{}",
             info.name
         );

@@ -59,7 +59,7 @@ pub const SHEAR_RATIO: f64 = 0.1;
 /// Errors are drawn no lower than this on the log axis.
 const FLOOR: f64 = 1e-17;
 
-/// `ritz accuracy`: measure every catalogue path against the exact reference.
+/// Measure every catalogue path against the exact reference.
 ///
 /// Writes DIR/ACCURACY.md (tables and a reading of them) and DIR/accuracy.svg (tip
 /// error against tip time, log–log, one panel per model and amplitude). The strain
@@ -85,6 +85,8 @@ struct Options {
 /// How much work a run does.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Budget {
+    /// Whether this is the `--quick` budget.
+    pub quick: bool,
     /// Random directions per model (each at every amplitude).
     pub fields: usize,
     /// Warm-up before timing a configuration, s.
@@ -100,6 +102,7 @@ pub struct Budget {
 impl Budget {
     /// The full run (about half a minute of timing on a quiet machine).
     pub const FULL: Budget = Budget {
+        quick: false,
         fields: 16,
         warm_up_s: 0.02,
         batch_s: 0.002,
@@ -108,6 +111,7 @@ impl Budget {
     };
     /// `--quick`.
     pub const QUICK: Budget = Budget {
+        quick: true,
         fields: 4,
         warm_up_s: 0.001,
         batch_s: 0.0002,
@@ -325,7 +329,7 @@ pub fn measure(budget: Budget) -> Measurements {
         })
         .collect();
     Measurements {
-        quick: budget.fields < Budget::FULL.fields,
+        quick: budget.quick,
         amplitudes: AMPLITUDES.to_vec(),
         tolerances: TOLERANCES.to_vec(),
         shear_ratio: SHEAR_RATIO,
@@ -396,6 +400,8 @@ fn candidates(model: &'static ModelInfo) -> Vec<Candidate> {
         }
     }
     list.sort_by_key(|c| (c.path, c.order, c.segments));
+    // A variant listed in both `variants` and `magnus` is measured once.
+    list.dedup_by_key(|c| (c.path, c.order, c.segments));
     list
 }
 

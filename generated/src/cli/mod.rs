@@ -68,8 +68,8 @@ enum Command {
     /// 1 when the integration fails (Newton, singular matrix) or writing fails.
     #[command(verbatim_doc_comment)]
     Run(RunArgs),
-    /// Measure every path's tip error against the exact reference and its time; write
-    /// ACCURACY.md and accuracy.svg (`ritz accuracy --help`)
+    /// Measure every path's tip error and time against the exact reference: write
+    /// ACCURACY.md and accuracy.svg
     #[command(disable_help_flag = true)]
     Accuracy(AccuracyArgs),
 }
