@@ -71,6 +71,13 @@ fn writes_the_report_and_the_plot_without_temporary_files() {
         "{report}"
     );
     assert!(report.contains("## Reading"), "{report}");
+    // The automatic choice at 0.1 rad and 1e-3: order 2 (bound after m = 1 at θ = 0.1 is
+    // 5.2e-3, after m = 2 1.7e-4), for every model.
+    assert!(report.contains("## Automatic choice"), "{report}");
+    assert!(
+        report.contains("| `rollup` | 0.1 rad | 1e-3 | expanded 2 · "),
+        "{report}"
+    );
     for model in ritz_models::catalogue() {
         assert!(
             report.contains(&format!("### `{}`", model.name)),

@@ -724,6 +724,8 @@ fn write_report(s: &mut String, m: &Measurements) -> std::fmt::Result {
         writeln!(s)?;
     }
 
+    automatic_choice(s, m)?;
+
     writeln!(s, "## Reading\n")?;
     for line in reading(m) {
         writeln!(s, "- {line}")?;
@@ -829,6 +831,92 @@ fn write_report(s: &mut String, m: &Measurements) -> std::fmt::Result {
         "- `cargo run --release -- accuracy --json` prints every number as JSON."
     )?;
     Ok(())
+}
+
+/// The compiled series configuration `order = "auto"` / `Model::order_for` picks for
+/// `tolerance` at `θ`: the smallest order whose bound meets it
+/// (`ritz::truncation::order_for`), with the fewer `tip` operations among its compiled
+/// strategies (`Strategy::Auto`); `Err(order)` when that order is not compiled.
+fn automatic(
+    configurations: &[Configuration],
+    theta: f64,
+    tolerance: f64,
+) -> Option<Result<&Configuration, usize>> {
+    let order = ritz::truncation::order_for(tolerance, theta).ok()?;
+    let tip_operations = |c: &Configuration| c.operations.map_or(usize::MAX, |o| o.tip);
+    Some(
+        configurations
+            .iter()
+            .filter(|c| c.segments.is_none() && c.operations.is_some() && c.order == order)
+            .min_by_key(|c| tip_operations(c))
+            .ok_or(order),
+    )
+}
+
+/// The automatic choice against the fastest compiled series configuration whose bound
+/// meets the tolerance (issue target: within 20 % in measured time).
+fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
+    writeln!(s, "## Automatic choice\n")?;
+    writeln!(
+        s,
+        "`order = \"auto\"` (scenes) and `Model::order_for` (builder) take the smallest order \
+         whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at `θ = max_curvature` and, among \
+         its compiled strategies, the one with fewer operations. Against it: the fastest \
+         compiled series configuration (expanded or recursive) whose bound meets the \
+         tolerance, by measured tip time. Magnus has no a-priori bound here and is not a \
+         candidate of the automatic choice (it is in the table above, by measured error).\n"
+    )?;
+    writeln!(
+        s,
+        "| model | ∫\\|K\\| | tolerance | automatic | fastest with bound met | ratio |"
+    )?;
+    writeln!(s, "|---|---:|---:|---|---|---:|")?;
+    let (mut within, mut compared) = (0, 0);
+    for model in &m.models {
+        for &a in &m.amplitudes {
+            for &t in &m.tolerances {
+                let Some(choice) = automatic(&model.configurations, a, t) else {
+                    continue;
+                };
+                let best = model
+                    .configurations
+                    .iter()
+                    .filter(|c| {
+                        c.segments.is_none()
+                            && c.operations.is_some()
+                            && tail_bound(a, c.order) <= t
+                    })
+                    .min_by(|x, y| x.time_ns.total_cmp(&y.time_ns));
+                let (auto, ratio) = match (choice, best) {
+                    (Ok(c), Some(b)) => {
+                        let ratio = c.time_ns / b.time_ns;
+                        compared += 1;
+                        within += usize::from(ratio <= 1.2);
+                        (
+                            format!("{} · {}", c.label(), duration(c.time_ns)),
+                            format!("{ratio:.2}"),
+                        )
+                    }
+                    (Ok(c), None) => (c.label(), "—".into()),
+                    (Err(order), _) => (format!("order {order} (not compiled)"), "—".into()),
+                };
+                let best = best.map_or("—".into(), |b| {
+                    format!("{} · {}", b.label(), duration(b.time_ns))
+                });
+                writeln!(
+                    s,
+                    "| `{}` | {} rad | {t:e} | {auto} | {best} | {ratio} |",
+                    model.name,
+                    number(a)
+                )?;
+            }
+        }
+    }
+    writeln!(
+        s,
+        "\nWithin 20 % of the fastest in {within} of {compared} compared cells (one run's \
+         times; ties between neighbouring orders swap with the machine's load).\n"
+    )
 }
 
 /// The reading of the tables, sentence by sentence, from the numbers.
