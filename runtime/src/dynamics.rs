@@ -384,6 +384,34 @@ impl FlexibleLink {
         }
     }
 
+    /// The neutral-axis point at a station: position `p = r e1 + L (ξ e1 + u)`, inertial
+    /// velocity `V = ω × p + L u̇` and acceleration
+    /// `A = a_0 + α × p + ω × (ω × p) + 2 ω × L u̇ + L (J q̈ + D²u[q̇, q̇]) − g_b`
+    /// (body components), for the elastic accelerations `ae`.
+    fn point(
+        &self,
+        s: &Station,
+        xi: f64,
+        base: &BaseMotion,
+        ae: &[f64],
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let l = self.length;
+        let p = Vector3::new(self.radius + l * xi, 0.0, 0.0) + l * s.pose.displacement;
+        let p_dot = l * s.rate.displacement;
+        let mut j_a = Vector3::zeros();
+        for (column, &ak) in s.d_displacement.iter().zip(ae) {
+            j_a += column * ak;
+        }
+        let accel = base.origin_acceleration
+            + base.alpha.cross(&p)
+            + base.omega.cross(&base.omega.cross(&p))
+            + 2.0 * base.omega.cross(&p_dot)
+            + l * (j_a + s.convective.displacement)
+            - base.gravity;
+        let velocity = base.omega.cross(&p) + p_dot;
+        (p, velocity, accel)
+    }
+
     /// `D²R[e_i, v]` for every coordinate, by polarisation of `D²R[w, w]`.
     fn mixed_rotation(&self, xi: f64, q: &[f64], v: &[f64]) -> Vec<Matrix3<f64>> {
         let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -433,22 +461,6 @@ impl FlexibleLink {
         let mut forces = DVector::zeros(n);
         let mut hub_row = 0.0;
         let mut energies = Energies::default();
-        let point = |s: &Station, xi: f64| -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-            let p = Vector3::new(self.radius + l * xi, 0.0, 0.0) + l * s.pose.displacement;
-            let p_dot = l * s.rate.displacement;
-            let mut j_a = Vector3::zeros();
-            for (column, &ak) in s.d_displacement.iter().zip(ae) {
-                j_a += column * ak;
-            }
-            let accel = hub.origin_acceleration
-                + hub.alpha.cross(&p)
-                + hub.omega.cross(&hub.omega.cross(&p))
-                + 2.0 * hub.omega.cross(&p_dot)
-                + l * (j_a + s.convective.displacement)
-                - hub.gravity;
-            let velocity = hub.omega.cross(&p) + p_dot;
-            (p, velocity, accel)
-        };
         // The rotary contribution (Lagrange form) of inertia `inertia` (per length × L dξ
         // weight, or a point inertia) at a station.
         let rotary = |s: &Station,
@@ -488,7 +500,7 @@ impl FlexibleLink {
         };
         for &(xi, w) in &self.gauss {
             let s = self.station(xi, qe, ve);
-            let (p, velocity, accel) = point(&s, xi);
+            let (p, velocity, accel) = self.point(&s, xi, &hub, ae);
             let mass = self.rho_a * l * w;
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
@@ -502,7 +514,7 @@ impl FlexibleLink {
         }
         if let Some((mass, inertia)) = &self.payload {
             let s = self.station(1.0, qe, ve);
-            let (p, velocity, accel) = point(&s, 1.0);
+            let (p, velocity, accel) = self.point(&s, 1.0, &hub, ae);
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
             }
@@ -559,8 +571,6 @@ impl FlexibleLink {
         out.fill(0.0);
         // Translational terms of a point of mass `mass` at a station.
         let translational = |s: &Station, xi: f64, mass: f64, out: &mut DMatrix<f64>| {
-            let p = Vector3::new(self.radius + l * xi, 0.0, 0.0) + l * s.pose.displacement;
-            let p_dot = l * s.rate.displacement;
             let columns: Vec<Vector3<f64>> = s.d_displacement.iter().map(|j| l * j).collect();
             // ∂A/∂q_k (base-motion part) and ∂A/∂v_k.
             let d_q: Vec<Vector3<f64>> = columns
@@ -575,16 +585,8 @@ impl FlexibleLink {
                 }
             }
             let Some(h) = hub_column else { return };
-            let mut j_a = Vector3::zeros();
-            for (column, &ak) in s.d_displacement.iter().zip(ae) {
-                j_a += column * ak;
-            }
-            let accel = base.origin_acceleration
-                + base.alpha.cross(&p)
-                + base.omega.cross(&base.omega.cross(&p))
-                + 2.0 * base.omega.cross(&p_dot)
-                + l * (j_a + s.convective.displacement)
-                - base.gravity;
+            let (p, _, accel) = self.point(s, xi, &base, ae);
+            let p_dot = l * s.rate.displacement;
             let arm = e3.cross(&p);
             // ∂A/∂θ̈ = e3 × p, ∂A/∂θ̇ = e3 × (ω × p) + ω × (e3 × p) + 2 e3 × ṗ,
             // ∂A/∂θ = ∂(−g_b)/∂θ = e3 × g_b.
