@@ -458,7 +458,10 @@ fn measure_model(
                         amplitude,
                         median,
                         worst,
-                        bound: c.segments.is_none().then(|| tail_bound(amplitude, c.order)),
+                        bound: c
+                            .segments
+                            .is_none()
+                            .then(|| ritz::truncation::series_bound(amplitude, c.order)),
                     }
                 })
                 .collect();
@@ -571,23 +574,6 @@ fn median_and_worst(values: &mut [f64]) -> (f64, f64) {
         0.5 * (values[n / 2 - 1] + values[n / 2])
     };
     (median, values[n - 1])
-}
-
-/// `Σ_{j>m} θ^j/j!`, the truncation bound of THEORY.md.
-fn tail_bound(theta: f64, m: usize) -> f64 {
-    let mut term = 1.0f64;
-    for j in 1..=m {
-        term *= theta / j as f64;
-    }
-    let mut sum = 0.0;
-    for j in m + 1..m + 400 {
-        term *= theta / j as f64;
-        sum += term;
-        if term < sum * 1e-18 {
-            break;
-        }
-    }
-    sum
 }
 
 /// Median time per call of `f`, ns: warm-up, then [`Budget::repeats`] batches sized to
@@ -884,7 +870,7 @@ fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
                     .filter(|c| {
                         c.segments.is_none()
                             && c.operations.is_some()
-                            && tail_bound(a, c.order) <= t
+                            && ritz::truncation::series_bound(a, c.order) <= t
                     })
                     .min_by(|x, y| x.time_ns.total_cmp(&y.time_ns));
                 let (auto, ratio) = match (choice, best) {
