@@ -24,7 +24,7 @@ use ritz::{Basis, Field, FieldSpec, Operations, Path};
 use crate::emit::{self, FunctionKind};
 use crate::program::Program;
 use crate::rational;
-use crate::series::{self, CoordinateSpec};
+use crate::series::{self, CoordinateSpec, Series};
 use crate::strategy;
 
 /// Which strategies to emit.
@@ -58,6 +58,7 @@ pub struct Model {
     strategy: Strategy,
     operation_limit: usize,
     expanded_budget: usize,
+    expanded_orders: Option<Vec<usize>>,
     dynamics: bool,
     magnus: Vec<(usize, usize)>,
     header: String,
@@ -82,6 +83,14 @@ pub enum CodegenError {
         operations: usize,
         limit: usize,
     },
+    /// [`Model::expanded_orders`]: an order whose expanded variant exceeds the budget.
+    ExpandedOverBudget {
+        order: usize,
+        operations: usize,
+        budget: usize,
+    },
+    /// [`Model::expanded_orders`] names an order the model does not have.
+    ExpandedOrder(usize),
     /// A Magnus variant other than order 4 or 6 on at least one segment.
     Magnus { order: usize, segments: usize },
     /// [`Model::order_for`]: no order up to `MAX_ORDER` meets the tolerance, or bad input.
@@ -120,6 +129,17 @@ impl fmt::Display for CodegenError {
                 f,
                 "the expanded strategy at order {order} needs a function of {operations} operations, over the limit of {limit}: use Strategy::Recursive or Strategy::Auto"
             ),
+            CodegenError::ExpandedOverBudget {
+                order,
+                operations,
+                budget,
+            } => write!(
+                f,
+                "the expanded strategy at order {order} emits {operations} operations, over the budget of {budget}: leave order {order} out of expanded_orders"
+            ),
+            CodegenError::ExpandedOrder(order) => {
+                write!(f, "expanded order {order} is not one of the model's orders")
+            }
             CodegenError::Magnus { order, segments } => write!(
                 f,
                 "Magnus order {order} on {segments} segments: orders 4 and 6 on 1 or more segments are supported"
@@ -154,6 +174,8 @@ pub struct GeneratedVariant {
     pub functions: usize,
     /// The formatted code, header included.
     pub code: String,
+    /// Until formatted: the statements behind `code`'s body placeholders.
+    bodies: Vec<(usize, String)>,
 }
 
 impl GeneratedVariant {
@@ -182,10 +204,10 @@ fn stage_slots(
     first: &Program,
     sets: &[[strategy::NodePoly; 12]],
 ) -> (
-    std::collections::HashMap<crate::program::NodeId, usize>,
+    rustc_hash::FxHashMap<crate::program::NodeId, usize>,
     Vec<Vec<crate::program::NodeId>>,
 ) {
-    let mut slots = std::collections::HashMap::new();
+    let mut slots = rustc_hash::FxHashMap::default();
     let mut units = Vec::new();
     for set in sets {
         let mut unit = Vec::new();
@@ -208,6 +230,7 @@ fn stage_slots(
 #[derive(Default)]
 struct Tally {
     items: TokenStream,
+    bodies: Vec<(usize, String)>,
     operations: Operations,
     largest_part: usize,
     functions: usize,
@@ -228,6 +251,7 @@ impl Tally {
         self.largest_part = self.largest_part.max(f.largest_part);
         self.functions += f.parts;
         self.items.extend(f.items.clone());
+        self.bodies.extend(f.bodies.iter().cloned());
     }
 }
 
@@ -290,6 +314,7 @@ impl Model {
             strategy: Strategy::Auto,
             operation_limit: DEFAULT_OPERATION_LIMIT,
             expanded_budget: usize::MAX,
+            expanded_orders: None,
             dynamics: false,
             magnus: Vec::new(),
             tolerance_error: None,
@@ -384,9 +409,19 @@ impl Model {
     }
 
     /// With `Strategy::Both`: emit `expanded` at increasing orders while one variant
-    /// stays within this many operations (all four functions).
+    /// stays within this many operations (all four functions); with
+    /// [`Model::expanded_orders`], the bound each listed order must meet.
     pub fn expanded_budget(mut self, operations: usize) -> Model {
         self.expanded_budget = operations;
+        self
+    }
+
+    /// With `Strategy::Both`: emit `expanded` at exactly these orders (a subset of the
+    /// model's orders), each generated independently, in parallel; one that exceeds the
+    /// operation limit or the budget is an error naming it. Without this list the
+    /// generator tries increasing orders until one does not fit, one after another.
+    pub fn expanded_orders(mut self, orders: impl IntoIterator<Item = usize>) -> Model {
+        self.expanded_orders = Some(orders.into_iter().collect());
         self
     }
 
@@ -473,6 +508,14 @@ impl Model {
         {
             return Err(CodegenError::Magnus { order, segments });
         }
+        if let Some(&m) = self
+            .expanded_orders
+            .iter()
+            .flatten()
+            .find(|m| !self.orders.contains(m))
+        {
+            return Err(CodegenError::ExpandedOrder(m));
+        }
         match self.orders.iter().find(|&&m| m == 0 || m > MAX_ORDER) {
             Some(&m) => Err(CodegenError::Order(m)),
             None if self.orders.is_empty() => Err(CodegenError::Order(0)),
@@ -486,39 +529,97 @@ impl Model {
         let start = Instant::now();
         let fields = self.field_specs();
         let coordinates = series::coordinates(&fields);
+        // Independent jobs, run on all cores: the expanded chain (orders in turn, since
+        // it stops at the first order that does not fit), each recursive order, each
+        // Magnus variant.
+        let recursive_wanted = matches!(
+            self.strategy,
+            Strategy::Auto | Strategy::Recursive | Strategy::Both
+        );
+        let listed = match (self.strategy, &self.expanded_orders) {
+            (Strategy::Expanded, _) => Some(self.orders.clone()),
+            (Strategy::Both, Some(list)) => Some(list.clone()),
+            _ => None,
+        };
+        let mut jobs = match &listed {
+            // Largest first, so the long jobs start early.
+            Some(list) => list
+                .iter()
+                .rev()
+                .map(|&order| Job::Expanded(order))
+                .collect(),
+            None => vec![Job::ExpandedChain],
+        };
+        if recursive_wanted {
+            jobs.extend(self.orders.iter().rev().map(|&order| Job::Recursive(order)));
+        }
+        jobs.extend(
+            self.magnus
+                .iter()
+                .rev()
+                .map(|&(order, segments)| Job::Magnus(order, segments)),
+        );
+        // The series of the highest expanded order, expanded once and truncated for the
+        // lower orders (its terms do not depend on the truncation order).
+        let highest = match &listed {
+            Some(list) => list.iter().max(),
+            None => self.orders.iter().max(),
+        }
+        .copied();
+        let series = std::sync::OnceLock::new();
+        let series_to = |order: usize| -> Series {
+            series
+                .get_or_init(|| series::expand(&coordinates, highest.unwrap_or(order)))
+                .truncated(order)
+        };
+        let results = run_jobs(&jobs, |job| match *job {
+            Job::ExpandedChain => {
+                JobResult::Expanded(self.expanded_chain(&coordinates, &series_to))
+            }
+            Job::Expanded(order) => JobResult::Expanded(
+                self.expanded_listed(&coordinates, &series_to(order), order)
+                    .map(|v| vec![v]),
+            ),
+            Job::Recursive(order) => {
+                JobResult::Variant(self.variant(&coordinates, Path::Recursive, order, None, None))
+            }
+            Job::Magnus(order, segments) => JobResult::Variant(self.variant(
+                &coordinates,
+                Path::Magnus,
+                order,
+                Some(segments),
+                None,
+            )),
+        });
+        let mut expanded_variants = Vec::new();
+        let mut recursive_variants = Vec::new();
         let mut variants = Vec::new();
-        let mut preferred = Vec::new();
-        let mut expanded_open = true;
-        for &order in &self.orders {
-            let recursive = matches!(
-                self.strategy,
-                Strategy::Auto | Strategy::Recursive | Strategy::Both
-            )
-            .then(|| self.variant(&coordinates, Path::Recursive, order, None));
-            let expanded = match self.strategy {
-                Strategy::Expanded => {
-                    let v = self.variant(&coordinates, Path::Expanded, order, None);
-                    if v.largest_part > self.operation_limit {
-                        return Err(CodegenError::ExpandedTooLarge {
-                            order,
-                            operations: v.largest_part,
-                            limit: self.operation_limit,
-                        });
+        let mut first_error: Option<(usize, CodegenError)> = None;
+        for result in results {
+            match result {
+                JobResult::Expanded(Ok(chain)) => expanded_variants.extend(chain),
+                JobResult::Expanded(Err((order, e))) => {
+                    // Report the lowest failing order, as a sequential run would.
+                    if first_error.as_ref().is_none_or(|(o, _)| order < *o) {
+                        first_error = Some((order, e));
                     }
-                    Some(v)
                 }
-                Strategy::Recursive => None,
-                Strategy::Auto | Strategy::Both if expanded_open => {
-                    let v = self.variant(&coordinates, Path::Expanded, order, None);
-                    let fits = v.largest_part <= self.operation_limit
-                        && (self.strategy == Strategy::Auto
-                            || v.operations.emitted <= self.expanded_budget);
-                    // Costs grow with the order: once expanded does not fit, stop trying.
-                    expanded_open = fits;
-                    fits.then_some(v)
-                }
-                _ => None,
+                JobResult::Variant(v) if v.path == Path::Recursive => recursive_variants.push(v),
+                JobResult::Variant(v) => variants.push(v),
+            }
+        }
+        if let Some((_, e)) = first_error {
+            return Err(e);
+        }
+        let mut preferred = Vec::new();
+        for &order in &self.orders {
+            let take = |list: &mut Vec<GeneratedVariant>| {
+                list.iter()
+                    .position(|v| v.order == order)
+                    .map(|i| list.swap_remove(i))
             };
+            let expanded = take(&mut expanded_variants);
+            let recursive = take(&mut recursive_variants);
             let choice = match (&expanded, &recursive) {
                 (Some(e), Some(r)) if e.operations.emitted <= r.operations.emitted => {
                     Path::Expanded
@@ -538,9 +639,6 @@ impl Model {
                 variants.extend(recursive);
             }
         }
-        for &(order, segments) in &self.magnus {
-            variants.push(self.variant(&coordinates, Path::Magnus, order, Some(segments)));
-        }
         variants.sort_by_key(|v| (v.path, v.order, v.segments));
         format_variants(&mut variants);
         Ok(GeneratedModel {
@@ -554,53 +652,146 @@ impl Model {
         })
     }
 
-    /// Emits one variant.
+    /// The expanded variants of `Auto` and of `Both` without a list of orders: order by
+    /// order up to the first that does not fit (the limit, and for `Both` the budget),
+    /// after which costs only grow.
+    fn expanded_chain(
+        &self,
+        coordinates: &[CoordinateSpec],
+        series_to: &(dyn Fn(usize) -> Series + Sync),
+    ) -> Result<Vec<GeneratedVariant>, (usize, CodegenError)> {
+        let mut chain = Vec::new();
+        if self.strategy == Strategy::Recursive {
+            return Ok(chain);
+        }
+        for &order in &self.orders {
+            let v = self.expanded_variant(coordinates, &series_to(order), order);
+            let fits = v.largest_part <= self.operation_limit
+                && (self.strategy == Strategy::Auto
+                    || v.operations.emitted <= self.expanded_budget);
+            if !fits {
+                break;
+            }
+            chain.push(v);
+        }
+        Ok(chain)
+    }
+
+    /// One listed expanded order (of [`Strategy::Expanded`] or
+    /// [`Model::expanded_orders`]): an error when it does not fit.
+    fn expanded_listed(
+        &self,
+        coordinates: &[CoordinateSpec],
+        series: &Series,
+        order: usize,
+    ) -> Result<GeneratedVariant, (usize, CodegenError)> {
+        let v = self.expanded_variant(coordinates, series, order);
+        if v.largest_part > self.operation_limit {
+            return Err((
+                order,
+                CodegenError::ExpandedTooLarge {
+                    order,
+                    operations: v.largest_part,
+                    limit: self.operation_limit,
+                },
+            ));
+        }
+        if self.strategy == Strategy::Both && v.operations.emitted > self.expanded_budget {
+            return Err((
+                order,
+                CodegenError::ExpandedOverBudget {
+                    order,
+                    operations: v.operations.emitted,
+                    budget: self.expanded_budget,
+                },
+            ));
+        }
+        Ok(v)
+    }
+
+    fn expanded_variant(
+        &self,
+        coordinates: &[CoordinateSpec],
+        series: &Series,
+        order: usize,
+    ) -> GeneratedVariant {
+        self.variant(coordinates, Path::Expanded, order, None, Some(series))
+    }
+
+    /// Emits one variant (`series`: the expansion to `order`, for `expanded`).
     fn variant(
         &self,
         coordinates: &[CoordinateSpec],
         path: Path,
         order: usize,
         segments: Option<usize>,
+        series: Option<&Series>,
     ) -> GeneratedVariant {
         let n = coordinates.len();
         let mut tally = Tally::default();
         match path {
-            Path::Magnus => {
-                let segments = segments.expect("Magnus variants have segments");
-                for kind in FunctionKind::ALL {
-                    let mut program = Program::new();
-                    let outputs = crate::magnus::magnus(
-                        &mut program,
-                        coordinates,
-                        order,
-                        segments,
-                        kind.station(),
-                        kind.jacobian(),
-                    );
-                    let inputs = emit::Inputs {
+            Path::Magnus | Path::Expanded => {
+                // One program per station: the pose is built first, so the pose
+                // function's cone is the same whether or not the Jacobian follows it, and
+                // `tip`/`at` are emitted from the programs of `tip_jacobian`/`jacobian_at`.
+                let derivatives = match (path, series) {
+                    (Path::Expanded, Some(series)) => {
+                        Some(strategy::SeriesDerivatives::new(series))
+                    }
+                    (Path::Expanded, None) => Some(strategy::SeriesDerivatives::new(
+                        &series::expand(coordinates, order),
+                    )),
+                    _ => None,
+                };
+                let inputs = match path {
+                    Path::Magnus => emit::Inputs {
                         pose: "`R_ek` and `u_k` by the Magnus method",
                         ..emit::Inputs::coordinates()
-                    };
-                    let f =
-                        emit::function(&program, kind, &outputs, n, self.operation_limit, &inputs);
-                    tally.record(kind, &f, 0);
-                }
-            }
-            Path::Expanded => {
-                let series = series::expand(coordinates, order);
-                for kind in FunctionKind::ALL {
+                    },
+                    _ => emit::Inputs::coordinates(),
+                };
+                let mut functions = Vec::new();
+                for (pose_kind, jacobian_kind) in [
+                    (FunctionKind::Tip, FunctionKind::TipJacobian),
+                    (FunctionKind::At, FunctionKind::JacobianAt),
+                ] {
+                    let station = pose_kind.station();
                     let mut program = Program::new();
-                    let outputs =
-                        strategy::expanded(&mut program, &series, kind.station(), kind.jacobian());
-                    let f = emit::function(
-                        &program,
-                        kind,
-                        &outputs,
-                        n,
-                        self.operation_limit,
-                        &emit::Inputs::coordinates(),
-                    );
-                    tally.record(kind, &f, 0);
+                    let outputs = match &derivatives {
+                        Some(derivatives) => {
+                            strategy::expanded_with(&mut program, derivatives, station)
+                        }
+                        _ => crate::magnus::magnus(
+                            &mut program,
+                            coordinates,
+                            order,
+                            segments.expect("Magnus variants have segments"),
+                            station,
+                            true,
+                        ),
+                    };
+                    let pose_only = strategy::Outputs {
+                        pose: outputs.pose,
+                        jacobian: Vec::new(),
+                    };
+                    for (kind, outputs) in [(pose_kind, &pose_only), (jacobian_kind, &outputs)] {
+                        let f = emit::function(
+                            &program,
+                            kind,
+                            outputs,
+                            n,
+                            self.operation_limit,
+                            &inputs,
+                        );
+                        functions.push((kind, f));
+                    }
+                }
+                for kind in FunctionKind::ALL {
+                    let (_, f) = functions
+                        .iter()
+                        .find(|(k, _)| *k == kind)
+                        .expect("all four emitted");
+                    tally.record(kind, f, 0);
                 }
             }
             _ => {
@@ -634,6 +825,7 @@ impl Model {
                     tally.largest_part = tally.largest_part.max(stage.largest_part);
                     tally.functions += stage.parts + 1;
                     tally.items.extend(stage.items.clone());
+                    tally.bodies.extend(stage.bodies.iter().cloned());
                     for kind in kinds {
                         let mut second = Program::new();
                         let outputs = strategy::evaluate_coefficients(
@@ -654,6 +846,7 @@ impl Model {
         }
         let Tally {
             items,
+            bodies,
             operations,
             largest_part,
             functions,
@@ -729,6 +922,7 @@ impl Model {
             functions,
             // Formatted later, only if kept (see `format_variants`).
             code: header + &tokens.to_string(),
+            bodies,
         }
     }
 
@@ -762,6 +956,7 @@ impl Model {
         tally.largest_part = tally.largest_part.max(stage.largest_part);
         tally.functions += stage.parts + 1;
         tally.items.extend(stage.items.clone());
+        tally.bodies.extend(stage.bodies.iter().cloned());
         let mut second = Program::new();
         let outputs = strategy::evaluate_coefficients(
             &mut second,
@@ -781,6 +976,7 @@ impl Model {
         tally.operations.emitted += f.operations;
         tally.functions += f.parts;
         tally.items.extend(f.items.clone());
+        tally.bodies.extend(f.bodies.iter().cloned());
     }
 
     /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.
@@ -799,7 +995,8 @@ impl Model {
     }
 }
 
-/// Formats the kept variants (`quote` tokens → `syn::File` → `prettyplease`), on all
+/// Formats the kept variants (`quote` tokens → `syn::File` → `prettyplease`, then the
+/// straight-line bodies put in), on all
 /// available cores: each variant's code holds its header, then its unformatted tokens.
 fn format_variants(variants: &mut [GeneratedVariant]) {
     let threads = std::thread::available_parallelism()
@@ -814,11 +1011,58 @@ fn format_variants(variants: &mut [GeneratedVariant]) {
                     let (header, source) = v.code.split_at(split);
                     let file: syn::File =
                         syn::parse_str(source).expect("emitted tokens parse as a Rust file");
-                    v.code = header.to_string() + &prettyplease::unparse(&file);
+                    let formatted = prettyplease::unparse(&file);
+                    v.code = header.to_string()
+                        + &emit::substitute_bodies(&formatted, &std::mem::take(&mut v.bodies));
                 }
             });
         }
     });
+}
+
+/// One unit of a model's generation.
+enum Job {
+    ExpandedChain,
+    Expanded(usize),
+    Recursive(usize),
+    Magnus(usize, usize),
+}
+
+enum JobResult {
+    Expanded(Result<Vec<GeneratedVariant>, (usize, CodegenError)>),
+    Variant(GeneratedVariant),
+}
+
+/// Runs `work` on every job, on all available cores (each thread takes the next job
+/// not yet taken); results in the order of `jobs`.
+fn run_jobs<J: Sync, R: Send>(jobs: &[J], work: impl Fn(&J) -> R + Sync) -> Vec<R> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(jobs.len().max(1));
+    let next = AtomicUsize::new(0);
+    let mut results: Vec<(usize, R)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let index = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(job) = jobs.get(index) else {
+                            return done;
+                        };
+                        done.push((index, work(job)));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a generation job panicked"))
+            .collect()
+    });
+    results.sort_by_key(|(index, _)| *index);
+    results.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Writes `contents` to `path` unless it already holds exactly that (prost's

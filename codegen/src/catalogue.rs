@@ -10,8 +10,9 @@ use crate::builder::{CodegenError, GeneratedModel, Model, Strategy, write_if_cha
 /// The command that regenerates the catalogue, named in every file's header.
 pub const COMMAND: &str = "cargo codegen";
 
-/// Catalogue-wide budget for expanded variants: each model emits `expanded` at
-/// increasing orders while one variant stays within this many operations.
+/// Catalogue-wide budget for expanded variants: each model lists the orders at which it
+/// emits `expanded` (the orders whose variant stays within this many operations; the
+/// generator fails if one does not).
 pub const EXPANDED_BUDGET: usize = 40_000;
 
 /// The Magnus variants of every model: orders 4 and 6, on each of these segment counts.
@@ -27,6 +28,7 @@ pub fn models() -> Vec<Model> {
             .modes(3)
             .orders(1..=8)
             .strategy(Strategy::Both)
+            .expanded_orders(1..=7)
             .expanded_budget(EXPANDED_BUDGET)
             .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header.clone()),
@@ -36,6 +38,7 @@ pub fn models() -> Vec<Model> {
             .modes(2)
             .orders(1..=6)
             .strategy(Strategy::Both)
+            .expanded_orders(1..=4)
             .expanded_budget(EXPANDED_BUDGET)
             .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header.clone()),
@@ -44,7 +47,7 @@ pub fn models() -> Vec<Model> {
             .basis(Basis::Legendre)
             .modes(1)
             .orders(1..=32)
-            .strategy(Strategy::Auto)
+            .strategy(Strategy::Expanded)
             .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header),
     ]
@@ -63,10 +66,17 @@ pub struct Catalogue {
 /// Generates the whole catalogue in memory.
 pub fn generate() -> Result<Catalogue, CodegenError> {
     let start = Instant::now();
-    let models: Vec<GeneratedModel> = models()
-        .iter()
-        .map(Model::generate)
-        .collect::<Result<_, _>>()?;
+    // The models side by side (each also spreads its own variants over the cores).
+    let models: Vec<GeneratedModel> = std::thread::scope(|scope| {
+        let handles: Vec<_> = models()
+            .into_iter()
+            .map(|model| scope.spawn(move || model.generate()))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("model generation panicked"))
+            .collect::<Result<_, _>>()
+    })?;
     let mut files = Vec::new();
     for m in &models {
         files.extend(m.files());

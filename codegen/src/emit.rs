@@ -1,4 +1,5 @@
-//! Emission of straight-line programs as Rust: `quote` → `syn::File` → `prettyplease`.
+//! Emission of straight-line programs as Rust: the skeleton by `quote` → `syn::File` →
+//! `prettyplease`, the straight-line bodies as text (see [`substitute_bodies`]).
 //!
 //! Every reachable node becomes one `let`, named in emission order; constants are
 //! rounded to `f64` here, once, and inlined as literals. A function whose program needs
@@ -81,6 +82,8 @@ pub struct EmittedFunction {
     pub largest_part: usize,
     /// Number of parts (1 when not split).
     pub parts: usize,
+    /// The statements behind the placeholders in `items` (see [`substitute_bodies`]).
+    pub bodies: Vec<(usize, String)>,
 }
 
 /// Packs `units` greedily, in order, into parts whose cones stay within `limit`
@@ -155,6 +158,7 @@ pub fn function(
     let mut items = TokenStream::new();
     let mut operations = 0;
     let mut largest_part = 0;
+    let mut bodies = Vec::with_capacity(parts.len());
     let mut calls = TokenStream::new();
     let name = format_ident!("{}", kind.name());
     let general = kind.station() == Station::General;
@@ -200,6 +204,7 @@ pub fn function(
         operations += body.operations;
         largest_part = largest_part.max(body.operations);
         let statements = &body.statements;
+        bodies.push(body.text.clone());
         let xi_param = body.xi_param(general);
         let xi_arg = general.then(|| quote!(xi,));
         let q_param = body.q_param(n);
@@ -216,6 +221,7 @@ pub fn function(
     operations += body.operations;
     largest_part = largest_part.max(body.operations);
     let statements = &body.statements;
+    bodies.push(body.text.clone());
     let uses_q_elsewhere = parts.len() > 1 || inputs.call.is_some();
     let q_param = if uses_q_elsewhere {
         quote!(q: &[f64; #n_lit])
@@ -268,6 +274,7 @@ pub fn function(
         operations,
         largest_part,
         parts: parts.len(),
+        bodies,
     }
 }
 
@@ -297,6 +304,7 @@ pub fn coefficients_function(
     let mut calls = TokenStream::new();
     let mut operations = 0;
     let mut largest_part = 0;
+    let mut bodies = Vec::with_capacity(parts.len());
     let main = format_ident!("{}", name);
     for (index, part) in parts.iter().enumerate() {
         let roots: Vec<NodeId> = part.iter().flat_map(|&u| units[u].clone()).collect();
@@ -312,6 +320,7 @@ pub fn coefficients_function(
             }
         }
         let statements = &body.statements;
+        bodies.push(body.text.clone());
         let q_param = body.q_param(n);
         let part_name = format_ident!("{}_part{}", name, index);
         items.extend(quote! {
@@ -342,6 +351,7 @@ pub fn coefficients_function(
             operations,
             largest_part,
             parts: parts.len(),
+            bodies,
         },
         offsets,
         total,
@@ -349,85 +359,103 @@ pub fn coefficients_function(
 }
 
 /// The `let`s for the cone of `roots`, and the name or literal of every node in it.
+///
+/// The statements are written as text, one `let` a line, the way `prettyplease` would
+/// print them; the token skeleton holds the placeholder `__ritz_body!(id);` in their
+/// place, which [`substitute_bodies`] replaces after formatting (parsing and printing
+/// hundreds of thousands of `let`s through `syn` and `prettyplease` took most of the
+/// generation time).
 struct Body {
+    /// The placeholder statement.
     statements: TokenStream,
-    names: Vec<Option<TokenStream>>,
+    /// `(id, text)` of the statements behind the placeholder.
+    text: (usize, String),
+    names: Vec<Option<String>>,
     operations: usize,
     uses_xi: bool,
     uses_q: bool,
 }
 
+/// Source of unique placeholder ids (unique across threads; they never reach a file).
+static NEXT_BODY: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// The placeholder's macro name.
+const PLACEHOLDER: &str = "__ritz_body!(";
+
 impl Body {
     fn new(program: &Program, roots: &[NodeId], input_array: &str) -> Body {
+        use std::fmt::Write;
         let reachable = program.reachable(roots);
-        let mut names: Vec<Option<TokenStream>> = vec![None; program.len()];
-        let mut statements = TokenStream::new();
+        let mut names: Vec<Option<String>> = vec![None; program.len()];
+        let mut text = String::new();
         let mut operations = 0;
         let mut uses_xi = false;
         let mut inputs: Vec<usize> = Vec::new();
         let mut counter = 0usize;
-        let array = format_ident!("{}", input_array);
         for (index, &is_reachable) in reachable.iter().enumerate() {
             if !is_reachable {
                 continue;
             }
             let id = NodeId(index as u32);
-            let token = match program.node(id) {
-                Node::Const(c) => literal(rational::to_f64(c)),
+            let name = match program.node(id) {
+                Node::Const(c) => {
+                    let value = rational::to_f64(c);
+                    let magnitude = rational::f64_literal(value.abs());
+                    if value < 0.0 {
+                        format!("-{magnitude}")
+                    } else {
+                        magnitude
+                    }
+                }
                 Node::Coordinate(i) => {
                     inputs.push(*i);
-                    let ident = format_ident!("{}{}", input_array, i);
-                    quote!(#ident)
+                    format!("{input_array}{i}")
                 }
                 Node::Xi => {
                     uses_xi = true;
-                    quote!(xi)
-                }
-                Node::Call(f, a) => {
-                    let a = operand(&names, *a);
-                    let function = format_ident!("{}", f.name());
-                    let ident = Ident::new(&format!("t{counter}"), Span::call_site());
-                    counter += 1;
-                    statements.extend(quote! { let #ident = ::ritz::se3::#function(#a); });
-                    quote!(#ident)
+                    "xi".to_string()
                 }
                 node => {
-                    operations += 1;
-                    let value = match node {
-                        Node::Add(a, b) => {
-                            let (a, b) = (operand(&names, *a), operand(&names, *b));
-                            quote!(#a + #b)
+                    let ident = format!("t{counter}");
+                    counter += 1;
+                    let _ = write!(text, "let {ident} = ");
+                    match node {
+                        Node::Call(f, a) => {
+                            let _ =
+                                write!(text, "::ritz::se3::{}({})", f.name(), name_of(&names, *a));
                         }
-                        Node::Sub(a, b) => {
-                            let (a, b) = (operand(&names, *a), operand(&names, *b));
-                            quote!(#a - #b)
-                        }
-                        Node::Mul(a, b) => {
-                            let (a, b) = (operand(&names, *a), operand(&names, *b));
-                            quote!(#a * #b)
-                        }
+                        Node::Add(a, b) => binary(&mut text, &names, *a, "+", *b),
+                        Node::Sub(a, b) => binary(&mut text, &names, *a, "-", *b),
+                        Node::Mul(a, b) => binary(&mut text, &names, *a, "*", *b),
                         Node::Neg(a) => {
-                            let a = operand(&names, *a);
-                            quote!(-#a)
+                            let a = name_of(&names, *a);
+                            if a.starts_with('-') {
+                                let _ = write!(text, "-({a})");
+                            } else {
+                                let _ = write!(text, "-{a}");
+                            }
                         }
                         _ => unreachable!("inputs and constants are handled above"),
-                    };
-                    let ident = Ident::new(&format!("t{counter}"), Span::call_site());
-                    counter += 1;
-                    statements.extend(quote! { let #ident = #value; });
-                    quote!(#ident)
+                    }
+                    if !matches!(node, Node::Call(..)) {
+                        operations += 1;
+                    }
+                    text.push_str(";\n");
+                    ident
                 }
             };
-            names[index] = Some(token);
+            names[index] = Some(name);
         }
         inputs.sort_unstable();
-        let bindings = inputs.iter().map(|&i| {
-            let ident = format_ident!("{}{}", input_array, i);
-            let i = Literal::usize_unsuffixed(i);
-            quote! { let #ident = #array[#i]; }
-        });
+        let mut bindings = String::new();
+        for &i in &inputs {
+            let _ = writeln!(bindings, "let {input_array}{i} = {input_array}[{i}];");
+        }
+        let id = NEXT_BODY.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let placeholder = Literal::usize_unsuffixed(id);
         Body {
-            statements: quote! { #(#bindings)* #statements },
+            statements: quote! { __ritz_body!(#placeholder); },
+            text: (id, bindings + &text),
             names,
             operations,
             uses_xi,
@@ -453,13 +481,70 @@ impl Body {
     }
 }
 
-fn operand(names: &[Option<TokenStream>], id: NodeId) -> TokenStream {
+/// `a op b` as text.
+fn binary(text: &mut String, names: &[Option<String>], a: NodeId, op: &str, b: NodeId) {
+    text.push_str(name_of(names, a));
+    text.push(' ');
+    text.push_str(op);
+    text.push(' ');
+    text.push_str(name_of(names, b));
+}
+
+fn name_of(names: &[Option<String>], id: NodeId) -> &str {
     names[id.0 as usize]
-        .clone()
+        .as_deref()
         .expect("operands are emitted before their uses")
 }
 
-fn pose_tokens(names: &[Option<TokenStream>], pose: &PoseNodes) -> (TokenStream, TokenStream) {
+/// A node's name or literal as tokens (for the few expressions built with `quote`).
+fn operand(names: &[Option<String>], id: NodeId) -> TokenStream {
+    let name = name_of(names, id);
+    if let Some(magnitude) = name.strip_prefix('-') {
+        let lit = syn::LitFloat::new(magnitude, Span::call_site());
+        quote!(-#lit)
+    } else if name.starts_with(|c: char| c.is_ascii_digit()) {
+        let lit = syn::LitFloat::new(name, Span::call_site());
+        quote!(#lit)
+    } else {
+        let ident = Ident::new(name, Span::call_site());
+        quote!(#ident)
+    }
+}
+
+/// Replaces each placeholder line `__ritz_body!(id);` of formatted code by the
+/// statements registered for `id`, at the placeholder's indentation.
+pub fn substitute_bodies(formatted: &str, bodies: &[(usize, String)]) -> String {
+    let lookup: std::collections::HashMap<usize, &str> = bodies
+        .iter()
+        .map(|(id, text)| (*id, text.as_str()))
+        .collect();
+    let extra: usize = bodies.iter().map(|(_, t)| t.len() + t.len() / 8).sum();
+    let mut out = String::with_capacity(formatted.len() + extra);
+    for line in formatted.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        let Some(rest) = trimmed.strip_prefix(PLACEHOLDER) else {
+            out.push_str(line);
+            continue;
+        };
+        let id: usize = rest
+            .split(')')
+            .next()
+            .and_then(|n| n.parse().ok())
+            .expect("placeholders carry an id");
+        let indent = &line[..line.len() - trimmed.len()];
+        let text = lookup
+            .get(&id)
+            .expect("every placeholder has its statements");
+        for statement in text.lines() {
+            out.push_str(indent);
+            out.push_str(statement);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+fn pose_tokens(names: &[Option<String>], pose: &PoseNodes) -> (TokenStream, TokenStream) {
     let r: Vec<TokenStream> = pose
         .rotation
         .iter()

@@ -3,7 +3,7 @@
 //!
 //! Constants are exact rationals until emission, where each is rounded to `f64` once.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use num_traits::{One, Signed, Zero};
 
@@ -123,7 +123,7 @@ impl Program {
     pub fn new() -> Program {
         let mut p = Program {
             nodes: Vec::new(),
-            index: HashMap::new(),
+            index: HashMap::default(),
             zero: NodeId(0),
             one: NodeId(0),
         };

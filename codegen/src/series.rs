@@ -106,6 +106,20 @@ pub fn expand(coordinates: &[CoordinateSpec], order: usize) -> Series {
 }
 
 impl Series {
+    /// The first `order` terms (the series to a lower order: the terms do not depend on
+    /// where it is truncated).
+    pub fn truncated(&self, order: usize) -> Series {
+        assert!(
+            order <= self.order(),
+            "cannot extend a series by truncating it"
+        );
+        Series {
+            n: self.n,
+            rotation: self.rotation[..order].to_vec(),
+            displacement: self.displacement[..order].to_vec(),
+        }
+    }
+
     /// Truncation order `m`.
     pub fn order(&self) -> usize {
         self.rotation.len()

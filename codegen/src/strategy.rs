@@ -3,7 +3,7 @@
 //! - `recursive`: the recursion `R_ekj = ∫ R_ek(j−1) K̃` unrolled on shifted-Chebyshev
 //!   coefficient arrays formed from `q` at run time.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use num_traits::{Signed, Zero};
 use ritz::Field;
@@ -99,7 +99,7 @@ impl Evaluator {
             station,
             chebyshev,
             powers: Vec::new(),
-            exact_cache: HashMap::new(),
+            exact_cache: HashMap::default(),
         }
     }
 
@@ -174,31 +174,64 @@ impl Evaluator {
     }
 }
 
+/// `∂R_ek^(m)/∂q_i` and `∂u_k^(m)/∂q_i` of a series, for every `i`: computed once and
+/// shared by the tip and general-`ξ` Jacobians.
+pub struct SeriesDerivatives {
+    rotation: QMat3,
+    displacement: QVec3,
+    columns: Vec<(QMat3, QVec3)>,
+}
+
+impl SeriesDerivatives {
+    /// The truncated sums of `series` and their derivatives by each coordinate.
+    pub fn new(series: &Series) -> SeriesDerivatives {
+        Self::of(series, true)
+    }
+
+    fn of(series: &Series, with_columns: bool) -> SeriesDerivatives {
+        let rotation = series.total_rotation();
+        let displacement = series.total_displacement();
+        let n = if with_columns { series.n } else { 0 };
+        let columns = (0..n)
+            .map(|i| {
+                (
+                    rotation.clone().map(|row| row.map(|e| e.derivative(i))),
+                    displacement.clone().map(|e| e.derivative(i)),
+                )
+            })
+            .collect();
+        SeriesDerivatives {
+            rotation,
+            displacement,
+            columns,
+        }
+    }
+}
+
 /// The expanded strategy: every output is `Σ_α c_α(ξ) q^α` with exact `c_α`, monomials
 /// shared between outputs (and between the pose and its Jacobian).
 pub fn expanded(p: &mut Program, series: &Series, station: Station, jacobian: bool) -> Outputs {
-    let rotation = series.total_rotation();
-    let displacement = series.total_displacement();
+    expanded_with(p, &SeriesDerivatives::of(series, jacobian), station)
+}
+
+/// [`expanded`] from precomputed sums and derivatives: the pose first, then a Jacobian
+/// column `∂/∂q_i` for each derivative in `derivatives`.
+pub fn expanded_with(
+    p: &mut Program,
+    derivatives: &SeriesDerivatives,
+    station: Station,
+) -> Outputs {
     let mut builder = ExpandedBuilder {
         evaluator: Evaluator::new(p, station),
-        monomials: HashMap::new(),
+        monomials: HashMap::default(),
     };
-    let pose = builder.pose(p, &rotation, &displacement);
-    let columns = if jacobian {
-        (0..series.n)
-            .map(|i| {
-                let d_rotation = rotation.clone().map(|row| row.map(|e| e.derivative(i)));
-                let d_displacement = displacement.clone().map(|e| e.derivative(i));
-                builder.pose(p, &d_rotation, &d_displacement)
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    Outputs {
-        pose,
-        jacobian: columns,
-    }
+    let pose = builder.pose(p, &derivatives.rotation, &derivatives.displacement);
+    let jacobian = derivatives
+        .columns
+        .iter()
+        .map(|(d_rotation, d_displacement)| builder.pose(p, d_rotation, d_displacement))
+        .collect();
+    Outputs { pose, jacobian }
 }
 
 struct ExpandedBuilder {
