@@ -64,6 +64,8 @@ pub struct Model {
     header: String,
     /// Why [`Model::order_for`] found no order.
     tolerance_error: Option<String>,
+    /// [`Model::auto_for`]: `(tolerance, max_curvature)`.
+    auto: Option<(f64, f64)>,
 }
 
 /// Why a model cannot be generated.
@@ -245,7 +247,7 @@ impl Tally {
             FunctionKind::At => self.operations.at = per_call,
             FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
             FunctionKind::JacobianAt => self.operations.jacobian_at = per_call,
-            FunctionKind::DirectionalAt => {}
+            FunctionKind::DirectionalAt | FunctionKind::NextTerm => {}
         }
         self.operations.emitted += f.operations;
         self.largest_part = self.largest_part.max(f.largest_part);
@@ -297,7 +299,24 @@ pub struct GeneratedModel {
     pub preferred: Vec<(usize, Path)>,
     /// Time spent generating.
     pub generation_time: Duration,
+    /// [`Model::auto_for`]: every candidate considered, the chosen one first.
+    pub choice: Vec<Candidate>,
     header: String,
+}
+
+/// A configuration [`Model::auto_for`] considered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// Strategy.
+    pub path: Path,
+    /// Truncation order, or the order of the Magnus method.
+    pub order: usize,
+    /// Magnus segments.
+    pub segments: Option<usize>,
+    /// Its error bound (series) or estimate (Magnus) at `max_curvature`.
+    pub error: f64,
+    /// [`crate::choice::cost`]: `tip` operations, calls counted.
+    pub cost: usize,
 }
 
 impl Model {
@@ -318,6 +337,7 @@ impl Model {
             dynamics: false,
             magnus: Vec::new(),
             tolerance_error: None,
+            auto: None,
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
         }
     }
@@ -384,6 +404,26 @@ impl Model {
             }
             Err(message) => self.tolerance_error = Some(message),
         }
+        self
+    }
+
+    /// Strategy and order from a tolerance: the cheapest (by [`crate::choice::cost`]) of
+    /// the truncated series at the order [`Model::order_for`] picks (expanded or
+    /// recursive, fewer operations) and, for models without dynamics, the Magnus methods
+    /// of order 4 and 6 on the fewest segments whose estimate
+    /// ([`crate::magnus::error_estimate`]) meets `tolerance` at `∫|K| = max_curvature`.
+    /// The model then holds that one variant; [`GeneratedModel::choice`] says why.
+    /// `generate` reports [`CodegenError::Tolerance`] when nothing meets it.
+    pub fn auto_for(mut self, tolerance: f64, max_curvature: f64) -> Model {
+        self = self.order_for(tolerance, max_curvature);
+        let valid = tolerance.is_finite()
+            && tolerance > 0.0
+            && max_curvature.is_finite()
+            && max_curvature >= 0.0;
+        if !valid {
+            return self;
+        }
+        self.auto = Some((tolerance, max_curvature));
         self
     }
 
@@ -518,13 +558,24 @@ impl Model {
         }
         match self.orders.iter().find(|&&m| m == 0 || m > MAX_ORDER) {
             Some(&m) => Err(CodegenError::Order(m)),
-            None if self.orders.is_empty() => Err(CodegenError::Order(0)),
+            None if self.orders.is_empty() && self.magnus.is_empty() => Err(CodegenError::Order(0)),
             None => Ok(()),
         }
     }
 
+    /// The checks that do not concern the series orders.
+    fn validate_without_orders(&self) -> Result<(), CodegenError> {
+        let mut probe = self.clone();
+        probe.orders = vec![1];
+        probe.tolerance_error = None;
+        probe.validate()
+    }
+
     /// Expands, emits and formats every variant (nothing is written).
     pub fn generate(&self) -> Result<GeneratedModel, CodegenError> {
+        if let Some((tolerance, theta)) = self.auto {
+            return self.generate_auto(tolerance, theta);
+        }
         self.validate()?;
         let start = Instant::now();
         let fields = self.field_specs();
@@ -562,10 +613,14 @@ impl Model {
         // The series of the highest expanded order, expanded once and truncated for the
         // lower orders (its terms do not depend on the truncation order).
         let highest = match &listed {
-            Some(list) => list.iter().max(),
-            None => self.orders.iter().max(),
-        }
-        .copied();
+            Some(list) => list.iter().max().copied(),
+            None => self
+                .orders
+                .iter()
+                .copied()
+                .filter(|&m| !expanded_hopeless(coordinates.len(), m, self.operation_limit))
+                .max(),
+        };
         let series = std::sync::OnceLock::new();
         let series_to = |order: usize| -> Series {
             series
@@ -648,8 +703,62 @@ impl Model {
             variants,
             preferred,
             generation_time: start.elapsed(),
+            choice: Vec::new(),
             header: self.header.clone(),
         })
+    }
+
+    /// [`Model::auto_for`]: generates each candidate, keeps the cheapest.
+    fn generate_auto(&self, tolerance: f64, theta: f64) -> Result<GeneratedModel, CodegenError> {
+        let start = Instant::now();
+        let coordinates = series::coordinates(&self.field_specs());
+        let mut models = Vec::new();
+        if self.tolerance_error.is_none() {
+            let mut series_model = self.clone();
+            series_model.auto = None;
+            series_model.magnus.clear();
+            if !self.dynamics {
+                series_model.strategy = Strategy::Auto;
+            }
+            models.push(series_model.generate()?);
+        }
+        if !self.dynamics {
+            self.validate_without_orders()?;
+            for order in crate::magnus::ORDERS {
+                if let Some(n) =
+                    crate::choice::magnus_segments_for(&coordinates, order, tolerance, theta)
+                {
+                    let mut magnus_model = self.clone();
+                    magnus_model.auto = None;
+                    magnus_model.orders.clear();
+                    magnus_model.magnus = vec![(order, n)];
+                    models.push(magnus_model.generate()?);
+                }
+            }
+        }
+        let candidate = |v: &GeneratedVariant| Candidate {
+            path: v.path,
+            order: v.order,
+            segments: v.segments,
+            error: crate::choice::error_bound(&coordinates, v.path, v.order, v.segments, theta),
+            cost: crate::choice::cost(v.path, v.operations.tip, v.segments),
+        };
+        let mut ranked: Vec<(Candidate, GeneratedModel)> = models
+            .into_iter()
+            .filter_map(|m| Some((candidate(m.variants.first()?), m)))
+            .collect();
+        ranked.sort_by_key(|(c, _)| c.cost);
+        let choice: Vec<Candidate> = ranked.iter().map(|(c, _)| c.clone()).collect();
+        let Some((_, mut chosen)) = ranked.into_iter().next() else {
+            return Err(CodegenError::Tolerance(
+                self.tolerance_error.clone().unwrap_or_else(|| {
+                    format!("nothing meets the tolerance {tolerance:e} at ∫|K| = {theta} rad")
+                }),
+            ));
+        };
+        chosen.choice = choice;
+        chosen.generation_time = start.elapsed();
+        Ok(chosen)
     }
 
     /// The expanded variants of `Auto` and of `Both` without a list of orders: order by
@@ -665,6 +774,9 @@ impl Model {
             return Ok(chain);
         }
         for &order in &self.orders {
+            if expanded_hopeless(coordinates.len(), order, self.operation_limit) {
+                break;
+            }
             let v = self.expanded_variant(coordinates, &series_to(order), order);
             let fits = v.largest_part <= self.operation_limit
                 && (self.strategy == Strategy::Auto
@@ -844,6 +956,20 @@ impl Model {
                 }
             }
         }
+        let next_term = path != Path::Magnus && order < MAX_ORDER;
+        if next_term {
+            let mut program = Program::new();
+            let outputs = strategy::next_term(&mut program, coordinates, order);
+            let f = emit::function(
+                &program,
+                FunctionKind::NextTerm,
+                &outputs,
+                n,
+                self.operation_limit,
+                &emit::Inputs::coordinates(),
+            );
+            tally.record(FunctionKind::NextTerm, &f, 0);
+        }
         let Tally {
             items,
             bodies,
@@ -866,6 +992,13 @@ impl Model {
             quote! {
                 fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[::ritz::Pose; 3]> {
                     Some(Self::directional_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed(v)))
+                }
+            }
+        });
+        let next_term_impl = next_term.then(|| {
+            quote! {
+                fn next_term(&self, q: &[f64]) -> Option<::ritz::Pose> {
+                    Some(Self::next_term(::ritz::support::fixed(q)))
                 }
             }
         });
@@ -897,6 +1030,7 @@ impl Model {
                     Self::jacobian_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
                 }
                 #directional
+                #next_term_impl
             }
         };
         let header = format!(
@@ -1018,6 +1152,17 @@ fn format_variants(variants: &mut [GeneratedVariant]) {
             });
         }
     });
+}
+
+/// `true` when the expanded form at `order` cannot fit `limit`: the pose alone has one
+/// product per monomial `q^α` of degree ≤ `order` in `n` coordinates, `C(n + m, m)` of
+/// them for a general field, and expanding them would take long before the check.
+fn expanded_hopeless(n: usize, order: usize, limit: usize) -> bool {
+    let mut monomials: f64 = 1.0;
+    for k in 1..=order {
+        monomials = monomials * (n + k) as f64 / k as f64;
+    }
+    monomials > 4.0 * limit as f64
 }
 
 /// One unit of a model's generation.

@@ -27,6 +27,9 @@ pub enum FunctionKind {
     /// `directional_at(xi, q, v) -> [Pose; 3]`: the pose, its derivative along `v` and the
     /// second derivative along `v` (emitted for models with dynamics).
     DirectionalAt,
+    /// `next_term(q) -> Pose`: the first omitted series terms at the tip (truncated-series
+    /// variants).
+    NextTerm,
 }
 
 impl FunctionKind {
@@ -46,13 +49,14 @@ impl FunctionKind {
             FunctionKind::TipJacobian => "tip_jacobian",
             FunctionKind::JacobianAt => "jacobian_at",
             FunctionKind::DirectionalAt => "directional_at",
+            FunctionKind::NextTerm => "next_term",
         }
     }
 
     /// The station it evaluates at.
     pub fn station(self) -> Station {
         match self {
-            FunctionKind::Tip | FunctionKind::TipJacobian => Station::Tip,
+            FunctionKind::Tip | FunctionKind::TipJacobian | FunctionKind::NextTerm => Station::Tip,
             FunctionKind::At | FunctionKind::JacobianAt | FunctionKind::DirectionalAt => {
                 Station::General
             }
@@ -245,6 +249,9 @@ pub fn function(
         }
         FunctionKind::DirectionalAt => {
             " At `ξ`: the pose, its derivative along `v` (`D[v]`) and its second derivative along `v` (`D²[v, v]`).".to_string()
+        }
+        FunctionKind::NextTerm => {
+            " The first omitted terms `R_ek(m+1)` and `u_k(m+1)` at the tip: the a-posteriori truncation estimate.".to_string()
         }
     };
     let ops_doc = format!(" {operations} operations here.");

@@ -6,6 +6,7 @@
 
 pub mod basis;
 pub mod builder;
+pub mod choice;
 pub mod emit;
 pub mod magnus;
 pub mod program;
@@ -15,6 +16,6 @@ pub mod series;
 pub mod strategy;
 pub mod xipoly;
 
-pub use builder::{CodegenError, GeneratedModel, GeneratedVariant, Model, Strategy};
+pub use builder::{Candidate, CodegenError, GeneratedModel, GeneratedVariant, Model, Strategy};
 pub use ritz::{Basis, Field, FieldSpec, Path};
 pub mod catalogue;

@@ -451,6 +451,52 @@ pub fn magnus(
     }
 }
 
+/// The a-priori error estimate of the order-`order` Magnus method on `segments` segments
+/// for fields with `∫|K| = θ`: [`ritz::truncation::sampled_estimate`] (the worst error
+/// against the exact reference over fixed sampled fields, times a safety factor) of this
+/// module's program, evaluated at generation time.
+pub fn error_estimate(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    segments: usize,
+    theta: f64,
+) -> f64 {
+    let runtime: Vec<ritz::Coordinate> = coordinates
+        .iter()
+        .map(|c| ritz::Coordinate {
+            field: c.field,
+            mode: c.mode,
+            power: c.trial.coeffs().iter().map(rational::to_f64).collect(),
+            power_exact: std::borrow::Cow::Borrowed(&[]),
+            chebyshev: c
+                .trial
+                .to_chebyshev()
+                .iter()
+                .map(rational::to_f64)
+                .collect(),
+        })
+        .collect();
+    let mut program = Program::new();
+    let outputs = magnus(
+        &mut program,
+        coordinates,
+        order,
+        segments,
+        Station::General,
+        false,
+    );
+    ritz::truncation::sampled_estimate(&runtime, theta, |xi, q| {
+        let values = program.evaluate(xi, q);
+        let value = |id: NodeId| values[id.0 as usize];
+        let r = outputs.pose.rotation;
+        let u = outputs.pose.displacement;
+        ritz::Pose {
+            rotation: ritz::nalgebra::Matrix3::from_fn(|i, j| value(r[i][j])),
+            displacement: ritz::nalgebra::Vector3::from_fn(|i, _| value(u[i])),
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -365,6 +365,27 @@ impl Program {
         seen
     }
 
+    /// The value of every node at `(ξ, q)` in `f64`, in one pass (constants rounded once,
+    /// calls through `ritz::se3`): for checks and estimates at generation time.
+    pub fn evaluate(&self, xi: f64, q: &[f64]) -> Vec<f64> {
+        let mut values: Vec<f64> = Vec::with_capacity(self.nodes.len());
+        for node in &self.nodes {
+            let v = |id: &NodeId| values[id.0 as usize];
+            let value = match node {
+                Node::Coordinate(i) => q[*i],
+                Node::Xi => xi,
+                Node::Const(c) => crate::rational::to_f64(c),
+                Node::Add(a, b) => v(a) + v(b),
+                Node::Sub(a, b) => v(a) - v(b),
+                Node::Mul(a, b) => v(a) * v(b),
+                Node::Neg(a) => -v(a),
+                Node::Call(f, a) => f.evaluate(v(a)),
+            };
+            values.push(value);
+        }
+        values
+    }
+
     /// Number of arithmetic operations needed for `outputs` (each shared node once).
     pub fn operation_count(&self, outputs: &[NodeId]) -> usize {
         self.reachable(outputs)

@@ -346,6 +346,34 @@ pub fn recursive(
     sets
 }
 
+/// The first omitted terms of the order-`order` series at the tip, `R_ek(m+1)(1)` and
+/// `u_k(m+1)(1)`, by the primal recursion to `m + 1` (one program, inputs `q`).
+pub fn next_term(p: &mut Program, coordinates: &[CoordinateSpec], order: usize) -> Outputs {
+    let scaled = scaled_trials(coordinates);
+    let strains = Strains::from_inputs(p, coordinates, &scaled, 0);
+    let one = p.constant(int(1));
+    let mut previous: [[NodePoly; 3]; 3] = std::array::from_fn(|r| {
+        std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
+    });
+    let mut displacement: [NodePoly; 3] = Default::default();
+    for _ in 0..=order {
+        let (r_j, u_j) = strains.step(p, &previous);
+        previous = r_j;
+        displacement = u_j;
+    }
+    let mut evaluator = Evaluator::new(p, Station::Tip);
+    let pose = PoseNodes {
+        rotation: std::array::from_fn(|r| {
+            std::array::from_fn(|c| evaluator.nodes(p, &previous[r][c]))
+        }),
+        displacement: std::array::from_fn(|a| evaluator.nodes(p, &displacement[a])),
+    };
+    Outputs {
+        pose,
+        jacobian: Vec::new(),
+    }
+}
+
 /// The 12 coefficient arrays of a pose, rotation row-major first, trailing zeros dropped.
 fn flatten(
     p: &Program,

@@ -42,3 +42,87 @@ fn order_for_reports_an_unreachable_tolerance() {
     };
     assert!(error.to_string().contains("must be > 0"), "{error}");
 }
+
+/// `auto_for` at a small amplitude: the truncated series is cheapest (a low order
+/// suffices); the choice lists every candidate, cheapest first.
+#[test]
+fn auto_for_takes_the_series_where_it_is_cheap() {
+    let model = Model::new("auto_small")
+        .fields([Field::K3, Field::Phi12])
+        .modes(3)
+        .auto_for(1e-6, 0.1)
+        .generate()
+        .expect("generates");
+    let chosen = &model.choice[0];
+    assert_ne!(
+        chosen.path,
+        ritz_codegen::Path::Magnus,
+        "{:?}",
+        model.choice
+    );
+    assert_eq!(
+        chosen.order, 4,
+        "Σ_(j>4) 0.1^j/j! = 8.5e-8 ≤ 1e-6 < 2.5e-6 (m = 3)"
+    );
+    assert!(model.choice.windows(2).all(|w| w[0].cost <= w[1].cost));
+    assert!(model.choice.iter().all(|c| c.error <= 1e-6));
+    assert_eq!(model.variants.len(), 1);
+}
+
+/// At 2 rad and 1e-3 the series needs order 9 (the tail of e² after order 9 is 3.4e-4,
+/// after order 8 1.8e-3), while Magnus meets the tolerance on a few segments: both are
+/// candidates, the cheaper by the cost model wins, and its estimate meets the tolerance.
+#[test]
+fn auto_for_weighs_magnus_against_the_series() {
+    let model = Model::new("auto_large")
+        .fields([Field::K3, Field::Phi12])
+        .modes(3)
+        .auto_for(1e-3, 2.0)
+        .generate()
+        .expect("generates");
+    for c in &model.choice {
+        eprintln!("{c:?}");
+    }
+    let paths: Vec<_> = model.choice.iter().map(|c| c.path).collect();
+    assert!(
+        paths.contains(&ritz_codegen::Path::Magnus),
+        "{:?}",
+        model.choice
+    );
+    let series = model
+        .choice
+        .iter()
+        .find(|c| c.path != ritz_codegen::Path::Magnus)
+        .expect("a series candidate");
+    assert_eq!(
+        series.order,
+        ritz::truncation::order_for(1e-3, 2.0).unwrap()
+    );
+    let chosen = &model.choice[0];
+    assert!(chosen.error <= 1e-3);
+    assert!(model.choice.iter().all(|c| chosen.cost <= c.cost));
+    let v = &model.variants[0];
+    assert_eq!(
+        (v.path, v.order, v.segments),
+        (chosen.path, chosen.order, chosen.segments)
+    );
+}
+
+/// With dynamics only the recursive series has the directional stage: Magnus is not a
+/// candidate.
+#[test]
+fn auto_for_with_dynamics_stays_with_the_series() {
+    let model = Model::new("auto_dynamics")
+        .fields([Field::K3])
+        .modes(2)
+        .dynamics(true)
+        .auto_for(1e-3, 2.0)
+        .generate()
+        .expect("generates");
+    assert!(
+        model
+            .choice
+            .iter()
+            .all(|c| c.path == ritz_codegen::Path::Recursive)
+    );
+}

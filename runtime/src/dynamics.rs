@@ -650,10 +650,15 @@ impl FlexibleLink {
 
     /// The a-posteriori estimate of the truncation error at the tip: the largest entry of
     /// the next series term, `max(|R_ek(m+1)(1)|, |u_k(m+1)(1)|)` at the elastic
-    /// coordinates of `q` (the generic recursion at order `m + 1`). `None` at order 64.
+    /// coordinates of `q`: from the generated code's `next_term` where the kinematics
+    /// provide it, else by the generic recursion at order `m + 1`. `None` at order 64.
     pub fn truncation_estimate(&self, q: &[f64]) -> Option<f64> {
+        let q = &q[..self.n];
+        if let Some(term) = self.kinematics.next_term(q) {
+            return Some(term.rotation.amax().max(term.displacement.amax()));
+        }
         let mut evaluator = self.next_term.as_ref()?.borrow_mut();
-        evaluator.pose(1.0, &q[..self.n]);
+        evaluator.pose(1.0, q);
         let (rotation, displacement) = evaluator.terms().last()?;
         Some(rotation.amax().max(displacement.amax()))
     }

@@ -262,6 +262,14 @@ pub trait Kinematics {
         let _ = (xi, q, v);
         None
     }
+    /// The first omitted series terms at the tip, `R_ek(m+1)(1)` and `u_k(m+1)(1)`: the
+    /// a-posteriori estimate of the truncation error (THEORY.md: the tail after order
+    /// `m` is dominated by its first term while `∫|K| < m + 2`). `None` where the pose is
+    /// not a truncated series (Magnus) or the order is the highest supported.
+    fn next_term(&self, q: &[f64]) -> Option<Pose> {
+        let _ = q;
+        None
+    }
 }
 
 /// A reference to kinematics is kinematics (so `Box::new(&STATIC_MODEL)` boxes a
@@ -301,6 +309,9 @@ impl<T: Kinematics + ?Sized> Kinematics for &T {
     }
     fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[Pose; 3]> {
         (**self).directional_at(xi, q, v)
+    }
+    fn next_term(&self, q: &[f64]) -> Option<Pose> {
+        (**self).next_term(q)
     }
 }
 

@@ -49,6 +49,105 @@ pub fn order_for(tolerance: f64, theta: f64) -> Result<usize, String> {
     ))
 }
 
+/// Strain fields the a-priori estimate of a method without a bound (Magnus) samples.
+pub const ESTIMATE_FIELDS: usize = 24;
+
+/// Stations the estimate samples (the tip, and inside the beam).
+pub const ESTIMATE_STATIONS: [f64; 3] = [1.0, 0.625, 0.3125];
+
+/// Shear-angle entries of the sampled directions, relative to the curvature entries.
+pub const ESTIMATE_SHEAR_RATIO: f64 = 0.1;
+
+/// The factor between the worst sampled error and the estimate (the sample's worst is
+/// not the supremum over all fields of the amplitude).
+pub const ESTIMATE_SAFETY: f64 = 4.0;
+
+/// The a-priori error estimate of a method that has no closed-form bound (the Magnus
+/// integrators): `ESTIMATE_SAFETY` times the worst entrywise error of `pose_at(ξ, q)`
+/// against the exact reference ([`crate::exact::pose`]) over [`ESTIMATE_FIELDS`] fixed
+/// pseudo-random fields of the model's coordinates, each scaled to `∫_0^1 |K| dξ = θ`
+/// (shear angles [`ESTIMATE_SHEAR_RATIO`] as large), at the [`ESTIMATE_STATIONS`].
+/// Deterministic: the same coordinates, `θ` and method give the same number. Unlike
+/// [`series_bound`] it is an estimate, not a bound.
+pub fn sampled_estimate(
+    coordinates: &[crate::Coordinate],
+    theta: f64,
+    mut pose_at: impl FnMut(f64, &[f64]) -> crate::Pose,
+) -> f64 {
+    let mut worst = 0.0f64;
+    for q in sample_fields(coordinates, theta) {
+        let field = crate::exact::RitzField { coordinates, q: &q };
+        for xi in ESTIMATE_STATIONS {
+            let reference = crate::exact::pose(&field, xi).pose;
+            let pose = pose_at(xi, &q);
+            let r = (pose.rotation - reference.rotation).amax();
+            let u = (pose.displacement - reference.displacement).amax();
+            let e = r.max(u);
+            if !e.is_finite() {
+                return f64::INFINITY;
+            }
+            worst = worst.max(e);
+        }
+    }
+    ESTIMATE_SAFETY * worst
+}
+
+/// The sampled fields of [`sampled_estimate`]: directions from SplitMix64 (fixed seed),
+/// entries uniform in `[−1, 1]`, shear entries times [`ESTIMATE_SHEAR_RATIO`], scaled to
+/// `∫|K| = θ` (or, without curvature, to a largest entry `θ`).
+pub fn sample_fields(coordinates: &[crate::Coordinate], theta: f64) -> Vec<Vec<f64>> {
+    let mut state = 0x0005_eed0_fe57_1a7e_u64;
+    let mut uniform = || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    };
+    (0..ESTIMATE_FIELDS)
+        .map(|_| {
+            let direction: Vec<f64> = coordinates
+                .iter()
+                .map(|c| {
+                    let v = uniform();
+                    if c.field.is_curvature() {
+                        v
+                    } else {
+                        ESTIMATE_SHEAR_RATIO * v
+                    }
+                })
+                .collect();
+            let field = crate::exact::RitzField {
+                coordinates,
+                q: &direction,
+            };
+            let size = match total_curvature(&field) {
+                t if t > 0.0 => t,
+                _ => direction.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            };
+            let scale = if size > 0.0 { theta / size } else { 0.0 };
+            direction.iter().map(|v| v * scale).collect()
+        })
+        .collect()
+}
+
+/// `∫_0^1 |K(ξ)| dξ` of a field: 3-point Gauss–Legendre on 64 panels.
+pub fn total_curvature(field: &impl crate::exact::StrainField) -> f64 {
+    const PANELS: usize = 64;
+    const OFFSET: f64 = 0.387_298_334_620_741_7; // √(3/5) / 2
+    let nodes = [0.5 - OFFSET, 0.5, 0.5 + OFFSET];
+    let weights = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
+    let h = 1.0 / PANELS as f64;
+    let mut total = 0.0;
+    for p in 0..PANELS {
+        for (c, w) in nodes.iter().zip(weights) {
+            total += w * h * field.strain((p as f64 + c) * h).curvature.norm();
+        }
+    }
+    total
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,5 +189,39 @@ mod tests {
         // θ = 1: the tail after m = 8 is e − Σ_{j≤8} 1/j! = 3.06e-6, after m = 9 3.03e-7.
         assert_eq!(order_for(1e-6, 1.0), Ok(9));
         assert!(order_for(1e-12, 80.0).is_err());
+    }
+
+    /// The sampled fields have the stated total curvature; the estimate of the exact
+    /// reference itself is 0, that of the undeformed pose is the safety factor times the
+    /// largest deviation (for constant curvature θ about e3 at the tip: |1 − cos θ| vs
+    /// |sin θ| and the displacement `(sin θ/θ − 1, (1 − cos θ)/θ)`).
+    #[test]
+    fn sampled_estimate_measures_against_the_exact_reference() {
+        use std::borrow::Cow;
+        let coordinates = [crate::Coordinate {
+            field: crate::Field::K3,
+            mode: 0,
+            power: Cow::Owned(vec![1.0]),
+            power_exact: Cow::Borrowed(&["1"]),
+            chebyshev: Cow::Owned(vec![1.0]),
+        }];
+        let theta = 0.5;
+        for q in sample_fields(&coordinates, theta) {
+            assert!((q[0].abs() - theta).abs() < 1e-14, "{q:?}");
+        }
+        let exact = |xi: f64, q: &[f64]| {
+            let field = crate::exact::RitzField {
+                coordinates: &coordinates,
+                q,
+            };
+            crate::exact::pose(&field, xi).pose
+        };
+        assert_eq!(sampled_estimate(&coordinates, theta, exact), 0.0);
+        let undeformed = sampled_estimate(&coordinates, theta, |_, _| crate::Pose::identity());
+        let expected = ESTIMATE_SAFETY * theta.sin().max(1.0 - theta.sin() / theta);
+        assert!(
+            (undeformed - expected).abs() < 1e-12 * expected,
+            "{undeformed} vs {expected}"
+        );
     }
 }

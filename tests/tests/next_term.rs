@@ -1,0 +1,54 @@
+//! The generated a-posteriori estimate: every truncated-series variant of the catalogue
+//! returns the first omitted terms `R_ek(m+1)(1)`, `u_k(m+1)(1)` from `next_term`, checked
+//! against the series evaluated exactly in rationals at the same `q` (`exact_terms`, an
+//! implementation of its own); Magnus variants return `None`.
+
+use ritz::Path;
+use ritz_codegen::rational::to_f64;
+use ritz_codegen::series;
+use ritz_tests::{EPSILON, exact_terms, random_direction, rng, scaled};
+
+#[test]
+fn next_term_is_the_first_omitted_series_term() {
+    let mut checked = 0;
+    for model in ritz_models::catalogue() {
+        let specs = series::coordinates(model.fields);
+        for variant in model.variants {
+            let m = variant.order;
+            let mut random = rng(m as u64 + 17);
+            for amplitude in [0.3, 1.0, 2.0] {
+                let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
+                let computed = variant.kinematics.next_term(&q).unwrap_or_else(|| {
+                    panic!("{} {:?} {m}: no next_term", model.name, variant.path)
+                });
+                let exact = exact_terms(&specs, &q, 1.0, m + 1);
+                // Rounding: the recursion to m + 1 rounds each of its terms, each at most
+                // its magnitude; 64·(m + 1)·ε times their sum bounds it generously.
+                let magnitude = exact.magnitude(m + 1);
+                let bound = 64.0 * (m + 1) as f64 * EPSILON * magnitude;
+                let mut error = 0.0f64;
+                for r in 0..3 {
+                    for c in 0..3 {
+                        let e = computed.rotation[(r, c)] - to_f64(&exact.rotation[m + 1][r][c]);
+                        error = error.max(e.abs());
+                    }
+                    let e = computed.displacement[r] - to_f64(&exact.displacement[m + 1][r]);
+                    error = error.max(e.abs());
+                }
+                assert!(
+                    error <= bound,
+                    "{} {:?} order {m} at ∫|K| = {amplitude}: |next_term − exact| = {error:e} > {bound:e}",
+                    model.name,
+                    variant.path
+                );
+                checked += 1;
+            }
+        }
+        for variant in model.magnus {
+            let q = vec![0.1; model.coordinates.len()];
+            assert_eq!(variant.path, Path::Magnus);
+            assert!(variant.kinematics.next_term(&q).is_none());
+        }
+    }
+    assert!(checked > 100, "checked {checked} variants × amplitudes");
+}
