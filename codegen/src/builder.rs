@@ -178,6 +178,8 @@ pub struct GeneratedVariant {
     pub code: String,
     /// Until formatted: the statements behind `code`'s body placeholders.
     bodies: Vec<(usize, String)>,
+    /// Calls into `ritz::se3` per `tip` call (Magnus; 0 for the series).
+    pub tip_calls: usize,
 }
 
 impl GeneratedVariant {
@@ -233,6 +235,7 @@ fn stage_slots(
 struct Tally {
     items: TokenStream,
     bodies: Vec<(usize, String)>,
+    tip_calls: usize,
     operations: Operations,
     largest_part: usize,
     functions: usize,
@@ -243,14 +246,21 @@ impl Tally {
     fn record(&mut self, kind: FunctionKind, f: &emit::EmittedFunction, shared: usize) {
         let per_call = f.operations + shared;
         match kind {
-            FunctionKind::Tip => self.operations.tip = per_call,
+            FunctionKind::Tip => {
+                self.operations.tip = per_call;
+                self.tip_calls = f.calls;
+            }
             FunctionKind::At => self.operations.at = per_call,
             FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
             FunctionKind::JacobianAt => self.operations.jacobian_at = per_call,
             FunctionKind::DirectionalAt | FunctionKind::NextTerm => {}
         }
         self.operations.emitted += f.operations;
-        self.largest_part = self.largest_part.max(f.largest_part);
+        // `next_term` is not part of the strategy: its size does not decide whether the
+        // strategy fits the operation limit.
+        if kind != FunctionKind::NextTerm {
+            self.largest_part = self.largest_part.max(f.largest_part);
+        }
         self.functions += f.parts;
         self.items.extend(f.items.clone());
         self.bodies.extend(f.bodies.iter().cloned());
@@ -400,6 +410,7 @@ impl Model {
         match order {
             Ok(order) => {
                 self.orders = vec![order];
+                self.expanded_orders = None;
                 self.tolerance_error = None;
             }
             Err(message) => self.tolerance_error = Some(message),
@@ -425,6 +436,11 @@ impl Model {
         }
         self.auto = Some((tolerance, max_curvature));
         self
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
     }
 
     /// Several orders.
@@ -567,6 +583,7 @@ impl Model {
     fn validate_without_orders(&self) -> Result<(), CodegenError> {
         let mut probe = self.clone();
         probe.orders = vec![1];
+        probe.expanded_orders = None;
         probe.tolerance_error = None;
         probe.validate()
     }
@@ -717,8 +734,11 @@ impl Model {
             let mut series_model = self.clone();
             series_model.auto = None;
             series_model.magnus.clear();
+            series_model.expanded_orders = None;
+            // Both strategies where they fit (the operation limit, the budget): the cost
+            // decides between them, as between the series and Magnus.
             if !self.dynamics {
-                series_model.strategy = Strategy::Auto;
+                series_model.strategy = Strategy::Both;
             }
             models.push(series_model.generate()?);
         }
@@ -731,6 +751,7 @@ impl Model {
                     let mut magnus_model = self.clone();
                     magnus_model.auto = None;
                     magnus_model.orders.clear();
+                    magnus_model.expanded_orders = None;
                     magnus_model.magnus = vec![(order, n)];
                     models.push(magnus_model.generate()?);
                 }
@@ -741,20 +762,35 @@ impl Model {
             order: v.order,
             segments: v.segments,
             error: crate::choice::error_bound(&coordinates, v.path, v.order, v.segments, theta),
-            cost: crate::choice::cost(v.path, v.operations.tip, v.segments),
+            cost: crate::choice::cost(v.operations.tip, v.tip_calls),
         };
-        let mut ranked: Vec<(Candidate, GeneratedModel)> = models
-            .into_iter()
-            .filter_map(|m| Some((candidate(m.variants.first()?), m)))
+        let mut ranked: Vec<(Candidate, usize, usize)> = models
+            .iter()
+            .enumerate()
+            .flat_map(|(m, model)| {
+                model
+                    .variants
+                    .iter()
+                    .enumerate()
+                    .map(move |(v, variant)| (m, v, variant))
+            })
+            .map(|(m, v, variant)| (candidate(variant), m, v))
             .collect();
-        ranked.sort_by_key(|(c, _)| c.cost);
-        let choice: Vec<Candidate> = ranked.iter().map(|(c, _)| c.clone()).collect();
-        let Some((_, mut chosen)) = ranked.into_iter().next() else {
+        ranked.sort_by_key(|(c, _, _)| c.cost);
+        let choice: Vec<Candidate> = ranked.iter().map(|(c, _, _)| c.clone()).collect();
+        let Some(&(ref best, m, v)) = ranked.first() else {
             return Err(CodegenError::Tolerance(
                 self.tolerance_error.clone().unwrap_or_else(|| {
                     format!("nothing meets the tolerance {tolerance:e} at ∫|K| = {theta} rad")
                 }),
             ));
+        };
+        let mut chosen = models.swap_remove(m);
+        let variant = chosen.variants.swap_remove(v);
+        chosen.variants = vec![variant];
+        chosen.preferred = match best.path {
+            Path::Magnus => Vec::new(),
+            path => vec![(best.order, path)],
         };
         chosen.choice = choice;
         chosen.generation_time = start.elapsed();
@@ -973,6 +1009,7 @@ impl Model {
         let Tally {
             items,
             bodies,
+            tip_calls,
             operations,
             largest_part,
             functions,
@@ -1057,6 +1094,7 @@ impl Model {
             // Formatted later, only if kept (see `format_variants`).
             code: header + &tokens.to_string(),
             bodies,
+            tip_calls,
         }
     }
 
@@ -1154,15 +1192,18 @@ fn format_variants(variants: &mut [GeneratedVariant]) {
     });
 }
 
-/// `true` when the expanded form at `order` cannot fit `limit`: the pose alone has one
-/// product per monomial `q^α` of degree ≤ `order` in `n` coordinates, `C(n + m, m)` of
-/// them for a general field, and expanding them would take long before the check.
+/// `true` when the expanded form at `order` is not worth trying under `limit`: it has
+/// one product per monomial `q^α` of degree ≤ `order` in `n` coordinates (`C(n + m, m)`
+/// of them for a general field) in the pose alone, and several times that in `at` and
+/// the Jacobians; above `limit / 8` monomials it has never fitted (the catalogue's
+/// `planar` order 8 and `spatial` order 5 exceed their budget), and expanding it would
+/// take long before the check.
 fn expanded_hopeless(n: usize, order: usize, limit: usize) -> bool {
     let mut monomials: f64 = 1.0;
     for k in 1..=order {
         monomials = monomials * (n + k) as f64 / k as f64;
     }
-    monomials > 4.0 * limit as f64
+    monomials > limit as f64 / 8.0
 }
 
 /// One unit of a model's generation.

@@ -2,28 +2,27 @@
 //! (truncated series) or estimate (Magnus) meets it at the largest expected `∫|K|`.
 //!
 //! Cost is counted at generation time, in operations of `tip`, with each call into
-//! `ritz::se3` (three per Magnus segment) counted as [`CALL_COST`] operations.
+//! `ritz::se3` counted as [`CALL_COST`] operations.
 
 use ritz::Path;
 
 use crate::series::CoordinateSpec;
 
-/// Operations one `ritz::se3` call costs, calibrated on docs/BENCHMARKS.md (2-core AMD
-/// EPYC, 2026-12-13): `rollup` `magnus_4_8` tip 139 ns for 225 operations and 24 calls,
-/// against `expanded_32` tip 44.6 ns for 170 operations (0.26 ns an operation), leaves
-/// 3.4 ns a call, about 13 operations.
-pub const CALL_COST: usize = 13;
+/// Operations one `ritz::se3` call costs (it evaluates `sin` and `cos`). Fitted on the
+/// tip medians of docs/BENCHMARKS.md (2-core AMD EPYC, 2026-12-13; 61 configurations
+/// of all three models, series and Magnus, least squares of relative error): 0.33 ns an
+/// operation and 31 ns a distinct call, about 94 operations (median predicted/measured
+/// 0.93, extremes 0.44 and 1.48).
+pub const CALL_COST: usize = 94;
 
 /// Segment counts the choice tries for Magnus (powers of two).
 pub const MAGNUS_SEGMENTS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
 
-/// The cost of a configuration: its `tip` operations, plus [`CALL_COST`] for each of the
-/// three `ritz::se3` calls per Magnus segment.
-pub fn cost(path: Path, tip_operations: usize, segments: Option<usize>) -> usize {
-    match (path, segments) {
-        (Path::Magnus, Some(n)) => tip_operations + 3 * n * CALL_COST,
-        _ => tip_operations,
-    }
+/// The cost of a configuration: its `tip` operations, plus [`CALL_COST`] for each
+/// distinct call into `ritz::se3` (three per Magnus segment, fewer where segments share
+/// the argument, as for constant curvature).
+pub fn cost(tip_operations: usize, tip_calls: usize) -> usize {
+    tip_operations + tip_calls * CALL_COST
 }
 
 /// The error bound or estimate of a configuration at `θ = ∫|K|`: THEORY.md's

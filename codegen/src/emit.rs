@@ -88,6 +88,8 @@ pub struct EmittedFunction {
     pub parts: usize,
     /// The statements behind the placeholders in `items` (see [`substitute_bodies`]).
     pub bodies: Vec<(usize, String)>,
+    /// Calls into `ritz::se3` (each distinct argument once), summed over the parts.
+    pub calls: usize,
 }
 
 /// Packs `units` greedily, in order, into parts whose cones stay within `limit`
@@ -163,6 +165,7 @@ pub fn function(
     let mut operations = 0;
     let mut largest_part = 0;
     let mut bodies = Vec::with_capacity(parts.len());
+    let mut se3_calls = 0;
     let mut calls = TokenStream::new();
     let name = format_ident!("{}", kind.name());
     let general = kind.station() == Station::General;
@@ -209,6 +212,7 @@ pub fn function(
         largest_part = largest_part.max(body.operations);
         let statements = &body.statements;
         bodies.push(body.text.clone());
+        se3_calls += body.calls;
         let xi_param = body.xi_param(general);
         let xi_arg = general.then(|| quote!(xi,));
         let q_param = body.q_param(n);
@@ -226,6 +230,7 @@ pub fn function(
     largest_part = largest_part.max(body.operations);
     let statements = &body.statements;
     bodies.push(body.text.clone());
+    se3_calls += body.calls;
     let uses_q_elsewhere = parts.len() > 1 || inputs.call.is_some();
     let q_param = if uses_q_elsewhere {
         quote!(q: &[f64; #n_lit])
@@ -282,6 +287,7 @@ pub fn function(
         largest_part,
         parts: parts.len(),
         bodies,
+        calls: se3_calls,
     }
 }
 
@@ -359,6 +365,7 @@ pub fn coefficients_function(
             largest_part,
             parts: parts.len(),
             bodies,
+            calls: 0,
         },
         offsets,
         total,
@@ -379,6 +386,7 @@ struct Body {
     text: (usize, String),
     names: Vec<Option<String>>,
     operations: usize,
+    calls: usize,
     uses_xi: bool,
     uses_q: bool,
 }
@@ -396,6 +404,7 @@ impl Body {
         let mut names: Vec<Option<String>> = vec![None; program.len()];
         let mut text = String::new();
         let mut operations = 0;
+        let mut calls = 0;
         let mut uses_xi = false;
         let mut inputs: Vec<usize> = Vec::new();
         let mut counter = 0usize;
@@ -444,7 +453,9 @@ impl Body {
                         }
                         _ => unreachable!("inputs and constants are handled above"),
                     }
-                    if !matches!(node, Node::Call(..)) {
+                    if matches!(node, Node::Call(..)) {
+                        calls += 1;
+                    } else {
                         operations += 1;
                     }
                     text.push_str(";\n");
@@ -465,6 +476,7 @@ impl Body {
             text: (id, bindings + &text),
             names,
             operations,
+            calls,
             uses_xi,
             uses_q: !inputs.is_empty(),
         }

@@ -154,6 +154,8 @@ pub struct ModelMeasurements {
     pub exact: Vec<ExactTime>,
     /// Every configuration, by path, order, segments.
     pub configurations: Vec<Configuration>,
+    /// `Model::auto_for` at every amplitude and tolerance.
+    pub automatic: Vec<AutomaticChoice>,
 }
 
 /// The exact reference's tip time at one amplitude.
@@ -222,6 +224,44 @@ pub struct ErrorStats {
     pub worst: f64,
     /// Truncated series: `Σ_{j>m} A^j/j!` (THEORY.md); null for Magnus.
     pub bound: Option<f64>,
+    /// Magnus: the a-priori estimate `ritz_codegen::magnus::error_estimate` (other
+    /// fields than these); null for the series.
+    pub estimate: Option<f64>,
+}
+
+impl ErrorStats {
+    /// The bound (series) or the estimate (Magnus).
+    fn a_priori(&self) -> Option<f64> {
+        self.bound.or(self.estimate)
+    }
+}
+
+/// What `ritz_codegen::Model::auto_for` picks for one model, amplitude and tolerance.
+#[derive(Clone, Debug, Serialize)]
+pub struct AutomaticChoice {
+    /// `∫|K|` given as `max_curvature`, rad.
+    pub amplitude: f64,
+    /// The tolerance.
+    pub tolerance: f64,
+    /// The chosen configuration; null when nothing meets the tolerance.
+    pub chosen: Option<ChosenConfiguration>,
+    /// Number of candidates weighed.
+    pub candidates: usize,
+}
+
+/// One configuration of an automatic choice.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChosenConfiguration {
+    /// `expanded`, `recursive`, `magnus`.
+    pub path: &'static str,
+    /// Order.
+    pub order: usize,
+    /// Magnus segments.
+    pub segments: Option<usize>,
+    /// Its bound or estimate at the amplitude.
+    pub error: f64,
+    /// `ritz_codegen::choice::cost`.
+    pub cost: usize,
 }
 
 impl Configuration {
@@ -411,6 +451,7 @@ fn measure_model(
     generation_time_s: Option<f64>,
 ) -> ModelMeasurements {
     let directions = directions(model, budget.fields);
+    let specs = ritz_codegen::series::coordinates(model.fields);
     // fields[a][f]: direction f scaled to amplitude a.
     let fields: Vec<Vec<Vec<f64>>> = AMPLITUDES
         .iter()
@@ -462,6 +503,9 @@ fn measure_model(
                             .segments
                             .is_none()
                             .then(|| ritz::truncation::series_bound(amplitude, c.order)),
+                        estimate: c.segments.map(|n| {
+                            ritz_codegen::magnus::error_estimate(&specs, c.order, n, amplitude)
+                        }),
                     }
                 })
                 .collect();
@@ -486,7 +530,45 @@ fn measure_model(
         generation_time_s,
         exact,
         configurations,
+        automatic: automatic_choices(model),
     }
+}
+
+/// `Model::auto_for(tolerance, amplitude)` on the catalogue's definition of `model`, at
+/// every amplitude and tolerance of the report.
+fn automatic_choices(model: &ModelInfo) -> Vec<AutomaticChoice> {
+    let Some(definition) = ritz_codegen::catalogue::models()
+        .into_iter()
+        .find(|m| m.name() == model.name)
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for &amplitude in &AMPLITUDES {
+        for &tolerance in &TOLERANCES {
+            let generated = definition.clone().auto_for(tolerance, amplitude).generate();
+            let (chosen, candidates) = match &generated {
+                Ok(g) => (
+                    g.choice.first().map(|c| ChosenConfiguration {
+                        path: c.path.name(),
+                        order: c.order,
+                        segments: c.segments,
+                        error: c.error,
+                        cost: c.cost,
+                    }),
+                    g.choice.len(),
+                ),
+                Err(_) => (None, 0),
+            };
+            out.push(AutomaticChoice {
+                amplitude,
+                tolerance,
+                chosen,
+                candidates,
+            });
+        }
+    }
+    out
 }
 
 fn ritz_field<'a>(model: &'a ModelInfo, q: &'a [f64]) -> RitzField<'a> {
@@ -819,89 +901,89 @@ fn write_report(s: &mut String, m: &Measurements) -> std::fmt::Result {
     Ok(())
 }
 
-/// The compiled series configuration `order = "auto"` / `Model::order_for` picks for
-/// `tolerance` at `θ`: the smallest order whose bound meets it
-/// (`ritz::truncation::order_for`), with the fewer `tip` operations among its compiled
-/// strategies (`Strategy::Auto`); `Err(order)` when that order is not compiled.
-fn automatic(
-    configurations: &[Configuration],
-    theta: f64,
-    tolerance: f64,
-) -> Option<Result<&Configuration, usize>> {
-    let order = ritz::truncation::order_for(tolerance, theta).ok()?;
-    let tip_operations = |c: &Configuration| c.operations.map_or(usize::MAX, |o| o.tip);
-    Some(
-        configurations
-            .iter()
-            .filter(|c| c.segments.is_none() && c.operations.is_some() && c.order == order)
-            .min_by_key(|c| tip_operations(c))
-            .ok_or(order),
-    )
-}
-
-/// The automatic choice against the fastest compiled series configuration whose bound
-/// meets the tolerance (issue target: within 20 % in measured time).
+/// The automatic choice (`Model::auto_for`) against the fastest compiled configuration
+/// whose bound (series) or estimate (Magnus) meets the tolerance (issue target: within
+/// 20 % in measured time).
 fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
     writeln!(s, "## Automatic choice\n")?;
     writeln!(
         s,
-        "`order = \"auto\"` (scenes) and `Model::order_for` (builder) take the smallest order \
-         whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at `θ = max_curvature` and, among \
-         its compiled strategies, the one with fewer operations. Against it: the fastest \
-         compiled series configuration (expanded or recursive) whose bound meets the \
-         tolerance, by measured tip time. Magnus has no a-priori bound here and is not a \
-         candidate of the automatic choice (it is in the table above, by measured error).\n"
+        "`Model::auto_for(tolerance, max_curvature)` (builder) weighs the truncated series at \
+         the smallest order whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at \
+         `θ = max_curvature` (expanded or recursive, fewer operations) against Magnus of \
+         order 4 and 6 on the fewest segments (1, 2, 4, … 64) whose estimate meets it \
+         (`ritz::truncation::sampled_estimate`: {}× the worst error over {} fixed fields, \
+         not those of the table above), and keeps the one with the lowest cost: tip \
+         operations, each `ritz::se3` call counted as {} (`ritz_codegen::choice`). Against \
+         it: the fastest compiled configuration whose bound or estimate meets the \
+         tolerance, by measured tip time. Scenes (`order = \"auto\"`) need the dynamics \
+         stage, which only the recursive series has: they choose the series order alone.\n",
+        number(ritz::truncation::ESTIMATE_SAFETY),
+        ritz::truncation::ESTIMATE_FIELDS,
+        ritz_codegen::choice::CALL_COST
     )?;
     writeln!(
         s,
-        "| model | ∫\\|K\\| | tolerance | automatic | fastest with bound met | ratio |"
+        "| model | ∫\\|K\\| | tolerance | automatic | fastest with bound or estimate met | ratio |"
     )?;
     writeln!(s, "|---|---:|---:|---|---|---:|")?;
     let (mut within, mut compared) = (0, 0);
     for model in &m.models {
-        for &a in &m.amplitudes {
-            for &t in &m.tolerances {
-                let Some(choice) = automatic(&model.configurations, a, t) else {
-                    continue;
-                };
-                let best = model
-                    .configurations
-                    .iter()
-                    .filter(|c| {
-                        c.segments.is_none()
-                            && c.operations.is_some()
-                            && ritz::truncation::series_bound(a, c.order) <= t
-                    })
-                    .min_by(|x, y| x.time_ns.total_cmp(&y.time_ns));
-                let (auto, ratio) = match (choice, best) {
-                    (Ok(c), Some(b)) => {
-                        let ratio = c.time_ns / b.time_ns;
-                        compared += 1;
-                        within += usize::from(ratio <= 1.2);
-                        (
-                            format!("{} · {}", c.label(), duration(c.time_ns)),
-                            format!("{ratio:.2}"),
-                        )
-                    }
-                    (Ok(c), None) => (c.label(), "—".into()),
-                    (Err(order), _) => (format!("order {order} (not compiled)"), "—".into()),
-                };
-                let best = best.map_or("—".into(), |b| {
-                    format!("{} · {}", b.label(), duration(b.time_ns))
-                });
-                writeln!(
-                    s,
-                    "| `{}` | {} rad | {t:e} | {auto} | {best} | {ratio} |",
-                    model.name,
-                    number(a)
-                )?;
-            }
+        for choice in &model.automatic {
+            let (a, t) = (choice.amplitude, choice.tolerance);
+            let compiled = choice.chosen.as_ref().and_then(|c| {
+                model.configurations.iter().find(|x| {
+                    x.operations.is_some()
+                        && x.path == c.path
+                        && x.order == c.order
+                        && x.segments == c.segments
+                })
+            });
+            let best = model
+                .configurations
+                .iter()
+                .filter(|c| {
+                    c.operations.is_some()
+                        && c.error_at(a)
+                            .and_then(ErrorStats::a_priori)
+                            .is_some_and(|e| e <= t)
+                })
+                .min_by(|x, y| x.time_ns.total_cmp(&y.time_ns));
+            let (auto, ratio) = match (&choice.chosen, compiled, best) {
+                (_, Some(c), Some(b)) => {
+                    let ratio = c.time_ns / b.time_ns;
+                    compared += 1;
+                    within += usize::from(ratio <= 1.2);
+                    (
+                        format!("{} · {}", c.label(), duration(c.time_ns)),
+                        format!("{ratio:.2}"),
+                    )
+                }
+                (_, Some(c), None) => (c.label(), "—".into()),
+                (Some(c), None, _) => {
+                    let label = match c.segments {
+                        Some(n) => format!("{} {}×{n}", c.path, c.order),
+                        None => format!("{} {}", c.path, c.order),
+                    };
+                    (format!("{label} (not compiled)"), "—".into())
+                }
+                (None, None, _) => ("nothing meets it".into(), "—".into()),
+            };
+            let best = best.map_or("—".into(), |b| {
+                format!("{} · {}", b.label(), duration(b.time_ns))
+            });
+            writeln!(
+                s,
+                "| `{}` | {} rad | {t:e} | {auto} | {best} | {ratio} |",
+                model.name,
+                number(a)
+            )?;
         }
     }
     writeln!(
         s,
         "\nWithin 20 % of the fastest in {within} of {compared} compared cells (one run's \
-         times; ties between neighbouring orders swap with the machine's load).\n"
+         times; ties between neighbouring configurations swap with the machine's load).\n"
     )
 }
 
