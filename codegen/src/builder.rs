@@ -202,8 +202,8 @@ impl GeneratedVariant {
     }
 }
 
-/// Slots of the first stage's output array: each non-constant coefficient node once, in
-/// order, grouped by set (pose, then columns).
+/// Slots of the first stage's output array: each non-constant coefficient node once (a
+/// negated node by the node it negates), in order, grouped by set (pose, then columns).
 fn stage_slots(
     first: &Program,
     sets: &[[strategy::NodePoly; 12]],
@@ -217,11 +217,20 @@ fn stage_slots(
         let mut unit = Vec::new();
         for poly in set {
             for &id in poly {
-                if !matches!(first.node(id), crate::program::Node::Const(_))
-                    && !slots.contains_key(&id)
-                {
-                    slots.insert(id, slots.len());
-                    unit.push(id);
+                // A negated coefficient is stored positive: the second stage negates it
+                // where it reads it (and absorbs the sign into its sums).
+                let stored = match *first.node(id) {
+                    crate::program::Node::Const(_) => continue,
+                    crate::program::Node::Neg(inner)
+                        if !matches!(first.node(inner), crate::program::Node::Const(_)) =>
+                    {
+                        inner
+                    }
+                    _ => id,
+                };
+                if !slots.contains_key(&stored) {
+                    slots.insert(stored, slots.len());
+                    unit.push(stored);
                 }
             }
         }

@@ -226,11 +226,18 @@ impl Program {
             Node::Add(x, y) if x == b => y,
             Node::Add(x, y) if y == b => x,
             Node::Sub(x, y) if x == b => self.neg(y),
+            // `a` stored as −(δ − b) (see `sub`): a − b = −δ.
+            Node::Neg(inner) => match *self.node(inner) {
+                Node::Sub(x, y) if y == b => self.neg(x),
+                _ => self.sub(a, b),
+            },
             _ => self.sub(a, b),
         }
     }
 
-    /// `a − b`, simplified.
+    /// `a − b`, simplified. Stored as `Sub(a, b)` only with `a` before `b`; otherwise as
+    /// `−(b − a)`, so that `a − b` and `b − a` share one subtraction (exact: IEEE
+    /// subtraction is antisymmetric), and the negation is absorbed where it is used.
     pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
         if b == self.zero {
             return a;
@@ -257,6 +264,16 @@ impl Program {
             let m = self.constant(-x);
             let s = self.add(m, b);
             return self.neg(s);
+        }
+        if let Node::Neg(inner) = *self.node(a) {
+            // −x − b = −(x + b).
+            let s = self.add(inner, b);
+            return self.neg(s);
+        }
+        // One node for a − b and b − a: the other is its negation.
+        if a > b && self.constant_value(a).is_none() && self.constant_value(b).is_none() {
+            let d = self.intern(Node::Sub(b, a));
+            return self.intern(Node::Neg(d));
         }
         self.intern(Node::Sub(a, b))
     }

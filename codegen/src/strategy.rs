@@ -394,8 +394,8 @@ fn flatten(
 }
 
 /// The recursive strategy, second stage: evaluates coefficient arrays (whose nodes in
-/// `first` are either exact constants or read from slot `slots[node]` of the first
-/// stage's output) at the station.
+/// `first` are exact constants, read from slot `slots[node]` of the first stage's
+/// output, or negations of such a node) at the station.
 pub fn evaluate_coefficients(
     p: &mut Program,
     first: &Program,
@@ -412,9 +412,15 @@ pub fn evaluate_coefficients(
                 .map(|poly| {
                     let mapped: Vec<NodeId> = poly
                         .iter()
-                        .map(|id| match first.node(*id) {
-                            crate::program::Node::Const(c) => p.constant(c.clone()),
-                            _ => p.coordinate(slots[id]),
+                        .map(|id| match (first.node(*id), slots.get(id)) {
+                            (crate::program::Node::Const(c), _) => p.constant(c.clone()),
+                            (_, Some(&slot)) => p.coordinate(slot),
+                            // Stored positive (`stage_slots`).
+                            (crate::program::Node::Neg(inner), None) => {
+                                let stored = p.coordinate(slots[inner]);
+                                p.neg(stored)
+                            }
+                            (node, None) => unreachable!("no slot for {node:?}"),
                         })
                         .collect();
                     evaluator.nodes(p, &mapped)
