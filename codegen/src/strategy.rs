@@ -303,44 +303,50 @@ pub fn recursive(
         std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
     });
 
-    // Primal recursion.
-    let mut rotations = vec![identity];
-    let mut displacement_sum: [NodePoly; 3] = Default::default();
+    // Primal recursion: R_j = ∫ R_(j−1) K̃, then the displacement of all orders at once,
+    // u^(m) = Σ_j ∫ (R_j e1 + R_(j−1) φ) = ∫ (S_m e1 + R^(m−1) φ) with S_j = Σ_(i≤j) R_i
+    // (one product with φ and one integral, not one per order).
+    let mut rotations = vec![identity.clone()];
     for _ in 1..=order {
         let previous = rotations.last().expect("R_ek0 = I");
-        let (r_j, u_j) = strains.step(p, previous);
-        for a in 0..3 {
-            displacement_sum[a] = add_polys(p, &displacement_sum[a], &u_j[a]);
-        }
+        let r_j = strains.rotation_step(p, previous);
         rotations.push(r_j);
     }
-    let rotation_sum = sum_matrices(p, &rotations);
+    let partial = sum_matrices(p, &rotations[1..order]); // S_(m−1)
+    let last_sum = add_matrices(p, &partial, &rotations[order]); // S_m
+    let previous_sum = add_matrices(p, &identity, &partial); // R^(m−1)
+    let rotation_sum = add_matrices(p, &identity, &last_sum); // R^(m)
+    let displacement_sum = strains.displacement(p, &last_sum, &previous_sum, None);
     let mut sets = vec![flatten(p, &rotation_sum, &displacement_sum)];
 
-    // Forward derivative of the recursion, one coordinate at a time.
+    // Forward derivative of the recursion, one coordinate at a time:
+    // ∂u^(m) = ∫ (∂S_m e1 + ∂S_(m−1) φ + R^(m−1) ∂φ).
     if jacobian {
         for (i, coordinate) in coordinates.iter().enumerate() {
             let d_strain: NodePoly = scaled[i].iter().map(|a| p.constant(a.clone())).collect();
-            let mut d_previous: [[NodePoly; 3]; 3] = Default::default();
-            let mut d_rotation_sum: [[NodePoly; 3]; 3] = Default::default();
-            let mut d_displacement_sum: [NodePoly; 3] = Default::default();
+            let mut d_rotations: Vec<[[NodePoly; 3]; 3]> = vec![Default::default()];
             for j in 1..=order {
-                let (d_r, d_u) = strains.derivative_step(
+                let d_r = strains.rotation_derivative_step(
                     p,
                     &rotations[j - 1],
-                    &d_previous,
+                    &d_rotations[j - 1],
                     coordinate.field,
                     &d_strain,
                 );
-                for a in 0..3 {
-                    d_displacement_sum[a] = add_polys(p, &d_displacement_sum[a], &d_u[a]);
-                    for c in 0..3 {
-                        d_rotation_sum[a][c] = add_polys(p, &d_rotation_sum[a][c], &d_r[a][c]);
-                    }
-                }
-                d_previous = d_r;
+                d_rotations.push(d_r);
             }
-            sets.push(flatten(p, &d_rotation_sum, &d_displacement_sum));
+            let d_partial = sum_matrices(p, &d_rotations[1..order]);
+            let d_last_sum = add_matrices(p, &d_partial, &d_rotations[order]);
+            let d_shear = (!coordinate.field.is_curvature()).then(|| {
+                let mut d_phi = (NodePoly::new(), NodePoly::new());
+                match coordinate.field {
+                    Field::Phi12 => d_phi.0 = d_strain.clone(),
+                    _ => d_phi.1 = d_strain.clone(),
+                }
+                (previous_sum.clone(), d_phi)
+            });
+            let d_displacement_sum = strains.displacement(p, &d_last_sum, &d_partial, d_shear);
+            sets.push(flatten(p, &d_last_sum, &d_displacement_sum));
         }
     }
     sets
@@ -396,11 +402,11 @@ fn flatten(
 /// The recursive strategy, second stage: evaluates coefficient arrays (whose nodes in
 /// `first` are exact constants, read from slot `slots[node]` of the first stage's
 /// output, or negations of such a node) at the station.
-pub fn evaluate_coefficients(
+pub fn evaluate_coefficients<S: std::hash::BuildHasher>(
     p: &mut Program,
     first: &Program,
     sets: &[[NodePoly; 12]],
-    slots: &HashMap<NodeId, usize>,
+    slots: &std::collections::HashMap<NodeId, usize, S>,
     station: Station,
 ) -> Outputs {
     let mut evaluator = Evaluator::new(p, station);
@@ -627,6 +633,58 @@ impl Strains {
         }
     }
 
+    /// One order of the rotation: `R_j = ∫ R_{j−1} K̃`.
+    fn rotation_step(&self, p: &mut Program, previous: &[[NodePoly; 3]; 3]) -> [[NodePoly; 3]; 3] {
+        let product = Self::times_skew(p, previous, &self.curvature);
+        product.map(|row| row.map(|e| integrate(p, &e)))
+    }
+
+    /// `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)` for a coordinate of `field` whose scaled
+    /// trial function is `d_strain`.
+    fn rotation_derivative_step(
+        &self,
+        p: &mut Program,
+        previous: &[[NodePoly; 3]; 3],
+        d_previous: &[[NodePoly; 3]; 3],
+        field: Field,
+        d_strain: &NodePoly,
+    ) -> [[NodePoly; 3]; 3] {
+        let mut product = Self::times_skew(p, d_previous, &self.curvature);
+        if field.is_curvature() {
+            let mut d_curvature: [NodePoly; 3] = Default::default();
+            let k = match field {
+                Field::K1 => 0,
+                Field::K2 => 1,
+                _ => 2,
+            };
+            d_curvature[k] = d_strain.clone();
+            let extra = Self::times_skew(p, previous, &d_curvature);
+            for a in 0..3 {
+                for b in 0..3 {
+                    product[a][b] = add_polys(p, &product[a][b], &extra[a][b]);
+                }
+            }
+        }
+        product.map(|row| row.map(|e| integrate(p, &e)))
+    }
+
+    /// `∫ (sum e1 + previous_sum φ [+ r ∂φ])`: the displacement of all orders from the
+    /// sums of the rotation terms (`shear`: `(R, ∂φ12, ∂φ13)` of a shear coordinate).
+    fn displacement(
+        &self,
+        p: &mut Program,
+        sum: &[[NodePoly; 3]; 3],
+        previous_sum: &[[NodePoly; 3]; 3],
+        shear: Option<([[NodePoly; 3]; 3], (NodePoly, NodePoly))>,
+    ) -> [NodePoly; 3] {
+        let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| sum[a][0].clone());
+        Self::times_shear(p, previous_sum, &self.phi12, &self.phi13, &mut integrand);
+        if let Some((r, (d_phi12, d_phi13))) = shear {
+            Self::times_shear(p, &r, &d_phi12, &d_phi13, &mut integrand);
+        }
+        integrand.map(|e| integrate(p, &e))
+    }
+
     /// One order: `R_j = ∫ R_{j−1} K̃`, `u_j = ∫ (R_j e1 + R_{j−1} φ)`.
     fn step(
         &self,
@@ -641,44 +699,6 @@ impl Strains {
         (r_j, u_j)
     }
 
-    /// The derivative of one order with respect to a coordinate of `field` whose scaled
-    /// trial function is `d_strain`: `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)`,
-    /// `∂u_j = ∫ (∂R_j e1 + ∂R_{j−1} φ + R_{j−1} ∂φ)`.
-    fn derivative_step(
-        &self,
-        p: &mut Program,
-        previous: &[[NodePoly; 3]; 3],
-        d_previous: &[[NodePoly; 3]; 3],
-        field: Field,
-        d_strain: &NodePoly,
-    ) -> ([[NodePoly; 3]; 3], [NodePoly; 3]) {
-        let mut product = Self::times_skew(p, d_previous, &self.curvature);
-        let mut d_curvature: [NodePoly; 3] = Default::default();
-        let (mut d_phi12, mut d_phi13) = (NodePoly::new(), NodePoly::new());
-        match field {
-            Field::K1 => d_curvature[0] = d_strain.clone(),
-            Field::K2 => d_curvature[1] = d_strain.clone(),
-            Field::K3 => d_curvature[2] = d_strain.clone(),
-            Field::Phi12 => d_phi12 = d_strain.clone(),
-            Field::Phi13 => d_phi13 = d_strain.clone(),
-        }
-        if field.is_curvature() {
-            let extra = Self::times_skew(p, previous, &d_curvature);
-            for a in 0..3 {
-                for b in 0..3 {
-                    product[a][b] = add_polys(p, &product[a][b], &extra[a][b]);
-                }
-            }
-        }
-        let d_r = product.map(|row| row.map(|e| integrate(p, &e)));
-        let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| d_r[a][0].clone());
-        Self::times_shear(p, d_previous, &self.phi12, &self.phi13, &mut integrand);
-        if !field.is_curvature() {
-            Self::times_shear(p, previous, &d_phi12, &d_phi13, &mut integrand);
-        }
-        let d_u = integrand.map(|e| integrate(p, &e));
-        (d_r, d_u)
-    }
 }
 
 /// `acc ± a · k'`, where `k'` is in the scaled form (`k'_0 = k_0`, `k'_j = k_j/2`):
@@ -753,6 +773,14 @@ fn add_polys(p: &mut Program, a: &[NodeId], b: &[NodeId]) -> NodePoly {
     (0..a.len().max(b.len()))
         .map(|k| p.add(*a.get(k).unwrap_or(&zero), *b.get(k).unwrap_or(&zero)))
         .collect()
+}
+
+fn add_matrices(
+    p: &mut Program,
+    a: &[[NodePoly; 3]; 3],
+    b: &[[NodePoly; 3]; 3],
+) -> [[NodePoly; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| add_polys(p, &a[r][c], &b[r][c])))
 }
 
 fn sum_matrices(p: &mut Program, terms: &[[[NodePoly; 3]; 3]]) -> [[NodePoly; 3]; 3] {
