@@ -282,6 +282,9 @@ impl ExpandedBuilder {
 /// A `ξ`-polynomial whose shifted-Chebyshev coefficients are nodes.
 pub type NodePoly = Vec<NodeId>;
 
+/// A 3×3 matrix of [`NodePoly`].
+type NodeMatrix = [[NodePoly; 3]; 3];
+
 /// The recursive strategy, first stage: shifted-Chebyshev coefficient arrays of `K`, `φ`
 /// formed from `q`; then, order by order, `R_ekj = ∫ R_ek(j−1) K̃` and
 /// `u_kj = ∫ (R_ekj e1 + R_ek(j−1) φ)` by products and integrals of fixed degree;
@@ -337,14 +340,12 @@ pub fn recursive(
             }
             let d_partial = sum_matrices(p, &d_rotations[1..order]);
             let d_last_sum = add_matrices(p, &d_partial, &d_rotations[order]);
-            let d_shear = (!coordinate.field.is_curvature()).then(|| {
-                let mut d_phi = (NodePoly::new(), NodePoly::new());
-                match coordinate.field {
-                    Field::Phi12 => d_phi.0 = d_strain.clone(),
-                    _ => d_phi.1 = d_strain.clone(),
-                }
-                (previous_sum.clone(), d_phi)
-            });
+            let none = NodePoly::new();
+            let d_shear = match coordinate.field {
+                Field::Phi12 => Some((&previous_sum, &d_strain, &none)),
+                Field::Phi13 => Some((&previous_sum, &none, &d_strain)),
+                _ => None,
+            };
             let d_displacement_sum = strains.displacement(p, &d_last_sum, &d_partial, d_shear);
             sets.push(flatten(p, &d_last_sum, &d_displacement_sum));
         }
@@ -675,12 +676,12 @@ impl Strains {
         p: &mut Program,
         sum: &[[NodePoly; 3]; 3],
         previous_sum: &[[NodePoly; 3]; 3],
-        shear: Option<([[NodePoly; 3]; 3], (NodePoly, NodePoly))>,
+        shear: Option<(&NodeMatrix, &NodePoly, &NodePoly)>,
     ) -> [NodePoly; 3] {
         let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| sum[a][0].clone());
         Self::times_shear(p, previous_sum, &self.phi12, &self.phi13, &mut integrand);
-        if let Some((r, (d_phi12, d_phi13))) = shear {
-            Self::times_shear(p, &r, &d_phi12, &d_phi13, &mut integrand);
+        if let Some((r, d_phi12, d_phi13)) = shear {
+            Self::times_shear(p, r, d_phi12, d_phi13, &mut integrand);
         }
         integrand.map(|e| integrate(p, &e))
     }
@@ -698,7 +699,6 @@ impl Strains {
         let u_j = integrand.map(|e| integrate(p, &e));
         (r_j, u_j)
     }
-
 }
 
 /// `acc ± a · k'`, where `k'` is in the scaled form (`k'_0 = k_0`, `k'_j = k_j/2`):
