@@ -485,11 +485,15 @@ pub fn recursive_directional(
     let mut value: [[NodePoly; 3]; 3] = std::array::from_fn(|r| {
         std::array::from_fn(|c| if r == c { vec![one] } else { Vec::new() })
     });
-    let mut first: [[NodePoly; 3]; 3] = Default::default();
-    let mut second: [[NodePoly; 3]; 3] = Default::default();
-    let mut sums: [([[NodePoly; 3]; 3], [NodePoly; 3]); 3] = Default::default();
-    sums[0].0 = value.clone();
+    let identity = value.clone();
+    let mut first: NodeMatrix = Default::default();
+    let mut second: NodeMatrix = Default::default();
+    // Jets k = 0, 1, 2 of S_j = Σ_(i≤j) R_i (without R_0 = I), order by order.
+    let mut sums: [NodeMatrix; 3] = Default::default();
+    let mut previous_sums: [NodeMatrix; 3] = Default::default();
     for _ in 1..=order {
+        // The jets of S_(j−1), for the displacement after the loop.
+        previous_sums = sums.clone();
         // Rotation jets.
         let r0 = Strains::times_skew(p, &value, &strains.curvature);
         let mut r1 = Strains::times_skew(p, &first, &strains.curvature);
@@ -502,38 +506,40 @@ pub fn recursive_directional(
                 r2[a][b] = add_polys(p, &r2[a][b], &extra2[a][b]);
             }
         }
-        let next: [[[NodePoly; 3]; 3]; 3] =
+        let next: [NodeMatrix; 3] =
             [r0, r1, r2].map(|m| m.map(|row| row.map(|e| integrate(p, &e))));
-        // Displacement jets: u_j^k = ∫ (R_j^k e1 + Σ_{a+b=k} R_{j−1}^a φ^b).
-        let previous = [&value, &first, &second];
         for k in 0..3 {
-            let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| next[k][a][0].clone());
-            Strains::times_shear(
-                p,
-                previous[k],
-                &strains.phi12,
-                &strains.phi13,
-                &mut integrand,
-            );
-            if k > 0 {
-                Strains::times_shear(
-                    p,
-                    previous[k - 1],
-                    &direction.phi12,
-                    &direction.phi13,
-                    &mut integrand,
-                );
-            }
-            for a in 0..3 {
-                let u = integrate(p, &integrand[a]);
-                sums[k].1[a] = add_polys(p, &sums[k].1[a], &u);
-                for (sum, term) in sums[k].0[a].iter_mut().zip(&next[k][a]) {
-                    *sum = add_polys(p, sum, term);
-                }
-            }
+            sums[k] = add_matrices(p, &sums[k], &next[k]);
         }
         [value, first, second] = next;
     }
+    // Displacement jets of all orders at once: u^k = ∫ (S_m^k e1 + Σ_(a+b=k) R^(m−1),a φ^b)
+    // with R^(m−1),0 = I + S_(m−1)^0 and R^(m−1),a = S_(m−1)^a for a > 0.
+    previous_sums[0] = add_matrices(p, &identity, &previous_sums[0]);
+    let mut displacements: [[NodePoly; 3]; 3] = Default::default();
+    for k in 0..3 {
+        let mut integrand: [NodePoly; 3] = std::array::from_fn(|a| sums[k][a][0].clone());
+        Strains::times_shear(
+            p,
+            &previous_sums[k],
+            &strains.phi12,
+            &strains.phi13,
+            &mut integrand,
+        );
+        if k > 0 {
+            Strains::times_shear(
+                p,
+                &previous_sums[k - 1],
+                &direction.phi12,
+                &direction.phi13,
+                &mut integrand,
+            );
+        }
+        displacements[k] = integrand.map(|e| integrate(p, &e));
+    }
+    let mut sums: [(NodeMatrix, [NodePoly; 3]); 3] =
+        [0, 1, 2].map(|k| (sums[k].clone(), std::mem::take(&mut displacements[k])));
+    sums[0].0 = add_matrices(p, &identity, &sums[0].0);
     // D²[v, v] = 2 × the second Taylor coefficient.
     let two = int(2);
     let (r2, u2) = &sums[2];
