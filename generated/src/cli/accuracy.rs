@@ -36,7 +36,7 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use plotters::prelude::*;
-use ritz::exact::{self, RitzField, StrainField};
+use ritz::exact::{self, RitzField};
 use ritz::generic::GenericKinematics;
 use ritz::{Kinematics, ModelInfo, Operations, Path, Pose};
 use serde::Serialize;
@@ -602,7 +602,7 @@ fn directions(model: &ModelInfo, count: usize) -> Vec<Vec<f64>> {
 /// `direction` scaled so that `∫|K| = amplitude` (or, without curvature, its largest
 /// entry equals `amplitude`).
 fn scaled(model: &ModelInfo, direction: &[f64], amplitude: f64) -> Vec<f64> {
-    let theta = total_curvature(&ritz_field(model, direction));
+    let theta = ritz::truncation::total_curvature(&ritz_field(model, direction));
     let size = if theta > 0.0 {
         theta
     } else {
@@ -610,25 +610,6 @@ fn scaled(model: &ModelInfo, direction: &[f64], amplitude: f64) -> Vec<f64> {
     };
     let s = if size > 0.0 { amplitude / size } else { 0.0 };
     direction.iter().map(|v| v * s).collect()
-}
-
-/// `∫_0^1 |K(ξ)| dξ`: 3-point Gauss–Legendre on 64 panels.
-fn total_curvature(field: &impl StrainField) -> f64 {
-    const PANELS: usize = 64;
-    let nodes = [
-        0.5 - 0.387_298_334_620_741_7,
-        0.5,
-        0.5 + 0.387_298_334_620_741_7,
-    ];
-    let weights = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
-    let h = 1.0 / PANELS as f64;
-    let mut total = 0.0;
-    for p in 0..PANELS {
-        for (c, w) in nodes.iter().zip(weights) {
-            total += w * h * field.strain((p as f64 + c) * h).curvature.norm();
-        }
-    }
-    total
 }
 
 /// Max-abs entrywise difference of rotation and displacement; infinite if any entry is
