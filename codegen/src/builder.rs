@@ -252,7 +252,7 @@ struct Tally {
 
 impl Tally {
     /// Adds a function whose calls also run `shared` operations of a first stage.
-    fn record(&mut self, kind: FunctionKind, f: &emit::EmittedFunction, shared: usize) {
+    fn record(&mut self, kind: FunctionKind, f: emit::EmittedFunction, shared: usize) {
         let per_call = f.operations + shared;
         match kind {
             FunctionKind::Tip => {
@@ -265,14 +265,25 @@ impl Tally {
             FunctionKind::DirectionalAt | FunctionKind::NextTerm => {}
         }
         self.operations.emitted += f.operations;
-        // `next_term` is not part of the strategy: its size does not decide whether the
-        // strategy fits the operation limit.
-        if kind != FunctionKind::NextTerm {
+        // `next_term` and the dynamics stage are not part of the strategy: their size
+        // does not decide whether the strategy fits the operation limit.
+        if !matches!(kind, FunctionKind::NextTerm | FunctionKind::DirectionalAt) {
             self.largest_part = self.largest_part.max(f.largest_part);
         }
         self.functions += f.parts;
-        self.items.extend(f.items.clone());
-        self.bodies.extend(f.bodies.iter().cloned());
+        self.items.extend(f.items);
+        self.bodies.extend(f.bodies);
+    }
+
+    /// Adds a first stage (coefficient function and its parts); returns its operations,
+    /// which every call of the functions reading it also runs.
+    fn record_stage(&mut self, stage: emit::EmittedFunction) -> usize {
+        self.operations.emitted += stage.operations;
+        self.largest_part = self.largest_part.max(stage.largest_part);
+        self.functions += stage.parts + 1;
+        self.items.extend(stage.items);
+        self.bodies.extend(stage.bodies);
+        stage.operations
     }
 }
 
@@ -943,11 +954,9 @@ impl Model {
                         functions.push((kind, f));
                     }
                 }
-                for kind in FunctionKind::ALL {
-                    let (_, f) = functions
-                        .iter()
-                        .find(|(k, _)| *k == kind)
-                        .expect("all four emitted");
+                // Recorded in the order of `FunctionKind::ALL`.
+                functions.sort_by_key(|(kind, _)| FunctionKind::ALL.iter().position(|k| k == kind));
+                for (kind, f) in functions {
                     tally.record(kind, f, 0);
                 }
             }
@@ -978,11 +987,7 @@ impl Model {
                         call: Some(quote!(let c = Self::#stage_ident(q);)),
                         ..emit::Inputs::coordinates()
                     };
-                    tally.operations.emitted += stage.operations;
-                    tally.largest_part = tally.largest_part.max(stage.largest_part);
-                    tally.functions += stage.parts + 1;
-                    tally.items.extend(stage.items.clone());
-                    tally.bodies.extend(stage.bodies.iter().cloned());
+                    let shared = tally.record_stage(stage);
                     for kind in kinds {
                         let mut second = Program::new();
                         let outputs = strategy::evaluate_coefficients(
@@ -993,7 +998,7 @@ impl Model {
                             kind.station(),
                         );
                         let f = emit::function(&second, kind, &outputs, n, usize::MAX, &inputs);
-                        tally.record(kind, &f, stage.operations);
+                        tally.record(kind, f, shared);
                     }
                 }
                 if self.dynamics {
@@ -1013,7 +1018,7 @@ impl Model {
                 self.operation_limit,
                 &emit::Inputs::coordinates(),
             );
-            tally.record(FunctionKind::NextTerm, &f, 0);
+            tally.record(FunctionKind::NextTerm, f, 0);
         }
         let Tally {
             items,
@@ -1133,11 +1138,7 @@ impl Model {
             call: Some(call),
             ..emit::Inputs::coordinates()
         };
-        tally.operations.emitted += stage.operations;
-        tally.largest_part = tally.largest_part.max(stage.largest_part);
-        tally.functions += stage.parts + 1;
-        tally.items.extend(stage.items.clone());
-        tally.bodies.extend(stage.bodies.iter().cloned());
+        tally.record_stage(stage);
         let mut second = Program::new();
         let outputs = strategy::evaluate_coefficients(
             &mut second,
@@ -1154,10 +1155,7 @@ impl Model {
             usize::MAX,
             &inputs,
         );
-        tally.operations.emitted += f.operations;
-        tally.functions += f.parts;
-        tally.items.extend(f.items.clone());
-        tally.bodies.extend(f.bodies.iter().cloned());
+        tally.record(FunctionKind::DirectionalAt, f, 0);
     }
 
     /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.

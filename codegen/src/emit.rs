@@ -210,12 +210,12 @@ pub fn function(
         let (body, writes) = emit_part(units);
         operations += body.operations;
         largest_part = largest_part.max(body.operations);
-        let statements = &body.statements;
-        bodies.push(body.text.clone());
         se3_calls += body.calls;
         let xi_param = body.xi_param(general);
         let xi_arg = general.then(|| quote!(xi,));
         let q_param = body.q_param(n);
+        let statements = &body.statements;
+        bodies.push(body.text);
         items.extend(quote! {
             #[doc = " One part of the function above, split to keep each function small."]
             fn #part_name(#xi_param #q_param, d_rotation: #matrices, d_displacement: #vectors) {
@@ -228,8 +228,6 @@ pub fn function(
     let (body, writes) = emit_part(&parts[0]);
     operations += body.operations;
     largest_part = largest_part.max(body.operations);
-    let statements = &body.statements;
-    bodies.push(body.text.clone());
     se3_calls += body.calls;
     let uses_q_elsewhere = parts.len() > 1 || inputs.call.is_some();
     let q_param = if uses_q_elsewhere {
@@ -242,6 +240,8 @@ pub fn function(
     } else {
         body.xi_param(general)
     };
+    let statements = &body.statements;
+    bodies.push(body.text);
     let pose = inputs.pose;
     let doc = match kind {
         FunctionKind::Tip => format!(" {pose} at the tip, `ξ = 1`."),
@@ -332,9 +332,9 @@ pub fn coefficients_function(
                 writes.extend(quote! { c[#slot] = #value; });
             }
         }
-        let statements = &body.statements;
-        bodies.push(body.text.clone());
         let q_param = body.q_param(n);
+        let statements = &body.statements;
+        bodies.push(body.text);
         let part_name = format_ident!("{}_part{}", name, index);
         items.extend(quote! {
             #[doc = " One part of the coefficient computation, split to keep each function small."]
