@@ -287,6 +287,12 @@ impl Tally {
     }
 }
 
+/// Whether `order_for`/`auto_for` can work with these: a finite tolerance > 0 and a
+/// finite `max_curvature` ≥ 0.
+fn valid_tolerance(tolerance: f64, max_curvature: f64) -> bool {
+    tolerance.is_finite() && tolerance > 0.0 && max_curvature.is_finite() && max_curvature >= 0.0
+}
+
 /// An unsuffixed integer literal (`6`, not `6usize`).
 fn lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)
@@ -416,11 +422,7 @@ impl Model {
     /// default) the variant is the one with fewer operations. `generate` reports
     /// [`CodegenError::Tolerance`] when no order up to 64 meets it.
     pub fn order_for(mut self, tolerance: f64, max_curvature: f64) -> Model {
-        let valid = tolerance.is_finite()
-            && tolerance > 0.0
-            && max_curvature.is_finite()
-            && max_curvature >= 0.0;
-        let order = if valid {
+        let order = if valid_tolerance(tolerance, max_curvature) {
             ritz::truncation::order_for(tolerance, max_curvature)
         } else {
             Err(format!(
@@ -447,11 +449,8 @@ impl Model {
     /// `generate` reports [`CodegenError::Tolerance`] when nothing meets it.
     pub fn auto_for(mut self, tolerance: f64, max_curvature: f64) -> Model {
         self = self.order_for(tolerance, max_curvature);
-        let valid = tolerance.is_finite()
-            && tolerance > 0.0
-            && max_curvature.is_finite()
-            && max_curvature >= 0.0;
-        if !valid {
+        if !valid_tolerance(tolerance, max_curvature) {
+            // `order_for` has recorded the error `generate` reports.
             return self;
         }
         self.auto = Some((tolerance, max_curvature));
@@ -762,12 +761,15 @@ impl Model {
             }
             models.push(series_model.generate()?);
         }
+        // The Magnus estimates, computed once while choosing the segments.
+        let mut estimates: Vec<(usize, usize, f64)> = Vec::new();
         if !self.dynamics {
             self.validate_without_orders()?;
             for order in crate::magnus::ORDERS {
-                if let Some(n) =
+                if let Some((n, estimate)) =
                     crate::choice::magnus_segments_for(&coordinates, order, tolerance, theta)
                 {
+                    estimates.push((order, n, estimate));
                     let mut magnus_model = self.clone();
                     magnus_model.auto = None;
                     magnus_model.orders.clear();
@@ -781,7 +783,13 @@ impl Model {
             path: v.path,
             order: v.order,
             segments: v.segments,
-            error: crate::choice::error_bound(&coordinates, v.path, v.order, v.segments, theta),
+            error: match v.segments {
+                Some(n) => estimates
+                    .iter()
+                    .find(|&&(order, segments, _)| (order, segments) == (v.order, n))
+                    .map_or(f64::INFINITY, |&(_, _, estimate)| estimate),
+                None => ritz::truncation::series_bound(theta, v.order),
+            },
             cost: crate::choice::cost(v.operations.tip, v.tip_calls),
         };
         let mut ranked: Vec<(Candidate, usize, usize)> = models

@@ -4,8 +4,6 @@
 //! Cost is counted at generation time, in operations of `tip`, with each call into
 //! `ritz::se3` counted as [`CALL_COST`] operations.
 
-use ritz::Path;
-
 use crate::series::CoordinateSpec;
 
 /// Operations one `ritz::se3` call costs (it evaluates `sin` and `cos`). Fitted on the
@@ -25,31 +23,17 @@ pub fn cost(tip_operations: usize, tip_calls: usize) -> usize {
     tip_operations + tip_calls * CALL_COST
 }
 
-/// The error bound or estimate of a configuration at `θ = ∫|K|`: THEORY.md's
-/// `Σ_{j>m} θ^j/j!` for the truncated series, [`crate::magnus::error_estimate`] for
-/// Magnus (order `order` on `segments` segments).
-pub fn error_bound(
-    coordinates: &[CoordinateSpec],
-    path: Path,
-    order: usize,
-    segments: Option<usize>,
-    theta: f64,
-) -> f64 {
-    match (path, segments) {
-        (Path::Magnus, Some(n)) => crate::magnus::error_estimate(coordinates, order, n, theta),
-        _ => ritz::truncation::series_bound(theta, order),
-    }
-}
-
-/// The fewest Magnus segments (of [`MAGNUS_SEGMENTS`]) whose estimate meets `tolerance`
-/// at `θ`, for a method of `order` (4 or 6).
+/// The fewest Magnus segments (of [`MAGNUS_SEGMENTS`]) whose estimate
+/// ([`crate::magnus::error_estimate`]) meets `tolerance` at `θ`, for a method of `order`
+/// (4 or 6), with that estimate.
 pub fn magnus_segments_for(
     coordinates: &[CoordinateSpec],
     order: usize,
     tolerance: f64,
     theta: f64,
-) -> Option<usize> {
-    MAGNUS_SEGMENTS
-        .into_iter()
-        .find(|&n| crate::magnus::error_estimate(coordinates, order, n, theta) <= tolerance)
+) -> Option<(usize, f64)> {
+    MAGNUS_SEGMENTS.into_iter().find_map(|n| {
+        let estimate = crate::magnus::error_estimate(coordinates, order, n, theta);
+        (estimate <= tolerance).then_some((n, estimate))
+    })
 }
