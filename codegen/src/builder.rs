@@ -905,8 +905,10 @@ impl Model {
     ) -> GeneratedVariant {
         let n = coordinates.len();
         let mut tally = Tally::default();
+        // Recursive on linear trial functions: the power form, one program per station.
+        let power_form = path == Path::Recursive && crate::power::applies(coordinates);
         match path {
-            Path::Magnus | Path::Expanded => {
+            _ if path != Path::Recursive || power_form => {
                 // One program per station: the pose is built first, so the pose
                 // function's cone is the same whether or not the Jacobian follows it, and
                 // `tip`/`at` are emitted from the programs of `tip_jacobian`/`jacobian_at`.
@@ -937,7 +939,14 @@ impl Model {
                         Some(derivatives) => {
                             strategy::expanded_with(&mut program, derivatives, station)
                         }
-                        _ => crate::magnus::magnus(
+                        None if power_form => crate::power::recursive_power(
+                            &mut program,
+                            coordinates,
+                            order,
+                            station,
+                            true,
+                        ),
+                        None => crate::magnus::magnus(
                             &mut program,
                             coordinates,
                             order,
@@ -1009,10 +1018,10 @@ impl Model {
                         tally.record(kind, f, shared);
                     }
                 }
-                if self.dynamics {
-                    self.directional_stage(coordinates, order, &mut tally);
-                }
             }
+        }
+        if self.dynamics && path == Path::Recursive {
+            self.directional_stage(coordinates, order, &mut tally);
         }
         let next_term = path != Path::Magnus && order < MAX_ORDER;
         if next_term {

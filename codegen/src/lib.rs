@@ -9,6 +9,7 @@ pub mod builder;
 pub mod choice;
 pub mod emit;
 pub mod magnus;
+pub mod power;
 pub mod program;
 pub mod qpoly;
 pub mod rational;
