@@ -47,7 +47,9 @@ pub fn models() -> Vec<Model> {
             .basis(Basis::Legendre)
             .modes(1)
             .orders(1..=32)
-            .strategy(Strategy::Expanded)
+            .strategy(Strategy::Both)
+            .expanded_orders(1..=32)
+            .expanded_budget(EXPANDED_BUDGET)
             .magnus(crate::magnus::ORDERS, MAGNUS_SEGMENTS)
             .generated_by(header),
     ]

@@ -28,9 +28,10 @@
 //! - shear coordinates move only `u`: `∂u/∂q_i = Σ_k ψ_ik ξ^(k+1) G_k e_c`.
 //!
 //! The power form loses accuracy with the degree of the trial functions (the
-//! coefficients of shifted Legendre `P_2` are 13 times its range); for linear ones the
-//! rounding stays within `ε e^(4θ)` (measured in `tests/tests/hard_cases.rs`), and
-//! [`applies`] keeps every other model on the shifted-Chebyshev recursion.
+//! coefficients of shifted Legendre `P_2` sum to 13 times its range): the rounding grows
+//! like `ε e^Θ`, `Θ = Σ_k ‖K_k‖₁/(k+1)`, which for linear fields is at most `5√3 θ`
+//! (asserted in `tests/tests/hard_cases.rs`); [`applies`] keeps every other model on the
+//! shifted-Chebyshev recursion.
 
 use rustc_hash::FxHashMap as HashMap;
 

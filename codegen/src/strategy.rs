@@ -322,24 +322,50 @@ pub fn recursive(
     let displacement_sum = strains.displacement(p, &last_sum, &previous_sum, None);
     let mut sets = vec![flatten(p, &rotation_sum, &displacement_sum)];
 
-    // Forward derivative of the recursion, one coordinate at a time:
-    // ∂u^(m) = ∫ (∂S_m e1 + ∂S_(m−1) φ + R^(m−1) ∂φ).
+    // Derivatives, one coordinate at a time: ∂u^(m) = ∫ (∂S_m e1 + ∂S_(m−1) φ + R^(m−1) ∂φ).
+    // About a single axis e_f the rotations commute, ∂R_j = Ψ_i ẽ_f R_(j−1) with
+    // Ψ_i = ∫_0^ξ ψ_i, so ∂S_j = Ψ_i ẽ_f R^(j−1): two products, no recursion. Otherwise
+    // the recursion is differentiated forward.
+    let axis = single_axis(coordinates);
+    let before_previous_sum = match axis {
+        Some(_) if order >= 2 => {
+            let s = sum_matrices(p, &rotations[1..order - 1]); // S_(m−2)
+            add_matrices(p, &identity, &s)
+        }
+        _ => identity.clone(),
+    };
     if jacobian {
         for (i, coordinate) in coordinates.iter().enumerate() {
             let d_strain: NodePoly = scaled[i].iter().map(|a| p.constant(a.clone())).collect();
-            let mut d_rotations: Vec<[[NodePoly; 3]; 3]> = vec![Default::default()];
-            for j in 1..=order {
-                let d_r = strains.rotation_derivative_step(
-                    p,
-                    &rotations[j - 1],
-                    &d_rotations[j - 1],
-                    coordinate.field,
-                    &d_strain,
-                );
-                d_rotations.push(d_r);
-            }
-            let d_partial = sum_matrices(p, &d_rotations[1..order]);
-            let d_last_sum = add_matrices(p, &d_partial, &d_rotations[order]);
+            let (d_partial, d_last_sum) = match axis {
+                Some(f) if coordinate.field.is_curvature() => {
+                    let psi = scaled_integral(p, coordinate);
+                    // ∂S_(m−1) = Ψ ẽ_f R^(m−2) (zero at order 1), ∂S_m = Ψ ẽ_f R^(m−1).
+                    let d_partial = if order >= 2 {
+                        times_axis(p, &before_previous_sum, f, &psi)
+                    } else {
+                        Default::default()
+                    };
+                    (d_partial, times_axis(p, &previous_sum, f, &psi))
+                }
+                Some(_) => (Default::default(), Default::default()),
+                None => {
+                    let mut d_rotations: Vec<[[NodePoly; 3]; 3]> = vec![Default::default()];
+                    for j in 1..=order {
+                        let d_r = strains.rotation_derivative_step(
+                            p,
+                            &rotations[j - 1],
+                            &d_rotations[j - 1],
+                            coordinate.field,
+                            &d_strain,
+                        );
+                        d_rotations.push(d_r);
+                    }
+                    let d_partial = sum_matrices(p, &d_rotations[1..order]);
+                    let d_last_sum = add_matrices(p, &d_partial, &d_rotations[order]);
+                    (d_partial, d_last_sum)
+                }
+            };
             let none = NodePoly::new();
             let d_shear = match coordinate.field {
                 Field::Phi12 => Some((&previous_sum, &d_strain, &none)),
@@ -351,6 +377,46 @@ pub fn recursive(
         }
     }
     sets
+}
+
+/// The curvature axis `f` (0, 1, 2 for `K1`, `K2`, `K3`) when the model has exactly one
+/// curvature field.
+fn single_axis(coordinates: &[CoordinateSpec]) -> Option<usize> {
+    let mut axes: Vec<usize> = coordinates
+        .iter()
+        .filter_map(|c| match c.field {
+            Field::K1 => Some(0),
+            Field::K2 => Some(1),
+            Field::K3 => Some(2),
+            _ => None,
+        })
+        .collect();
+    axes.dedup(); // field-major: one entry per field
+    (axes.len() == 1).then(|| axes[0])
+}
+
+/// `Ψ = ∫_0^ξ ψ` of a coordinate's trial function, in the scaled shifted-Chebyshev form
+/// of `add_product`.
+fn scaled_integral(p: &mut Program, coordinate: &CoordinateSpec) -> NodePoly {
+    coordinate
+        .trial
+        .integral()
+        .to_chebyshev()
+        .into_iter()
+        .enumerate()
+        .map(|(k, a)| p.constant(if k == 0 { a } else { a * ratio(1, 2) }))
+        .collect()
+}
+
+/// `Ψ ẽ_f M`: rows `f+1` and `f+2` of `ẽ_f M` are `−M_(f+2)` and `M_(f+1)`, row `f` zero.
+fn times_axis(p: &mut Program, m: &NodeMatrix, f: usize, psi: &[NodeId]) -> NodeMatrix {
+    let (g, h) = ((f + 1) % 3, (f + 2) % 3);
+    let mut out: NodeMatrix = Default::default();
+    for b in 0..3 {
+        add_product(p, &mut out[g][b], &m[h][b], psi, true);
+        add_product(p, &mut out[h][b], &m[g][b], psi, false);
+    }
+    out
 }
 
 /// The first omitted terms of the order-`order` series at the tip, `R_ek(m+1)(1)` and

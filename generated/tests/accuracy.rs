@@ -75,7 +75,9 @@ fn writes_the_report_and_the_plot_without_temporary_files() {
     // 5.2e-3, after m = 2 1.7e-4), for every model.
     assert!(report.contains("## Automatic choice"), "{report}");
     assert!(
-        report.contains("| `rollup` | 0.1 rad | 1e-3 | expanded 2 · "),
+        ["expanded", "recursive"]
+            .iter()
+            .any(|s| report.contains(&format!("| `rollup` | 0.1 rad | 1e-3 | {s} 2 · "))),
         "{report}"
     );
     for model in ritz_models::catalogue() {

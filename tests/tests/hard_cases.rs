@@ -939,3 +939,83 @@ fn high_order_terms_lose_relative_but_not_absolute_accuracy() {
 fn factorial(k: usize) -> f64 {
     (1..=k).map(|i| i as f64).product()
 }
+
+/// The power form of the recursion (`ritz_codegen::power`, the compiled `spatial`
+/// recursive variants: linear trial functions) against the exact truncated sum `S_m`.
+///
+/// Bound: with `M(t) = Σ_k ‖K_k‖₁ t^k` the power-form majorant of the curvature, every
+/// coefficient `C_{n,d}` is bounded entrywise (row sums) by the coefficient of `t^n` in
+/// `(∫_0^t M)^d / d!`, so `Σ_n |C_{n,d}| ≤ Θ^d/d!` with `Θ = Σ_k ‖K_k‖₁/(k+1)`. A level
+/// of the recursion adds at most `p + 3 ≤ 5` roundings relative to that majorant (two
+/// products and a difference per entry, `p` terms, the rounded `1/n`), and the sums over
+/// `n` and `d` at most `2m·p + 2` more, so the error is within
+/// `(5Θ + 4m + 8) ε e^Θ (1 + Γ)`, `Γ = Σ_k ‖γ_k‖₁/(k+1)` the same for the shear (the
+/// displacement's integrand is `R (e1 + γ)`). `Θ` exceeds `θ = ∫|K|` by up to `5√3`
+/// (for linear fields `θ ≥ max(‖K(½)‖, ‖K_1‖/4)`): this is the accuracy the power form
+/// gives up against the shifted-Chebyshev recursion, whose bound grows like `e^θ`.
+#[test]
+fn power_form_rounding_stays_within_its_majorant_bound() {
+    let spatial = model("spatial");
+    let coordinates = specs(spatial);
+    assert!(ritz_codegen::power::applies(&coordinates));
+    let mut rng = rng(4242);
+    let power_majorant = |q: &[f64], fields: &[ritz::Field]| -> f64 {
+        (0..2)
+            .map(|k| {
+                let norm: f64 = fields
+                    .iter()
+                    .map(|&f| {
+                        coordinates
+                            .iter()
+                            .zip(q)
+                            .filter(|(c, _)| c.field == f)
+                            .map(|(c, v)| {
+                                c.trial
+                                    .coeffs()
+                                    .get(k)
+                                    .map_or(0.0, |a| ritz_codegen::rational::to_f64(a) * v)
+                            })
+                            .sum::<f64>()
+                            .abs()
+                    })
+                    .sum();
+                norm / (k + 1) as f64
+            })
+            .sum()
+    };
+    use ritz::Field;
+    let mut worst_margin = 0.0f64;
+    for theta in [0.25, 1.0, 2.0, 4.0] {
+        for _ in 0..6 {
+            let q = scaled(&random_direction(&mut rng, spatial.coordinates), theta);
+            let big_theta = power_majorant(&q, &[Field::K1, Field::K2, Field::K3]);
+            let gamma = power_majorant(&q, &[Field::Phi12, Field::Phi13]);
+            for xi in [1.0, 0.7] {
+                let exact = exact_terms(&coordinates, &q, xi, 6);
+                for variant in spatial
+                    .variants
+                    .iter()
+                    .filter(|v| v.path == Path::Recursive)
+                {
+                    let m = variant.order;
+                    let pose = if xi == 1.0 {
+                        variant.kinematics.tip(&q)
+                    } else {
+                        variant.kinematics.at(xi, &q)
+                    };
+                    let error = exact.rounding_error(m, &pose);
+                    let bound = (5.0 * big_theta + 4.0 * m as f64 + 8.0)
+                        * EPSILON
+                        * big_theta.exp()
+                        * (1.0 + gamma);
+                    assert!(
+                        error <= bound,
+                        "θ = {theta} (Θ = {big_theta:.2}), ξ = {xi}, order {m}: {error:e} > {bound:e}"
+                    );
+                    worst_margin = worst_margin.max(error / bound);
+                }
+            }
+        }
+    }
+    println!("power form (spatial recursive 1–6, θ ≤ 4): worst error / bound = {worst_margin:.1e}");
+}

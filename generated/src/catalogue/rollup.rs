@@ -474,6 +474,454 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
             lines: 3553,
             kinematics: &Expanded32,
         },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 1,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 2,
+                at: 4,
+                tip_jacobian: 2,
+                jacobian_at: 7,
+                emitted: 34,
+            },
+            lines: 223,
+            kinematics: &Recursive1,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 2,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 6,
+                at: 9,
+                tip_jacobian: 11,
+                jacobian_at: 21,
+                emitted: 81,
+            },
+            lines: 270,
+            kinematics: &Recursive2,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 3,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 11,
+                at: 14,
+                tip_jacobian: 26,
+                jacobian_at: 38,
+                emitted: 140,
+            },
+            lines: 329,
+            kinematics: &Recursive3,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 4,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 15,
+                at: 18,
+                tip_jacobian: 40,
+                jacobian_at: 53,
+                emitted: 201,
+            },
+            lines: 390,
+            kinematics: &Recursive4,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 5,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 20,
+                at: 23,
+                tip_jacobian: 55,
+                jacobian_at: 68,
+                emitted: 269,
+            },
+            lines: 458,
+            kinematics: &Recursive5,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 6,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 26,
+                at: 29,
+                tip_jacobian: 70,
+                jacobian_at: 85,
+                emitted: 344,
+            },
+            lines: 533,
+            kinematics: &Recursive6,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 7,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 31,
+                at: 34,
+                tip_jacobian: 85,
+                jacobian_at: 100,
+                emitted: 417,
+            },
+            lines: 606,
+            kinematics: &Recursive7,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 8,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 35,
+                at: 38,
+                tip_jacobian: 98,
+                jacobian_at: 115,
+                emitted: 493,
+            },
+            lines: 682,
+            kinematics: &Recursive8,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 9,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 40,
+                at: 43,
+                tip_jacobian: 113,
+                jacobian_at: 130,
+                emitted: 577,
+            },
+            lines: 766,
+            kinematics: &Recursive9,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 10,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 46,
+                at: 49,
+                tip_jacobian: 128,
+                jacobian_at: 147,
+                emitted: 668,
+            },
+            lines: 857,
+            kinematics: &Recursive10,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 11,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 51,
+                at: 54,
+                tip_jacobian: 143,
+                jacobian_at: 162,
+                emitted: 757,
+            },
+            lines: 946,
+            kinematics: &Recursive11,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 12,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 55,
+                at: 58,
+                tip_jacobian: 156,
+                jacobian_at: 177,
+                emitted: 849,
+            },
+            lines: 1038,
+            kinematics: &Recursive12,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 13,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 60,
+                at: 63,
+                tip_jacobian: 171,
+                jacobian_at: 192,
+                emitted: 949,
+            },
+            lines: 1138,
+            kinematics: &Recursive13,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 14,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 66,
+                at: 69,
+                tip_jacobian: 186,
+                jacobian_at: 209,
+                emitted: 1056,
+            },
+            lines: 1245,
+            kinematics: &Recursive14,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 15,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 71,
+                at: 74,
+                tip_jacobian: 201,
+                jacobian_at: 224,
+                emitted: 1161,
+            },
+            lines: 1350,
+            kinematics: &Recursive15,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 16,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 75,
+                at: 78,
+                tip_jacobian: 214,
+                jacobian_at: 239,
+                emitted: 1269,
+            },
+            lines: 1458,
+            kinematics: &Recursive16,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 17,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 80,
+                at: 83,
+                tip_jacobian: 229,
+                jacobian_at: 254,
+                emitted: 1385,
+            },
+            lines: 1574,
+            kinematics: &Recursive17,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 18,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 86,
+                at: 89,
+                tip_jacobian: 244,
+                jacobian_at: 271,
+                emitted: 1508,
+            },
+            lines: 1697,
+            kinematics: &Recursive18,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 19,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 91,
+                at: 94,
+                tip_jacobian: 259,
+                jacobian_at: 286,
+                emitted: 1629,
+            },
+            lines: 1818,
+            kinematics: &Recursive19,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 20,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 95,
+                at: 98,
+                tip_jacobian: 272,
+                jacobian_at: 301,
+                emitted: 1753,
+            },
+            lines: 1942,
+            kinematics: &Recursive20,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 21,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 100,
+                at: 103,
+                tip_jacobian: 287,
+                jacobian_at: 316,
+                emitted: 1885,
+            },
+            lines: 2074,
+            kinematics: &Recursive21,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 22,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 106,
+                at: 109,
+                tip_jacobian: 302,
+                jacobian_at: 333,
+                emitted: 2024,
+            },
+            lines: 2213,
+            kinematics: &Recursive22,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 23,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 111,
+                at: 114,
+                tip_jacobian: 317,
+                jacobian_at: 348,
+                emitted: 2161,
+            },
+            lines: 2350,
+            kinematics: &Recursive23,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 24,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 115,
+                at: 118,
+                tip_jacobian: 330,
+                jacobian_at: 363,
+                emitted: 2301,
+            },
+            lines: 2490,
+            kinematics: &Recursive24,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 25,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 120,
+                at: 123,
+                tip_jacobian: 345,
+                jacobian_at: 378,
+                emitted: 2449,
+            },
+            lines: 2638,
+            kinematics: &Recursive25,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 26,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 126,
+                at: 129,
+                tip_jacobian: 360,
+                jacobian_at: 395,
+                emitted: 2604,
+            },
+            lines: 2793,
+            kinematics: &Recursive26,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 27,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 131,
+                at: 134,
+                tip_jacobian: 375,
+                jacobian_at: 410,
+                emitted: 2757,
+            },
+            lines: 2946,
+            kinematics: &Recursive27,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 28,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 135,
+                at: 138,
+                tip_jacobian: 388,
+                jacobian_at: 425,
+                emitted: 2913,
+            },
+            lines: 3102,
+            kinematics: &Recursive28,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 29,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 140,
+                at: 143,
+                tip_jacobian: 403,
+                jacobian_at: 440,
+                emitted: 3077,
+            },
+            lines: 3266,
+            kinematics: &Recursive29,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 30,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 146,
+                at: 149,
+                tip_jacobian: 418,
+                jacobian_at: 457,
+                emitted: 3248,
+            },
+            lines: 3437,
+            kinematics: &Recursive30,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 31,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 151,
+                at: 154,
+                tip_jacobian: 433,
+                jacobian_at: 472,
+                emitted: 3417,
+            },
+            lines: 3606,
+            kinematics: &Recursive31,
+        },
+        ::ritz::Variant {
+            path: ::ritz::Path::Recursive,
+            order: 32,
+            segments: None,
+            operations: ::ritz::Operations {
+                tip: 155,
+                at: 158,
+                tip_jacobian: 446,
+                jacobian_at: 487,
+                emitted: 3589,
+            },
+            lines: 3778,
+            kinematics: &Recursive32,
+        },
     ],
     magnus: &[
         ::ritz::Variant {
@@ -656,6 +1104,38 @@ include!("rollup/expanded_29.rs");
 include!("rollup/expanded_30.rs");
 include!("rollup/expanded_31.rs");
 include!("rollup/expanded_32.rs");
+include!("rollup/recursive_1.rs");
+include!("rollup/recursive_2.rs");
+include!("rollup/recursive_3.rs");
+include!("rollup/recursive_4.rs");
+include!("rollup/recursive_5.rs");
+include!("rollup/recursive_6.rs");
+include!("rollup/recursive_7.rs");
+include!("rollup/recursive_8.rs");
+include!("rollup/recursive_9.rs");
+include!("rollup/recursive_10.rs");
+include!("rollup/recursive_11.rs");
+include!("rollup/recursive_12.rs");
+include!("rollup/recursive_13.rs");
+include!("rollup/recursive_14.rs");
+include!("rollup/recursive_15.rs");
+include!("rollup/recursive_16.rs");
+include!("rollup/recursive_17.rs");
+include!("rollup/recursive_18.rs");
+include!("rollup/recursive_19.rs");
+include!("rollup/recursive_20.rs");
+include!("rollup/recursive_21.rs");
+include!("rollup/recursive_22.rs");
+include!("rollup/recursive_23.rs");
+include!("rollup/recursive_24.rs");
+include!("rollup/recursive_25.rs");
+include!("rollup/recursive_26.rs");
+include!("rollup/recursive_27.rs");
+include!("rollup/recursive_28.rs");
+include!("rollup/recursive_29.rs");
+include!("rollup/recursive_30.rs");
+include!("rollup/recursive_31.rs");
+include!("rollup/recursive_32.rs");
 include!("rollup/magnus_4x1.rs");
 include!("rollup/magnus_4x2.rs");
 include!("rollup/magnus_4x4.rs");
