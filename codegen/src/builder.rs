@@ -906,7 +906,7 @@ impl Model {
         let n = coordinates.len();
         let mut tally = Tally::default();
         // Recursive on linear trial functions: the power form, one program per station.
-        let power_form = path == Path::Recursive && crate::power::applies(coordinates);
+        let power_form = path == Path::Recursive && crate::power::applies(coordinates, order);
         match path {
             _ if path != Path::Recursive || power_form => {
                 // One program per station: the pose is built first, so the pose

@@ -49,9 +49,57 @@ type Vec3 = [NodeId; 3];
 /// The highest trial-function degree the power form accepts.
 pub const MAX_DEGREE: usize = 1;
 
-/// `true` when every trial function is at most linear in `ξ` (the power form applies).
-pub fn applies(coordinates: &[CoordinateSpec]) -> bool {
-    !coordinates.is_empty() && coordinates.iter().all(|c| c.trial.degree() <= MAX_DEGREE)
+/// `true` when the power form serves the order-`order` series of these coordinates:
+/// every trial function at most linear in `ξ`, and [`rounding_fits`] for the worst ratio
+/// `ρ = Θ/θ` of the model ([`majorant_ratio`]).
+pub fn applies(coordinates: &[CoordinateSpec], order: usize) -> bool {
+    !coordinates.is_empty()
+        && coordinates.iter().all(|c| c.trial.degree() <= MAX_DEGREE)
+        && rounding_fits(majorant_ratio(coordinates), order)
+}
+
+/// The largest `Θ/θ` over all strains of the model (`Θ = Σ_k ‖K_k‖₁/(k+1)`,
+/// `θ = ∫_0^1 ‖K‖₂`), for trial functions at most linear, with `c` curvature fields:
+/// `√c` when all are constant (`‖·‖₁ ≤ √c ‖·‖₂`, `Θ = ‖K‖₁`); otherwise `5√c`: with
+/// `K = a + b(2ξ − 1)`, `Θ = ‖a − b‖₁ + ‖b‖₁ ≤ √c (‖a‖ + 2‖b‖)`, and `θ ≥ ‖a‖` (Jensen)
+/// and `θ ≥ ‖b‖/2`.
+pub fn majorant_ratio(coordinates: &[CoordinateSpec]) -> f64 {
+    let curvature: Vec<&CoordinateSpec> = coordinates
+        .iter()
+        .filter(|c| c.field.is_curvature())
+        .collect();
+    let mut fields: Vec<Field> = curvature.iter().map(|c| c.field).collect();
+    fields.dedup();
+    let root = (fields.len().max(1) as f64).sqrt();
+    if curvature.iter().all(|c| c.trial.degree() == 0) {
+        root
+    } else {
+        5.0 * root
+    }
+}
+
+/// `true` when, wherever the truncation bound `Σ_{j>m} θ^j/j!` is at most 1, the power
+/// form's rounding bound `(5Θ + 4m + 8) ε e^Θ` at `Θ = ρθ` stays below a tenth of the
+/// truncation bound or within ten times the shifted-Chebyshev form's `(4m + 8) ε e^θ`:
+/// the power form then costs no accuracy the series has. (For the catalogue's `spatial`,
+/// `ρ = 5√3`, this holds to order 6; for a single constant field, `ρ = 1`, at every order.)
+pub fn rounding_fits(rho: f64, order: usize) -> bool {
+    let n = 4.0 * order as f64 + 8.0;
+    let mut theta = 1e-4;
+    while theta < 200.0 {
+        let tail = ritz::truncation::series_bound(theta, order);
+        if tail > 1.0 {
+            return true;
+        }
+        let big = rho * theta;
+        let power = (5.0 * big + n) * f64::EPSILON * big.exp();
+        let chebyshev = n * f64::EPSILON * theta.exp();
+        if power > (0.1 * tail).max(10.0 * chebyshev) {
+            return false;
+        }
+        theta *= 1.02;
+    }
+    true
 }
 
 /// The index of a curvature field in `K = (K1, K2, K3)`, or of a shear field in

@@ -54,7 +54,7 @@ fn assert_close(what: &str, got: &[f64], want: &[f64], tolerance: f64) {
 
 fn check(fields: &[FieldSpec], orders: std::ops::RangeInclusive<usize>, amplitude: f64) {
     let coordinates = series::coordinates(fields);
-    assert!(power::applies(&coordinates), "{fields:?}");
+    assert!(power::applies(&coordinates, *orders.start()), "{fields:?}");
     let runtime = series::runtime_coordinates(fields);
     let n = coordinates.len();
     let mut rng = Lcg(n as u64 * 7919 + 17);
@@ -121,9 +121,18 @@ fn shear_only_models_have_identity_rotation() {
 }
 
 #[test]
-fn applies_only_to_linear_trial_functions() {
+fn applies_only_to_linear_trial_functions_and_orders_whose_rounding_fits() {
     let three = series::coordinates(&specs(&[Field::K3], Basis::Legendre, 3));
-    assert!(!power::applies(&three));
+    assert!(!power::applies(&three, 2));
     let clamped = series::coordinates(&specs(&[Field::K3], Basis::ClampedFree, 1));
-    assert_eq!(power::applies(&clamped), clamped[0].trial.degree() <= 1);
+    assert_eq!(power::applies(&clamped, 2), clamped[0].trial.degree() <= 1);
+    // The catalogue's spatial model: ρ = 5√3, the power form to order 6 and not beyond.
+    let spatial = series::coordinates(&specs(&Field::ALL, Basis::Legendre, 2));
+    assert!((power::majorant_ratio(&spatial) - 5.0 * 3f64.sqrt()).abs() < 1e-12);
+    assert!((1..=6).all(|m| power::applies(&spatial, m)));
+    assert!(!power::applies(&spatial, 7));
+    // One constant field (roll-up): ρ = 1, the rounding of the Chebyshev form.
+    let rollup = series::coordinates(&specs(&[Field::K3], Basis::Legendre, 1));
+    assert_eq!(power::majorant_ratio(&rollup), 1.0);
+    assert!((1..=64).all(|m| power::applies(&rollup, m)));
 }

@@ -957,7 +957,7 @@ fn factorial(k: usize) -> f64 {
 fn power_form_rounding_stays_within_its_majorant_bound() {
     let spatial = model("spatial");
     let coordinates = specs(spatial);
-    assert!(ritz_codegen::power::applies(&coordinates));
+    assert!(ritz_codegen::power::applies(&coordinates, 6));
     let mut rng = rng(4242);
     let power_majorant = |q: &[f64], fields: &[ritz::Field]| -> f64 {
         (0..2)
@@ -986,6 +986,7 @@ fn power_form_rounding_stays_within_its_majorant_bound() {
     use ritz::Field;
     let mut worst_margin = 0.0f64;
     for theta in [0.25, 1.0, 2.0, 4.0] {
+        let (mut worst_error, mut largest_big_theta) = (0.0f64, 0.0f64);
         for _ in 0..6 {
             let q = scaled(&random_direction(&mut rng, spatial.coordinates), theta);
             let big_theta = power_majorant(&q, &[Field::K1, Field::K2, Field::K3]);
@@ -1013,9 +1014,14 @@ fn power_form_rounding_stays_within_its_majorant_bound() {
                         "θ = {theta} (Θ = {big_theta:.2}), ξ = {xi}, order {m}: {error:e} > {bound:e}"
                     );
                     worst_margin = worst_margin.max(error / bound);
+                    worst_error = worst_error.max(error);
+                    largest_big_theta = largest_big_theta.max(big_theta);
                 }
             }
         }
+        println!(
+            "power form, θ = {theta}: worst rounding error {worst_error:.1e} (Θ ≤ {largest_big_theta:.2})"
+        );
     }
     println!("power form (spatial recursive 1–6, θ ≤ 4): worst error / bound = {worst_margin:.1e}");
 }

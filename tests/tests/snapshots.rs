@@ -46,3 +46,19 @@ fn emitted_rust_of_a_small_model() {
         .join("\n");
     insta::assert_snapshot!(format!("{report}\n\n{}", model.single_file()));
 }
+
+/// The shifted-Chebyshev form of the recursive strategy (quadratic trial functions keep a
+/// model off the power form): the two stages, coefficients and their evaluation.
+#[test]
+fn emitted_rust_of_the_chebyshev_recursion() {
+    let model = Model::new("quadratic")
+        .fields([Field::K3])
+        .modes(3)
+        .orders([2])
+        .strategy(Strategy::Recursive)
+        .generated_by("by the snapshot test")
+        .generate()
+        .expect("generates");
+    assert!(model.single_file().contains("fn coefficients("));
+    insta::assert_snapshot!(model.single_file());
+}
