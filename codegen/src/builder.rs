@@ -180,6 +180,8 @@ pub struct GeneratedVariant {
     bodies: Vec<(usize, String)>,
     /// Calls into `ritz::se3` per `tip` call (Magnus; 0 for the series).
     pub tip_calls: usize,
+    /// The critical path of a `tip` call in operations (first stage included).
+    pub tip_depth: usize,
 }
 
 impl GeneratedVariant {
@@ -245,19 +247,27 @@ struct Tally {
     items: TokenStream,
     bodies: Vec<(usize, String)>,
     tip_calls: usize,
+    tip_depth: usize,
     operations: Operations,
     largest_part: usize,
     functions: usize,
 }
 
 impl Tally {
-    /// Adds a function whose calls also run `shared` operations of a first stage.
-    fn record(&mut self, kind: FunctionKind, f: emit::EmittedFunction, shared: usize) {
+    /// Adds a function whose calls also run a first stage of `shared` operations and
+    /// critical path `shared_depth`.
+    fn record(
+        &mut self,
+        kind: FunctionKind,
+        f: emit::EmittedFunction,
+        (shared, shared_depth): (usize, usize),
+    ) {
         let per_call = f.operations + shared;
         match kind {
             FunctionKind::Tip => {
                 self.operations.tip = per_call;
                 self.tip_calls = f.calls;
+                self.tip_depth = f.depth + shared_depth;
             }
             FunctionKind::At => self.operations.at = per_call,
             FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
@@ -275,15 +285,15 @@ impl Tally {
         self.bodies.extend(f.bodies);
     }
 
-    /// Adds a first stage (coefficient function and its parts); returns its operations,
-    /// which every call of the functions reading it also runs.
-    fn record_stage(&mut self, stage: emit::EmittedFunction) -> usize {
+    /// Adds a first stage (coefficient function and its parts); returns its operations
+    /// and critical path, which every call of the functions reading it also runs.
+    fn record_stage(&mut self, stage: emit::EmittedFunction) -> (usize, usize) {
         self.operations.emitted += stage.operations;
         self.largest_part = self.largest_part.max(stage.largest_part);
         self.functions += stage.parts + 1;
         self.items.extend(stage.items);
         self.bodies.extend(stage.bodies);
-        stage.operations
+        (stage.operations, stage.depth)
     }
 }
 
@@ -351,7 +361,7 @@ pub struct Candidate {
     pub segments: Option<usize>,
     /// Its error bound (series) or estimate (Magnus) at `max_curvature`.
     pub error: f64,
-    /// [`crate::choice::cost`]: `tip` operations, calls counted.
+    /// [`crate::choice::cost`]: `tip` operations or critical path, calls counted.
     pub cost: usize,
 }
 
@@ -790,7 +800,7 @@ impl Model {
                     .map_or(f64::INFINITY, |&(_, _, estimate)| estimate),
                 None => ritz::truncation::series_bound(theta, v.order),
             },
-            cost: crate::choice::cost(v.operations.tip, v.tip_calls),
+            cost: crate::choice::cost(v.operations.tip, v.tip_depth, v.tip_calls),
         };
         let mut ranked: Vec<(Candidate, usize, usize)> = models
             .iter()
@@ -974,7 +984,7 @@ impl Model {
                 // Recorded in the order of `FunctionKind::ALL`.
                 functions.sort_by_key(|(kind, _)| FunctionKind::ALL.iter().position(|k| k == kind));
                 for (kind, f) in functions {
-                    tally.record(kind, f, 0);
+                    tally.record(kind, f, (0, 0));
                 }
             }
             _ => {
@@ -1035,12 +1045,13 @@ impl Model {
                 self.operation_limit,
                 &emit::Inputs::coordinates(),
             );
-            tally.record(FunctionKind::NextTerm, f, 0);
+            tally.record(FunctionKind::NextTerm, f, (0, 0));
         }
         let Tally {
             items,
             bodies,
             tip_calls,
+            tip_depth,
             operations,
             largest_part,
             functions,
@@ -1126,6 +1137,7 @@ impl Model {
             code: header + &tokens.to_string(),
             bodies,
             tip_calls,
+            tip_depth,
         }
     }
 
@@ -1172,7 +1184,7 @@ impl Model {
             usize::MAX,
             &inputs,
         );
-        tally.record(FunctionKind::DirectionalAt, f, 0);
+        tally.record(FunctionKind::DirectionalAt, f, (0, 0));
     }
 
     /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.

@@ -1,26 +1,37 @@
 //! Strategy and order from a tolerance: the cheapest configuration whose error bound
 //! (truncated series) or estimate (Magnus) meets it at the largest expected `∫|K|`.
 //!
-//! Cost is counted at generation time, in operations of `tip`, with each call into
-//! `ritz::se3` counted as [`CALL_COST`] operations.
+//! Cost is counted at generation time, from `tip`: [`cost`] takes the larger of its
+//! operations and [`LATENCY`] times its critical path, and counts each call into
+//! `ritz::se3` as [`CALL_COST`] operations.
 
 use crate::series::CoordinateSpec;
 
 /// Operations one `ritz::se3` call costs (it evaluates `sin` and `cos`). Fitted on the
-/// tip medians of docs/BENCHMARKS.md (2-core AMD EPYC, 2026-12-13; 61 configurations
-/// of all three models, series and Magnus, least squares of relative error): 0.33 ns an
-/// operation and 31 ns a distinct call, about 94 operations (median predicted/measured
-/// 0.93, extremes 0.44 and 1.48).
+/// tip medians of docs/BENCHMARKS.md (2-core AMD EPYC, 2026-12-13, 21:24 UTC run; the 83
+/// configurations of all three models with more than 50 operations, series and Magnus,
+/// least squares of the log of predicted/measured): 0.29 ns a unit of [`cost`], a call
+/// about 94 units.
 pub const CALL_COST: usize = 94;
+
+/// Operations' worth of one step of the critical path: a function whose chain of
+/// dependent operations is long cannot use the core's parallel units, and takes about
+/// `LATENCY` times its depth. Fitted on the same run: with it the squared log error of
+/// the prediction halves (1.03 against 2.33 for operations alone), predicted/measured
+/// stays within 0.62–1.31, and the long serial chains of the recursion on a single
+/// constant field (`rollup`) stop looking cheaper than the expanded sums.
+pub const LATENCY: usize = 4;
 
 /// Segment counts the choice tries for Magnus (powers of two).
 pub const MAGNUS_SEGMENTS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
 
-/// The cost of a configuration: its `tip` operations, plus [`CALL_COST`] for each
-/// distinct call into `ritz::se3` (three per Magnus segment, fewer where segments share
-/// the argument, as for constant curvature).
-pub fn cost(tip_operations: usize, tip_calls: usize) -> usize {
-    tip_operations + tip_calls * CALL_COST
+/// The cost of a configuration, `max(operations, LATENCY · depth) + CALL_COST · calls`
+/// of its `tip`: the operations or the critical path (in operations, first stage
+/// included), whichever bounds the time, plus each distinct call into `ritz::se3` (three
+/// per Magnus segment, fewer where segments share the argument, as for constant
+/// curvature).
+pub fn cost(tip_operations: usize, tip_depth: usize, tip_calls: usize) -> usize {
+    tip_operations.max(LATENCY * tip_depth) + tip_calls * CALL_COST
 }
 
 /// The fewest Magnus segments (of [`MAGNUS_SEGMENTS`]) whose estimate

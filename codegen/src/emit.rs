@@ -90,6 +90,9 @@ pub struct EmittedFunction {
     pub bodies: Vec<(usize, String)>,
     /// Calls into `ritz::se3` (each distinct argument once), summed over the parts.
     pub calls: usize,
+    /// The critical path: operations on the longest chain from an input to an output
+    /// ([`Program::depth`]).
+    pub depth: usize,
 }
 
 /// Packs `units` greedily, in order, into parts whose cones stay within `limit`
@@ -281,6 +284,7 @@ pub fn function(
         }
         #items
     };
+    let all: Vec<NodeId> = units.iter().flat_map(|&u| nodes_of(u)).collect();
     EmittedFunction {
         items,
         operations,
@@ -288,6 +292,7 @@ pub fn function(
         parts: parts.len(),
         bodies,
         calls: se3_calls,
+        depth: program.depth(&all),
     }
 }
 
@@ -366,6 +371,7 @@ pub fn coefficients_function(
             parts: parts.len(),
             bodies,
             calls: 0,
+            depth: program.depth(&units.concat()),
         },
         offsets,
         total,

@@ -360,6 +360,22 @@ impl Program {
         acc
     }
 
+    /// `Σ terms`, added pairwise (a balanced tree): the same operations as [`Program::sum`]
+    /// with a critical path of `⌈log2 n⌉` additions instead of `n − 1`, and a rounding
+    /// bound of `⌈log2 n⌉ ε Σ|terms|` instead of `(n − 1) ε Σ|terms|`.
+    pub fn sum_pairwise(&mut self, terms: &[NodeId]) -> NodeId {
+        match terms {
+            [] => self.zero,
+            [t] => *t,
+            _ => {
+                let (left, right) = terms.split_at(terms.len() / 2);
+                let a = self.sum_pairwise(left);
+                let b = self.sum_pairwise(right);
+                self.add(a, b)
+            }
+        }
+    }
+
     /// The operands of an operation node.
     pub fn operands(&self, id: NodeId) -> Vec<NodeId> {
         match *self.node(id) {
@@ -410,6 +426,33 @@ impl Program {
             .enumerate()
             .filter(|&(i, &r)| r && self.is_operation(NodeId(i as u32)))
             .count()
+    }
+
+    /// The critical path of `outputs`: the most operations on any chain from an input to
+    /// an output (a call counts as one).
+    pub fn depth(&self, outputs: &[NodeId]) -> usize {
+        let reachable = self.reachable(outputs);
+        let mut depth = vec![0usize; self.nodes.len()];
+        for (index, &is_reachable) in reachable.iter().enumerate() {
+            if !is_reachable {
+                continue;
+            }
+            let id = NodeId(index as u32);
+            let inner = self
+                .operands(id)
+                .iter()
+                .map(|o| depth[o.0 as usize])
+                .max()
+                .unwrap_or(0);
+            let own =
+                usize::from(self.is_operation(id) || matches!(self.nodes[index], Node::Call(..)));
+            depth[index] = inner + own;
+        }
+        outputs
+            .iter()
+            .map(|o| depth[o.0 as usize])
+            .max()
+            .unwrap_or(0)
     }
 
     /// Number of `ritz::se3` calls needed for `outputs`.

@@ -266,7 +266,7 @@ impl ExpandedBuilder {
             let monomial = self.monomial(p, m);
             terms.push(p.mul(coefficient, monomial));
         }
-        p.sum(&terms)
+        p.sum_pairwise(&terms)
     }
 
     fn pose(&mut self, p: &mut Program, rotation: &QMat3, displacement: &QVec3) -> PoseNodes {

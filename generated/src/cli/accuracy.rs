@@ -891,16 +891,18 @@ fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
         s,
         "`Model::auto_for(tolerance, max_curvature)` (builder) weighs the truncated series at \
          the smallest order whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at \
-         `θ = max_curvature` (expanded or recursive, fewer operations) against Magnus of \
+         `θ = max_curvature` (expanded or recursive, the lower cost) against Magnus of \
          order 4 and 6 on the fewest segments (1, 2, 4, … 64) whose estimate meets it \
          (`ritz::truncation::sampled_estimate`: {}× the worst error over {} fixed fields, \
-         not those of the table above), and keeps the one with the lowest cost: tip \
-         operations, each `ritz::se3` call counted as {} (`ritz_codegen::choice`). Against \
+         not those of the table above), and keeps the one with the lowest cost: the tip \
+         function's operations or {} times its critical path, whichever is larger, each \
+         `ritz::se3` call counted as {} (`ritz_codegen::choice`). Against \
          it: the fastest compiled configuration whose bound or estimate meets the \
          tolerance, by measured tip time. Scenes (`order = \"auto\"`) need the dynamics \
          stage, which only the recursive series has: they choose the series order alone.\n",
         number(ritz::truncation::ESTIMATE_SAFETY),
         ritz::truncation::ESTIMATE_FIELDS,
+        ritz_codegen::choice::LATENCY,
         ritz_codegen::choice::CALL_COST
     )?;
     writeln!(
