@@ -1,6 +1,8 @@
 //! Dynamics benchmarks: for every model compiled from `scenes/*.toml`
-//! (`ritz_models::scenes::all()`), on the compiled kinematics and on the generic
-//! evaluator of the same coordinates and order:
+//! (`ritz_models::scenes::all()`) and every recursive variant of every catalogue model
+//! (`catalogue_dynamics`: ids `model/recursive_m/path/function`, in a scene made for it,
+//! `catalogue_scene`), on the compiled kinematics and on the generic evaluator of the
+//! same coordinates and order:
 //!
 //! - `residual`: one `SecondOrderSystem::residual` of the scene's `FlexibleLink` (mass
 //!   matrix times accelerations minus forces, assembled at the Gauss points);
@@ -208,9 +210,89 @@ fn dynamics(c: &mut Criterion) {
     }
 }
 
+/// The scene a catalogue model's dynamics are measured in: the model's fields as effects
+/// (with the rotary inertia that shear and torsion need), a 1 m beam with the stiffnesses
+/// they use, a hub spun up to 3 rad/s over 0.2 s, steps of 1 ms; `order` the variant's.
+fn catalogue_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
+    use ritz::Field;
+    let has = |f: Field| model.fields.iter().any(|s| s.field == f);
+    let shear = has(Field::Phi12) || has(Field::Phi13);
+    let rotary = shear || has(Field::K1);
+    let mut effects = Vec::new();
+    let mut beam = String::from("length = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n");
+    for (field, effect) in [
+        (Field::K3, "bending_z"),
+        (Field::K2, "bending_y"),
+        (Field::K1, "torsion"),
+    ] {
+        if has(field) {
+            effects.push(format!("\"{effect}\""));
+        }
+    }
+    if has(Field::K1) {
+        beam += "gj = 0.8\n";
+    }
+    if shear {
+        effects.push("\"shear\"".into());
+        beam += "kga = [1.0e3, 1.0e3]\n";
+    }
+    if rotary {
+        effects.push("\"rotary_inertia\"".into());
+        beam += "rho_i = [2.0e-3, 1.0e-3, 1.0e-3]\n";
+    }
+    let spec = &model.fields[0];
+    let text = format!(
+        "title = \"catalogue {name}, order {order}\"\n[beam]\n{beam}[model]\norder = {order}\n\
+         basis = \"{basis}\"\nmodes = {modes}\neffects = [{effects}]\n[hub]\n\
+         motion = {{ kind = \"spin_up\", rate = 3.0, ramp = 0.2 }}\n[simulation]\n\
+         duration = 0.4\nstep = 1.0e-3\nrho_inf = 0.8\n",
+        name = model.name,
+        basis = spec.basis.name(),
+        modes = spec.modes,
+        effects = effects.join(", "),
+    );
+    ritz::scene::parse(&text, Path::new("<catalogue>"))
+        .unwrap_or_else(|e| panic!("{}: {e}", model.name))
+}
+
+/// Every recursive variant of every catalogue model (the variants with a dynamics stage;
+/// `expanded` and Magnus are kinematics only), against the generic evaluator of the same
+/// order: groups `model/recursive_m`.
+fn catalogue_dynamics(c: &mut Criterion) {
+    for model in ritz_models::catalogue() {
+        for variant in model
+            .variants
+            .iter()
+            .filter(|v| v.path == ritz::Path::Recursive)
+        {
+            let scene = catalogue_scene(model, variant.order);
+            let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
+                .unwrap_or_else(|e| panic!("{}: {e}", model.name));
+            let name = format!("{}/recursive_{}", model.name, variant.order);
+            let mut fast =
+                FlexibleLink::new(&scene, Box::new(variant.kinematics), model.coordinates)
+                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let (states, iterations, refined) = trajectory(&scene, &mut fast, &method);
+            eprintln!(
+                "{name}: {} coordinates; {iterations:.2} Newton iterations per step, \
+                 {refined} steps on the refined iteration matrix",
+                fast.dimension()
+            );
+            let mut group = c.benchmark_group(&name);
+            bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
+            let generic = GenericKinematics::new(model.coordinates, variant.order)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let mut slow = FlexibleLink::new(&scene, Box::new(generic), model.coordinates)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
+            group.finish();
+        }
+    }
+}
+
 criterion_group! {
     name = benches;
     config = config();
-    targets = dynamics
+    targets = dynamics, catalogue_dynamics
 }
 criterion_main!(benches);

@@ -546,7 +546,12 @@ fn automatic_choices(model: &ModelInfo) -> Vec<AutomaticChoice> {
     let mut out = Vec::new();
     for &amplitude in &AMPLITUDES {
         for &tolerance in &TOLERANCES {
-            let generated = definition.clone().auto_for(tolerance, amplitude).generate();
+            // Kinematics only: the catalogue's dynamics stage would keep Magnus out.
+            let generated = definition
+                .clone()
+                .dynamics(false)
+                .auto_for(tolerance, amplitude)
+                .generate();
             let (chosen, candidates) = match &generated {
                 Ok(g) => (
                     g.choice.first().map(|c| ChosenConfiguration {
