@@ -1,7 +1,9 @@
 //! The generic evaluator allocates nothing after construction (a counting allocator
-//! watches every `pose` and `pose_with_jacobian` call).
+//! watches every `pose` and `pose_with_jacobian` call). Only the test's own thread is
+//! counted: the harness's threads may allocate at any time.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ritz::generic::GenericEvaluator;
@@ -11,9 +13,17 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted (const-initialised: reading it
+    /// never allocates).
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.try_with(Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -33,6 +43,7 @@ fn generic_evaluator_is_allocation_free_after_setup() {
     let mut d_displacement = vec![Vector3::zeros(); n];
     for order in [1, 6, 64] {
         let mut generic = GenericEvaluator::new(model.coordinates, order).expect("in range");
+        COUNTED.with(|c| c.set(true));
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let mut sum = 0.0;
         for k in 0..10 {
@@ -43,6 +54,7 @@ fn generic_evaluator_is_allocation_free_after_setup() {
                 .rotation[(0, 1)];
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
+        COUNTED.with(|c| c.set(false));
         assert!(sum.is_finite());
         assert_eq!(
             after - before,
