@@ -326,15 +326,15 @@ pub fn recursive(
     // About a single axis e_f the rotations commute, ∂R_j = Ψ_i ẽ_f R_(j−1) with
     // Ψ_i = ∫_0^ξ ψ_i, so ∂S_j = Ψ_i ẽ_f R^(j−1): two products, no recursion. Otherwise
     // the recursion is differentiated forward.
-    let axis = single_axis(coordinates);
-    let before_previous_sum = match axis {
-        Some(_) if order >= 2 => {
-            let s = sum_matrices(p, &rotations[1..order - 1]); // S_(m−2)
-            add_matrices(p, &identity, &s)
-        }
-        _ => identity.clone(),
-    };
     if jacobian {
+        let axis = single_axis(coordinates);
+        let before_previous_sum = match axis {
+            Some(_) if order >= 2 => {
+                let s = sum_matrices(p, &rotations[1..order - 1]); // S_(m−2)
+                add_matrices(p, &identity, &s)
+            }
+            _ => identity.clone(),
+        };
         for (i, coordinate) in coordinates.iter().enumerate() {
             let d_strain: NodePoly = scaled[i].iter().map(|a| p.constant(a.clone())).collect();
             let (d_partial, d_last_sum) = match axis {
