@@ -15,6 +15,7 @@
 pub use nalgebra;
 
 pub mod chebyshev;
+mod compiled;
 pub mod dynamics;
 pub mod exact;
 pub mod generic;
@@ -27,6 +28,7 @@ pub mod simulate;
 pub mod support;
 pub mod truncation;
 
+pub use compiled::{CompiledKinematics, CompiledScene};
 pub use model::{
     Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,
 };

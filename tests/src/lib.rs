@@ -1,6 +1,14 @@
 //! Shared helpers of the ritz test suite: deterministic random strain fields, pose
 //! comparisons and the exact reference for catalogue models.
 
+/// The models this crate's build script generates with the `ritz_codegen::Model`
+/// builder, pulled in with `ritz::include_model!` as a user's crate would: `demo_arm`
+/// and `magnus_fixture`.
+pub mod built {
+    ritz::include_model!("demo_arm");
+    ritz::include_model!("magnus_fixture");
+}
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use ritz::exact::{self, RitzField};

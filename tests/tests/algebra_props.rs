@@ -168,7 +168,7 @@ fn series_variants(model: &'static ModelInfo) -> impl Iterator<Item = &'static r
 }
 
 fn model(name: &str) -> &'static ModelInfo {
-    ritz_models::model(name).expect("catalogue model")
+    ritz_catalogue::model(name).expect("catalogue model")
 }
 
 fn q_strategy(n: usize, amplitude: f64) -> impl Strategy<Value = Vec<f64>> {

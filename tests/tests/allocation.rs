@@ -36,7 +36,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn generic_evaluator_is_allocation_free_after_setup() {
-    let model = ritz_models::model("spatial").expect("spatial is in the catalogue");
+    let model = ritz_catalogue::model("spatial").expect("spatial is in the catalogue");
     let n = model.coordinates.len();
     let q: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
     let mut d_rotation = vec![Matrix3::zeros(); n];

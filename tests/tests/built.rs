@@ -1,4 +1,4 @@
-//! The model that `ritz-models`' build script generates with the builder (a clamped–free
+//! The model that `ritz-tests`' build script generates with the builder (a clamped–free
 //! basis for K3, Legendre for phi12) agrees with the generic evaluator.
 
 use ritz::generic::GenericEvaluator;
@@ -7,7 +7,7 @@ use ritz_tests::{EPSILON, pose_difference, random_direction, rng};
 
 #[test]
 fn build_script_model_matches_the_generic_evaluator() {
-    let model = &ritz_models::built::demo_arm::MODEL;
+    let model = &ritz_tests::built::demo_arm::MODEL;
     assert_eq!(
         model
             .fields

@@ -66,7 +66,7 @@ fn amplitude_for(error: impl Fn(f64) -> f64, target: f64, upper: f64) -> f64 {
 fn error_falls_with_slope_order_plus_one_for_every_variant() {
     let mut report = Vec::new();
     let mut failures = Vec::new();
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         for variant in model.variants {
             let m = variant.order;
             for (case, xi) in [(0u64, 1.0), (1, 0.7)] {
@@ -149,7 +149,7 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
 #[test]
 fn expanded_recursive_and_generic_agree_to_rounding() {
     let mut worst = 0.0f64;
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         for order in model.all_orders() {
             let mut generic =
                 GenericEvaluator::new(model.coordinates, order).expect("order in range");
@@ -187,7 +187,7 @@ fn expanded_recursive_and_generic_agree_to_rounding() {
 
 #[test]
 fn jacobians_match_central_differences() {
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         let n = model.coordinates.len();
         for variant in model.variants {
             let k = variant.kinematics;

@@ -9,7 +9,7 @@ use ritz::scene;
 
 fn link(text: &str) -> FlexibleLink {
     let scene = scene::parse(text, std::path::Path::new("test.toml")).expect("test scene parses");
-    let model = &ritz_models::built::demo_arm::MODEL;
+    let model = &ritz_tests::built::demo_arm::MODEL;
     let variant = model
         .variant(ritz::Path::Recursive, 3)
         .expect("demo_arm has order 3");

@@ -7,7 +7,7 @@ fn committed_catalogue_is_fresh() {
         ritz_codegen::catalogue::regenerate(&dir, true).expect("catalogue generates");
     assert!(
         outcome.changed.is_empty() && outcome.stale.is_empty(),
-        "generated/src/catalogue is stale (run `cargo codegen`): changed {:?}, extra {:?}",
+        "generated/catalogue/src is stale (run `cargo codegen`): changed {:?}, extra {:?}",
         outcome.changed,
         outcome.stale
     );

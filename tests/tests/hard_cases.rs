@@ -124,7 +124,7 @@ fn series_variants(model: &'static ModelInfo) -> impl Iterator<Item = &'static r
 }
 
 fn model(name: &str) -> &'static ModelInfo {
-    ritz_models::model(name).expect("catalogue model")
+    ritz_catalogue::model(name).expect("catalogue model")
 }
 
 fn specs(model: &ModelInfo) -> Vec<CoordinateSpec> {

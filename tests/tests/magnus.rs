@@ -10,7 +10,11 @@ use ritz_tests::{
     scaled, total_rotation,
 };
 
-const SEGMENTS: [usize; 4] = [1, 2, 4, 8];
+/// The segments of the catalogue's Magnus variants (spatial: 1 only).
+const SEGMENTS: [usize; 2] = [1, 8];
+
+/// The segments of `magnus_fixture`, for the convergence slope.
+const CONVERGENCE: [usize; 4] = [1, 2, 4, 8];
 
 fn pose_at(kinematics: &dyn Kinematics, xi: f64, q: &[f64]) -> Pose {
     if xi == 1.0 {
@@ -32,11 +36,17 @@ fn magnus(model: &ModelInfo, order: usize, segments: usize) -> &'static dyn Kine
 }
 
 #[test]
-fn every_model_compiles_orders_4_and_6_on_1_2_4_8_segments() {
-    for model in ritz_models::catalogue() {
+fn every_model_compiles_orders_4_and_6_on_1_and_8_segments() {
+    for model in ritz_catalogue::catalogue() {
         assert_eq!(model.orders(Path::Magnus), vec![4, 6], "{}", model.name);
+        // spatial keeps one segment: on eight its Jacobians alone take 3 MB.
+        let segments = if model.name == "spatial" {
+            &[1][..]
+        } else {
+            &SEGMENTS
+        };
         for order in [4, 6] {
-            assert_eq!(model.segments(order), SEGMENTS.to_vec(), "{}", model.name);
+            assert_eq!(model.segments(order), segments, "{}", model.name);
         }
         // The series variants are unchanged: no Magnus variant among them.
         assert!(model.variants.iter().all(|v| v.path != Path::Magnus));
@@ -44,15 +54,15 @@ fn every_model_compiles_orders_4_and_6_on_1_2_4_8_segments() {
     }
 }
 
-/// Error against the exact reference on `N = 1, 2, 4, 8` segments; the slope of the last
+/// Error against the exact reference on `N = 1, 2, 4, 8` segments (`CONVERGENCE`); the slope of the last
 /// three (the asymptotic range) and the errors.
 fn convergence(model: &ModelInfo, order: usize, q: &[f64], xi: f64) -> (f64, Vec<f64>) {
     let reference = exact_pose(model.coordinates, q, xi);
-    let errors: Vec<f64> = SEGMENTS
+    let errors: Vec<f64> = CONVERGENCE
         .iter()
         .map(|&n| pose_difference(&pose_at(magnus(model, order, n), xi, q), &reference))
         .collect();
-    let points: Vec<(f64, f64)> = SEGMENTS[1..]
+    let points: Vec<(f64, f64)> = CONVERGENCE[1..]
         .iter()
         .zip(&errors[1..])
         .map(|(&n, &e)| (n as f64, e))
@@ -62,13 +72,11 @@ fn convergence(model: &ModelInfo, order: usize, q: &[f64], xi: f64) -> (f64, Vec
 
 #[test]
 fn error_falls_like_n_to_the_minus_order() {
-    // Moderate amplitude: ∫|K| = 2 rad, errors well above rounding at N = 8.
+    // Moderate amplitude: ∫|K| = 2 rad, errors well above rounding at N = 8. On the test
+    // fixture with 1, 2, 4 and 8 segments (the catalogue keeps 1 and 8); the roll-up's
+    // one field is constant, where Magnus is exact at any N (tested below).
     let mut failures = Vec::new();
-    for model in ritz_models::catalogue() {
-        // The roll-up's one field is constant: Magnus is exact at any N (tested below).
-        if model.name == "rollup" {
-            continue;
-        }
+    for model in [&ritz_tests::built::magnus_fixture::MODEL] {
         for order in [4, 6] {
             for (case, xi) in [(0u64, 1.0), (1, 0.7)] {
                 let mut rng = rng(4000 + 10 * order as u64 + case);
@@ -98,7 +106,7 @@ fn error_falls_like_n_to_the_minus_order() {
 
 #[test]
 fn zero_strain_is_exactly_the_undeformed_pose() {
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         let n = model.coordinates.len();
         let q = vec![0.0; n];
         for variant in model.magnus {
@@ -132,7 +140,7 @@ fn zero_strain_is_exactly_the_undeformed_pose() {
 #[test]
 fn jacobians_match_central_differences() {
     let mut worst: f64 = 0.0;
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         let n = model.coordinates.len();
         for variant in model.magnus {
             let k = variant.kinematics;
@@ -185,14 +193,13 @@ fn several_turns_stay_finite_and_accurate_on_8_segments() {
     // it is the harder case. The series strategies are outside their range here: the
     // highest compiled order is far worse. R stays orthogonal to rounding throughout.
     use std::f64::consts::PI;
-    let tolerances: [(&str, f64, [f64; 2]); 4] = [
+    // (spatial keeps one segment in the catalogue.)
+    let tolerances: [(&str, f64, [f64; 2]); 2] = [
         ("planar", 2.0 * PI, [3e-2, 1e-2]),
         ("planar", 4.0 * PI, [0.6, 0.4]),
-        ("spatial", 2.0 * PI, [3e-3, 6e-5]),
-        ("spatial", 4.0 * PI, [3e-2, 4e-3]),
     ];
     for (name, theta, [tolerance4, tolerance6]) in tolerances {
-        let model = ritz_models::model(name).expect("catalogue model");
+        let model = ritz_catalogue::model(name).expect("catalogue model");
         let mut rng = rng(6000);
         let direction = random_direction(&mut rng, model.coordinates);
         let q = scaled(&direction, theta);
@@ -216,7 +223,7 @@ fn several_turns_stay_finite_and_accurate_on_8_segments() {
         }
     }
     // The roll-up (constant curvature) is exact at any amplitude.
-    let rollup = ritz_models::model("rollup").expect("rollup");
+    let rollup = ritz_catalogue::model("rollup").expect("rollup");
     let q = [4.0 * PI];
     let reference = exact_pose(rollup.coordinates, &q, 1.0);
     for variant in rollup.magnus {
@@ -229,7 +236,7 @@ fn several_turns_stay_finite_and_accurate_on_8_segments() {
 fn roll_up_is_exact_for_constant_curvature() {
     // Constant K3 = λ: every Gauss point sees the same twist, the commutators vanish and
     // one exponential is exact, at any N.
-    let rollup = ritz_models::model("rollup").expect("rollup");
+    let rollup = ritz_catalogue::model("rollup").expect("rollup");
     for lambda in [0.0, 1e-9, 0.5, 2.0 * std::f64::consts::PI] {
         let l2 = lambda * lambda;
         let expected_u = if lambda < 1e-3 {

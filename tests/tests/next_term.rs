@@ -11,7 +11,7 @@ use ritz_tests::{EPSILON, exact_terms, random_direction, rng, scaled};
 #[test]
 fn next_term_is_the_first_omitted_series_term() {
     let mut checked = 0;
-    for model in ritz_models::catalogue() {
+    for model in ritz_catalogue::catalogue() {
         let specs = series::coordinates(model.fields);
         for variant in model.variants {
             let m = variant.order;

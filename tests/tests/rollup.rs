@@ -18,7 +18,7 @@ fn closed_form(lambda: f64) -> Pose {
 
 #[test]
 fn order_32_closes_the_circle_within_1e_10() {
-    let model = ritz_models::model("rollup").expect("rollup is in the catalogue");
+    let model = ritz_catalogue::model("rollup").expect("rollup is in the catalogue");
     let variant = model.preferred_variant(32).expect("order 32 is compiled");
     // One Legendre mode: ψ_0 = 1, so K3 = q0 is constant and θ(1) = q0.
     let q = [2.0 * PI];

@@ -1,4 +1,4 @@
-//! The scenes shipped under `scenes/` and the models `ritz-models`' build script compiles
+//! The scenes shipped under `scenes/` and the models `ritz-scenes`' build script compiles
 //! from them: every scene parses and has its model, specialised to exactly the fields,
 //! basis, modes and order it calls for; a planar scene compiles a smaller model than a
 //! spatial one; a scene's model key does not depend on its file name.
@@ -60,8 +60,9 @@ fn every_scene_parses_and_has_its_compiled_model() {
         let spec = &scene.model;
         let key = spec.key();
         let name = file_name(path);
-        let (kinematics, coordinates, path_name) = ritz_models::scenes::compiled(&key)
-            .unwrap_or_else(|| panic!("{name}: no compiled model for key {key}"));
+        let (kinematics, coordinates, path_name) =
+            ritz::CompiledScene::find(&ritz_scenes::COMPILED, &key)
+                .unwrap_or_else(|| panic!("{name}: no compiled model for key {key}"));
 
         // Exactly the fields, modes and order the scene calls for.
         assert_eq!(
@@ -73,7 +74,8 @@ fn every_scene_parses_and_has_its_compiled_model() {
         assert_eq!(kinematics.n_coordinates(), coordinates.len(), "{name}");
         assert_eq!(kinematics.order(), spec.order, "{name}");
         assert_eq!(kinematics.path().name(), path_name, "{name}");
-        let entry = ritz_models::scenes::all()
+        let entry = ritz_scenes::COMPILED
+            .as_slice()
             .iter()
             .find(|c| c.key == key)
             .expect("listed");
@@ -113,24 +115,32 @@ fn compiled_models_are_exactly_those_of_the_scenes() {
         .iter()
         .map(|p| scene::load(p).unwrap_or_else(|e| panic!("{e}")).model.key())
         .collect();
-    let compiled: Vec<&str> = ritz_models::scenes::all().iter().map(|c| c.key).collect();
+    let compiled: Vec<&str> = ritz_scenes::COMPILED
+        .as_slice()
+        .iter()
+        .map(|c| c.key)
+        .collect();
     // One model per distinct key, sorted by key.
     assert_eq!(
         compiled,
         keys.iter().map(String::as_str).collect::<Vec<_>>()
     );
     // Each scene file is listed under its key, once.
-    let mut listed: Vec<&str> = ritz_models::scenes::all()
+    let mut listed: Vec<&str> = ritz_scenes::COMPILED
+        .as_slice()
         .iter()
         .flat_map(|c| c.scenes.iter().copied())
         .collect();
     listed.sort_unstable();
     let names: Vec<String> = scene_files().iter().map(|p| file_name(p)).collect();
     assert_eq!(listed, names.iter().map(String::as_str).collect::<Vec<_>>());
-    for entry in ritz_models::scenes::all() {
+    for entry in ritz_scenes::COMPILED.as_slice() {
         assert_eq!(entry.model.name, entry.key);
     }
-    assert!(ritz_models::scenes::compiled("o2_legendre_m4_no_such_effect").is_none());
+    assert!(
+        ritz::CompiledScene::find(&ritz_scenes::COMPILED, "o2_legendre_m4_no_such_effect")
+            .is_none()
+    );
 }
 
 #[test]
@@ -150,14 +160,18 @@ fn the_expected_keys_are_compiled() {
     ];
     for (name, key) in expected {
         assert_eq!(load(name).model.key(), key, "{name}");
-        assert!(ritz_models::scenes::compiled(key).is_some(), "{key}");
+        assert!(
+            ritz::CompiledScene::find(&ritz_scenes::COMPILED, key).is_some(),
+            "{key}"
+        );
     }
 }
 
 #[test]
 fn compiled_kinematics_match_the_generic_evaluator() {
-    for entry in ritz_models::scenes::all() {
-        let (kinematics, coordinates, _) = ritz_models::scenes::compiled(entry.key).unwrap();
+    for entry in ritz_scenes::COMPILED.as_slice() {
+        let (kinematics, coordinates, _) =
+            ritz::CompiledScene::find(&ritz_scenes::COMPILED, entry.key).unwrap();
         let order = kinematics.order();
         let mut generic = GenericEvaluator::new(coordinates, order).expect("in range");
         let q = random_direction(&mut rng(11), coordinates);
@@ -190,8 +204,10 @@ fn a_planar_scene_compiles_a_smaller_model_than_a_spatial_one() {
         vec![Field::K1, Field::K2, Field::K3]
     );
 
-    let (_, planar_coordinates, _) = ritz_models::scenes::compiled(&planar.model.key()).unwrap();
-    let (_, spatial_coordinates, _) = ritz_models::scenes::compiled(&spatial.model.key()).unwrap();
+    let (_, planar_coordinates, _) =
+        ritz::CompiledScene::find(&ritz_scenes::COMPILED, &planar.model.key()).unwrap();
+    let (_, spatial_coordinates, _) =
+        ritz::CompiledScene::find(&ritz_scenes::COMPILED, &spatial.model.key()).unwrap();
     assert_eq!(planar_coordinates.len(), 4); // K3 × 4 modes
     assert_eq!(spatial_coordinates.len(), 9); // (K1, K2, K3) × 3 modes
     for absent in [Field::K1, Field::K2, Field::Phi12, Field::Phi13] {
@@ -205,7 +221,8 @@ fn a_planar_scene_compiles_a_smaller_model_than_a_spatial_one() {
     }
 
     let model = |key: String| {
-        ritz_models::scenes::all()
+        ritz_scenes::COMPILED
+            .as_slice()
             .iter()
             .find(|c| c.key == key)
             .unwrap()
@@ -235,8 +252,8 @@ fn renaming_a_scene_file_does_not_change_its_key() {
     assert_eq!(a.model.key(), c.model.key());
     assert_eq!(a.model.key(), "o2_legendre_m4_bending_z");
     // The same compiled model, whatever the file is called.
-    let (ka, ca, _) = ritz_models::scenes::compiled(&a.model.key()).unwrap();
-    let (kb, cb, _) = ritz_models::scenes::compiled(&b.model.key()).unwrap();
+    let (ka, ca, _) = ritz::CompiledScene::find(&ritz_scenes::COMPILED, &a.model.key()).unwrap();
+    let (kb, cb, _) = ritz::CompiledScene::find(&ritz_scenes::COMPILED, &b.model.key()).unwrap();
     assert!(std::ptr::eq(ca, cb));
     assert!(std::ptr::addr_eq(ka, kb));
     // The title is given, so it does not follow the file name either.

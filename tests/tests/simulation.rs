@@ -22,7 +22,8 @@ fn load(name: &str, edit: impl Fn(String) -> String) -> Scene {
 
 fn link(scene: &Scene) -> FlexibleLink {
     let (kinematics, coordinates, _) =
-        ritz_models::scenes::compiled(&scene.model.key()).expect("shipped scenes are compiled");
+        ritz::CompiledScene::find(&ritz_scenes::COMPILED, &scene.model.key())
+            .expect("shipped scenes are compiled");
     FlexibleLink::new(scene, Box::new(kinematics), coordinates).expect("link builds")
 }
 

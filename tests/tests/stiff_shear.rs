@@ -27,7 +27,8 @@ fn stiff_shear_long_run_is_stable_and_dissipative() {
         1e8
     );
     let (kinematics, coordinates, _) =
-        ritz_models::scenes::compiled(&scene.model.key()).expect("shear_stiff is compiled");
+        ritz::CompiledScene::find(&ritz_scenes::COMPILED, &scene.model.key())
+            .expect("shear_stiff is compiled");
     let mut link = FlexibleLink::new(&scene, Box::new(kinematics), coordinates).unwrap();
 
     let (q0, v0) = link.initial_state();

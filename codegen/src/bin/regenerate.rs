@@ -1,5 +1,5 @@
 //! `cargo codegen [--check]`: regenerates every committed file under
-//! `generated/src/catalogue/`, or with `--check` fails (listing what differs) when one is
+//! `generated/catalogue/src/`, or with `--check` fails (listing what differs) when one is
 //! stale.
 
 use std::process::ExitCode;
@@ -47,7 +47,7 @@ fn main() -> ExitCode {
         );
     }
     if check {
-        eprintln!("generated/src/catalogue is stale: run `cargo codegen` and commit the result");
+        eprintln!("generated/catalogue/src is stale: run `cargo codegen` and commit the result");
         return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS
