@@ -1,0 +1,79 @@
+//! The builder used from `build.rs` (prost-build style) and by the catalogue command.
+//!
+//! ```no_run
+//! // build.rs
+//! use ritz::{Basis, Field};
+//! ritz_codegen::Model::new("arm")
+//!     .fields([Field::K3, Field::Phi12])
+//!     .basis(Basis::Legendre)
+//!     .modes(4)
+//!     .order(3)
+//!     .write_to_out_dir()
+//!     .expect("ritz model generates");
+//! // lib.rs: `ritz::include_model!("arm");` then `arm::MODEL`, `arm::Recursive3::tip(&q)`.
+//! ```
+//!
+//! The builder's parts: `settings` (what a [`Model`] records and checks), `jobs`
+//! (generation as independent jobs over the cores, [`Model::auto_for`]'s choice),
+//! `variant` (emitting one variant), `files` (the generated model and its file layouts,
+//! writing), `report` (the Markdown tables), `error` ([`CodegenError`]).
+
+use proc_macro2::Literal;
+use ritz::Path;
+
+mod error;
+mod files;
+mod jobs;
+mod report;
+mod settings;
+mod variant;
+
+pub use error::CodegenError;
+pub use files::{Candidate, GeneratedModel, GeneratedVariant, write_if_changed};
+pub use settings::Model;
+
+/// Which strategies to emit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// At each order, the one with fewer operations.
+    Auto,
+    /// Only `expanded` (an error where it exceeds the operation limit).
+    Expanded,
+    /// Only `recursive`.
+    Recursive,
+    /// `recursive` at every order and `expanded` where it fits the budget, to compare.
+    Both,
+}
+
+/// Highest order the generator accepts.
+pub const MAX_ORDER: usize = 64;
+
+/// Default largest single emitted function, in operations.
+pub const DEFAULT_OPERATION_LIMIT: usize = 20_000;
+
+/// An unsuffixed integer literal (`6`, not `6usize`).
+fn lit(n: usize) -> Literal {
+    Literal::usize_unsuffixed(n)
+}
+
+fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+fn type_name(path: Path, order: usize, segments: Option<usize>) -> String {
+    match segments {
+        Some(n) => format!("{}{order}x{n}", capitalised(path.name())),
+        None => format!("{}{order}", capitalised(path.name())),
+    }
+}
+
+fn capitalised(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
+}

@@ -1,0 +1,394 @@
+//! Emitting one variant: its programs, functions and `Kinematics` impl.
+
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+use ritz::{Operations, Path};
+
+use super::{GeneratedVariant, MAX_ORDER, Model, capitalised, lit, plural, type_name};
+use crate::emit::{self, FunctionKind};
+use crate::program::Program;
+use crate::series::{self, CoordinateSpec, Series};
+use crate::strategy;
+
+/// Slots of the first stage's output array: each non-constant coefficient node once (a
+/// negated node by the node it negates), in order, grouped by set (pose, then columns).
+fn stage_slots(
+    first: &Program,
+    sets: &[[strategy::NodePoly; 12]],
+) -> (
+    rustc_hash::FxHashMap<crate::program::NodeId, usize>,
+    Vec<Vec<crate::program::NodeId>>,
+) {
+    let mut slots = rustc_hash::FxHashMap::default();
+    let mut units = Vec::new();
+    for set in sets {
+        let mut unit = Vec::new();
+        for poly in set {
+            for &id in poly {
+                // A negated coefficient is stored positive: the second stage negates it
+                // where it reads it (and absorbs the sign into its sums).
+                let stored = match *first.node(id) {
+                    crate::program::Node::Const(_) => continue,
+                    crate::program::Node::Neg(inner)
+                        if !matches!(first.node(inner), crate::program::Node::Const(_)) =>
+                    {
+                        inner
+                    }
+                    _ => id,
+                };
+                if !slots.contains_key(&stored) {
+                    slots.insert(stored, slots.len());
+                    unit.push(stored);
+                }
+            }
+        }
+        units.push(unit);
+    }
+    (slots, units)
+}
+
+/// Running totals while a variant's functions are emitted.
+#[derive(Default)]
+pub(super) struct Tally {
+    items: TokenStream,
+    bodies: Vec<(usize, String)>,
+    tip_calls: usize,
+    tip_depth: usize,
+    operations: Operations,
+    largest_part: usize,
+    functions: usize,
+}
+
+impl Tally {
+    /// Adds a function whose calls also run a first stage of `shared` operations and
+    /// critical path `shared_depth`.
+    fn record(
+        &mut self,
+        kind: FunctionKind,
+        f: emit::EmittedFunction,
+        (shared, shared_depth): (usize, usize),
+    ) {
+        let per_call = f.operations + shared;
+        match kind {
+            FunctionKind::Tip => {
+                self.operations.tip = per_call;
+                self.tip_calls = f.calls;
+                self.tip_depth = f.depth + shared_depth;
+            }
+            FunctionKind::At => self.operations.at = per_call,
+            FunctionKind::TipJacobian => self.operations.tip_jacobian = per_call,
+            FunctionKind::JacobianAt => self.operations.jacobian_at = per_call,
+            FunctionKind::DirectionalAt | FunctionKind::NextTerm => {}
+        }
+        self.operations.emitted += f.operations;
+        // `next_term` and the dynamics stage are not part of the strategy: their size
+        // does not decide whether the strategy fits the operation limit.
+        if !matches!(kind, FunctionKind::NextTerm | FunctionKind::DirectionalAt) {
+            self.largest_part = self.largest_part.max(f.largest_part);
+        }
+        self.functions += f.parts;
+        self.items.extend(f.items);
+        self.bodies.extend(f.bodies);
+    }
+
+    /// Adds a first stage (coefficient function and its parts); returns its operations
+    /// and critical path, which every call of the functions reading it also runs.
+    fn record_stage(&mut self, stage: emit::EmittedFunction) -> (usize, usize) {
+        self.operations.emitted += stage.operations;
+        self.largest_part = self.largest_part.max(stage.largest_part);
+        self.functions += stage.parts + 1;
+        self.items.extend(stage.items);
+        self.bodies.extend(stage.bodies);
+        (stage.operations, stage.depth)
+    }
+}
+
+impl Model {
+    /// Emits one variant (`series`: the expansion to `order`, for `expanded`).
+    pub(super) fn variant(
+        &self,
+        coordinates: &[CoordinateSpec],
+        path: Path,
+        order: usize,
+        segments: Option<usize>,
+        series: Option<&Series>,
+    ) -> GeneratedVariant {
+        let n = coordinates.len();
+        let mut tally = Tally::default();
+        // Recursive on linear trial functions: the power form, one program per station.
+        let power_form = path == Path::Recursive && crate::power::applies(coordinates, order);
+        match path {
+            _ if path != Path::Recursive || power_form => {
+                // One program per station: the pose is built first, so the pose
+                // function's cone is the same whether or not the Jacobian follows it, and
+                // `tip`/`at` are emitted from the programs of `tip_jacobian`/`jacobian_at`.
+                let derivatives = match (path, series) {
+                    (Path::Expanded, Some(series)) => {
+                        Some(strategy::SeriesDerivatives::new(series))
+                    }
+                    (Path::Expanded, None) => Some(strategy::SeriesDerivatives::new(
+                        &series::expand(coordinates, order),
+                    )),
+                    _ => None,
+                };
+                let inputs = match path {
+                    Path::Magnus => emit::Inputs {
+                        pose: "`R_ek` and `u_k` by the Magnus method",
+                        ..emit::Inputs::coordinates()
+                    },
+                    _ => emit::Inputs::coordinates(),
+                };
+                let mut functions = Vec::new();
+                for (pose_kind, jacobian_kind) in [
+                    (FunctionKind::Tip, FunctionKind::TipJacobian),
+                    (FunctionKind::At, FunctionKind::JacobianAt),
+                ] {
+                    let station = pose_kind.station();
+                    let mut program = Program::new();
+                    let outputs = match &derivatives {
+                        Some(derivatives) => {
+                            strategy::expanded_with(&mut program, derivatives, station)
+                        }
+                        None if power_form => crate::power::recursive_power(
+                            &mut program,
+                            coordinates,
+                            order,
+                            station,
+                            true,
+                        ),
+                        None => crate::magnus::magnus(
+                            &mut program,
+                            coordinates,
+                            order,
+                            segments.expect("Magnus variants have segments"),
+                            station,
+                            true,
+                        ),
+                    };
+                    let pose_only = strategy::Outputs {
+                        pose: outputs.pose,
+                        jacobian: Vec::new(),
+                    };
+                    for (kind, outputs) in [(pose_kind, &pose_only), (jacobian_kind, &outputs)] {
+                        let f = emit::function(
+                            &program,
+                            kind,
+                            outputs,
+                            n,
+                            self.operation_limit,
+                            &inputs,
+                        );
+                        functions.push((kind, f));
+                    }
+                }
+                // Recorded in the order of `FunctionKind::ALL`.
+                functions.sort_by_key(|(kind, _)| FunctionKind::ALL.iter().position(|k| k == kind));
+                for (kind, f) in functions {
+                    tally.record(kind, f, (0, 0));
+                }
+            }
+            _ => {
+                // Two stages: the recursion (shared by the tip and the general-ξ function)
+                // writes coefficient arrays; each function evaluates them at its station.
+                for (jacobian, stage_name, kinds) in [
+                    (false, "coefficients", [FunctionKind::Tip, FunctionKind::At]),
+                    (
+                        true,
+                        "coefficients_with_jacobian",
+                        [FunctionKind::TipJacobian, FunctionKind::JacobianAt],
+                    ),
+                ] {
+                    let mut first = Program::new();
+                    let sets = strategy::recursive(&mut first, coordinates, order, jacobian);
+                    let (slots, units) = stage_slots(&first, &sets);
+                    let (stage, _, _) = emit::coefficients_function(
+                        &first,
+                        stage_name,
+                        &units,
+                        n,
+                        self.operation_limit,
+                    );
+                    let stage_ident = format_ident!("{}", stage_name);
+                    let inputs = emit::Inputs {
+                        array: "c",
+                        call: Some(quote!(let c = Self::#stage_ident(q);)),
+                        ..emit::Inputs::coordinates()
+                    };
+                    let shared = tally.record_stage(stage);
+                    for kind in kinds {
+                        let mut second = Program::new();
+                        let outputs = strategy::evaluate_coefficients(
+                            &mut second,
+                            &first,
+                            &sets,
+                            &slots,
+                            kind.station(),
+                        );
+                        let f = emit::function(&second, kind, &outputs, n, usize::MAX, &inputs);
+                        tally.record(kind, f, shared);
+                    }
+                }
+            }
+        }
+        if self.dynamics && path == Path::Recursive {
+            self.directional_stage(coordinates, order, &mut tally);
+        }
+        let next_term = path != Path::Magnus && order < MAX_ORDER;
+        if next_term {
+            let mut program = Program::new();
+            let outputs = strategy::next_term(&mut program, coordinates, order);
+            let f = emit::function(
+                &program,
+                FunctionKind::NextTerm,
+                &outputs,
+                n,
+                self.operation_limit,
+                &emit::Inputs::coordinates(),
+            );
+            tally.record(FunctionKind::NextTerm, f, (0, 0));
+        }
+        let Tally {
+            items,
+            bodies,
+            tip_calls,
+            tip_depth,
+            operations,
+            largest_part,
+            functions,
+        } = tally;
+        let type_name = format_ident!("{}", type_name(path, order, segments));
+        let (n, order_lit) = (lit(n), lit(order));
+        let path_ident = format_ident!("{}", capitalised(path.name()));
+        let strategy_text = match segments {
+            Some(s) => format!("{} strategy on {}", path.name(), plural(s, "segment")),
+            None => format!("{} strategy", path.name()),
+        };
+        let doc = format!(
+            " Model `{}` at order {order}, {strategy_text}: {} coordinates.",
+            self.name, n
+        );
+        let directional = (self.dynamics && path == Path::Recursive).then(|| {
+            quote! {
+                fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[::ritz::Pose; 3]> {
+                    Some(Self::directional_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed(v)))
+                }
+            }
+        });
+        let next_term_impl = next_term.then(|| {
+            quote! {
+                fn next_term(&self, q: &[f64]) -> Option<::ritz::Pose> {
+                    Some(Self::next_term(::ritz::support::fixed(q)))
+                }
+            }
+        });
+        let tokens = quote! {
+            #[doc = #doc]
+            #[derive(Clone, Copy, Debug, Default)]
+            pub struct #type_name;
+
+            impl #type_name {
+                /// Number of generalised coordinates.
+                pub const N: usize = #n;
+                #items
+            }
+
+            impl ::ritz::Kinematics for #type_name {
+                fn order(&self) -> usize { #order_lit }
+                fn path(&self) -> ::ritz::Path { ::ritz::Path::#path_ident }
+                fn n_coordinates(&self) -> usize { #n }
+                fn tip(&self, q: &[f64]) -> ::ritz::Pose {
+                    Self::tip(::ritz::support::fixed(q))
+                }
+                fn at(&self, xi: f64, q: &[f64]) -> ::ritz::Pose {
+                    Self::at(xi, ::ritz::support::fixed(q))
+                }
+                fn tip_jacobian(&self, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
+                    Self::tip_jacobian(::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                }
+                fn jacobian_at(&self, xi: f64, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
+                    Self::jacobian_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                }
+                #directional
+                #next_term_impl
+            }
+        };
+        let header = format!(
+            "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.\n\n",
+            self.header,
+            self.name,
+            match segments {
+                Some(s) => format!("{} on {}", path.name(), plural(s, "segment")),
+                None => path.name().to_string(),
+            },
+            operations.emitted,
+            operations.tip,
+            operations.at,
+            operations.tip_jacobian,
+            operations.jacobian_at
+        );
+        GeneratedVariant {
+            path,
+            order,
+            segments,
+            operations,
+            largest_part,
+            functions,
+            // Formatted later, only if kept (see `format_variants`).
+            code: header + &tokens.to_string(),
+            bodies,
+            tip_calls,
+            tip_depth,
+        }
+    }
+
+    /// The directional stage of a model with dynamics: `coefficients_directional(q, v)`
+    /// (the recursion on second-order jets) and `directional_at(ξ, q, v)`.
+    pub(super) fn directional_stage(
+        &self,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+        tally: &mut Tally,
+    ) {
+        let n = coordinates.len();
+        let mut first = Program::new();
+        let sets = strategy::recursive_directional(&mut first, coordinates, order);
+        let (slots, units) = stage_slots(&first, &sets);
+        let (stage, _, _) = emit::coefficients_function(
+            &first,
+            "coefficients_directional",
+            &units,
+            2 * n,
+            self.operation_limit,
+        );
+        let (n_lit, two_n) = (lit(n), lit(2 * n));
+        let call = quote! {
+            let mut qv = [0.0; #two_n];
+            qv[..#n_lit].copy_from_slice(q);
+            qv[#n_lit..].copy_from_slice(v);
+            let c = Self::coefficients_directional(&qv);
+        };
+        let inputs = emit::Inputs {
+            array: "c",
+            call: Some(call),
+            ..emit::Inputs::coordinates()
+        };
+        tally.record_stage(stage);
+        let mut second = Program::new();
+        let outputs = strategy::evaluate_coefficients(
+            &mut second,
+            &first,
+            &sets,
+            &slots,
+            strategy::Station::General,
+        );
+        let f = emit::function(
+            &second,
+            FunctionKind::DirectionalAt,
+            &outputs,
+            n,
+            usize::MAX,
+            &inputs,
+        );
+        tally.record(FunctionKind::DirectionalAt, f, (0, 0));
+    }
+}
