@@ -7,11 +7,66 @@
 //! parts that each recompute what they need.
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
-use quote::{format_ident, quote};
+use quote::{ToTokens, format_ident, quote};
 
 use crate::program::{Node, NodeId, Program};
 use crate::rational;
 use crate::strategy::{Outputs, PoseNodes, Station};
+
+/// The path by which emitted code names the runtime crate: `::ritz` unless
+/// [`crate::Model::runtime_crate`] says otherwise (a crate that re-exports `ritz`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Runtime {
+    text: String,
+}
+
+impl Runtime {
+    /// The runtime at `path`, a plain path without generic arguments (`::ritz`,
+    /// `::my_reexport::ritz`, `crate::deps::ritz`); `None` for anything else.
+    pub fn new(path: &str) -> Option<Runtime> {
+        let parsed: syn::Path = syn::parse_str(path.trim()).ok()?;
+        if parsed.segments.iter().any(|s| !s.arguments.is_none()) {
+            return None;
+        }
+        let segments: Vec<String> = parsed
+            .segments
+            .iter()
+            .map(|s| s.ident.to_string())
+            .collect();
+        let lead = if parsed.leading_colon.is_some() {
+            "::"
+        } else {
+            ""
+        };
+        Some(Runtime {
+            text: format!("{lead}{}", segments.join("::")),
+        })
+    }
+
+    /// The path as written in emitted code.
+    pub fn as_str(&self) -> &str {
+        &self.text
+    }
+}
+
+impl Default for Runtime {
+    /// `::ritz`.
+    fn default() -> Runtime {
+        Runtime {
+            text: "::ritz".to_string(),
+        }
+    }
+}
+
+impl ToTokens for Runtime {
+    fn to_tokens(&self, tokens: &mut TokenStream) {
+        tokens.extend(
+            self.text
+                .parse::<TokenStream>()
+                .expect("a runtime path parses as tokens"),
+        );
+    }
+}
 
 /// Which of a variant's four functions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,7 +200,8 @@ impl Inputs {
     }
 }
 
-/// Emits `kind` for the outputs in `program`, splitting above `operation_limit`.
+/// Emits `kind` for the outputs in `program`, splitting above `operation_limit`; the
+/// runtime crate is named `runtime`.
 pub fn function(
     program: &Program,
     kind: FunctionKind,
@@ -153,6 +209,7 @@ pub fn function(
     n: usize,
     operation_limit: usize,
     inputs: &Inputs,
+    runtime: &Runtime,
 ) -> EmittedFunction {
     let nodes_of = |unit: Unit| -> Vec<NodeId> {
         match unit {
@@ -173,17 +230,17 @@ pub fn function(
     let name = format_ident!("{}", kind.name());
     let general = kind.station() == Station::General;
     let n_lit = Literal::usize_unsuffixed(n);
-    let matrices = quote!(&mut [::ritz::nalgebra::Matrix3<f64>; #n_lit]);
-    let vectors = quote!(&mut [::ritz::nalgebra::Vector3<f64>; #n_lit]);
+    let matrices = quote!(&mut [#runtime::nalgebra::Matrix3<f64>; #n_lit]);
+    let vectors = quote!(&mut [#runtime::nalgebra::Vector3<f64>; #n_lit]);
     let emit_part = |units: &[Unit]| -> (Body, TokenStream) {
         let roots: Vec<NodeId> = units.iter().flat_map(|&u| nodes_of(u)).collect();
-        let body = Body::new(program, &roots, inputs.array);
+        let body = Body::new(program, &roots, inputs.array, runtime);
         if kind == FunctionKind::DirectionalAt {
             let poses = std::iter::once(&outputs.pose)
                 .chain(&outputs.jacobian)
                 .map(|pose| {
-                    let (rotation, displacement) = pose_tokens(&body.names, pose);
-                    quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } }
+                    let (rotation, displacement) = pose_tokens(&body.names, pose, runtime);
+                    quote! { #runtime::Pose { rotation: #rotation, displacement: #displacement } }
                 });
             let tail = quote! { [#(#poses),*] };
             return (body, tail);
@@ -192,11 +249,12 @@ pub fn function(
         for &u in units {
             match u {
                 Unit::Pose => {
-                    let (rotation, displacement) = pose_tokens(&body.names, &outputs.pose);
-                    writes.extend(quote! { ::ritz::Pose { rotation: #rotation, displacement: #displacement } });
+                    let (rotation, displacement) = pose_tokens(&body.names, &outputs.pose, runtime);
+                    writes.extend(quote! { #runtime::Pose { rotation: #rotation, displacement: #displacement } });
                 }
                 Unit::Column(i) => {
-                    let (rotation, displacement) = pose_tokens(&body.names, &outputs.jacobian[i]);
+                    let (rotation, displacement) =
+                        pose_tokens(&body.names, &outputs.jacobian[i], runtime);
                     let i = Literal::usize_unsuffixed(i);
                     writes = quote! {
                         d_rotation[#i] = #rotation;
@@ -267,9 +325,12 @@ pub fn function(
         .jacobian()
         .then(|| quote!(, d_rotation: #matrices, d_displacement: #vectors));
     let (extra_params, returns) = if kind == FunctionKind::DirectionalAt {
-        (Some(quote!(, v: &[f64; #n_lit])), quote!([::ritz::Pose; 3]))
+        (
+            Some(quote!(, v: &[f64; #n_lit])),
+            quote!([#runtime::Pose; 3]),
+        )
     } else {
-        (None, quote!(::ritz::Pose))
+        (None, quote!(#runtime::Pose))
     };
     let call = &inputs.call;
     items = quote! {
@@ -305,6 +366,7 @@ pub fn coefficients_function(
     units: &[Vec<NodeId>],
     n: usize,
     operation_limit: usize,
+    runtime: &Runtime,
 ) -> (EmittedFunction, Vec<usize>, usize) {
     // `n` counts the stage's inputs: the coordinates, and for the directional stage the
     // direction after them.
@@ -326,7 +388,7 @@ pub fn coefficients_function(
     let main = format_ident!("{}", name);
     for (index, part) in parts.iter().enumerate() {
         let roots: Vec<NodeId> = part.iter().flat_map(|&u| units[u].clone()).collect();
-        let body = Body::new(program, &roots, "q");
+        let body = Body::new(program, &roots, "q", runtime);
         operations += body.operations;
         largest_part = largest_part.max(body.operations);
         let mut writes = TokenStream::new();
@@ -404,7 +466,7 @@ static NEXT_BODY: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsiz
 const PLACEHOLDER: &str = "__ritz_body!(";
 
 impl Body {
-    fn new(program: &Program, roots: &[NodeId], input_array: &str) -> Body {
+    fn new(program: &Program, roots: &[NodeId], input_array: &str, runtime: &Runtime) -> Body {
         use std::fmt::Write;
         let reachable = program.reachable(roots);
         let mut names: Vec<Option<String>> = vec![None; program.len()];
@@ -443,8 +505,13 @@ impl Body {
                     let _ = write!(text, "let {ident} = ");
                     match node {
                         Node::Call(f, a) => {
-                            let _ =
-                                write!(text, "::ritz::se3::{}({})", f.name(), name_of(&names, *a));
+                            let _ = write!(
+                                text,
+                                "{}::se3::{}({})",
+                                runtime.as_str(),
+                                f.name(),
+                                name_of(&names, *a)
+                            );
                         }
                         Node::Add(a, b) => binary(&mut text, &names, *a, "+", *b),
                         Node::Sub(a, b) => binary(&mut text, &names, *a, "-", *b),
@@ -569,7 +636,11 @@ pub fn substitute_bodies(formatted: &str, bodies: &[(usize, String)]) -> String 
     out
 }
 
-fn pose_tokens(names: &[Option<String>], pose: &PoseNodes) -> (TokenStream, TokenStream) {
+fn pose_tokens(
+    names: &[Option<String>],
+    pose: &PoseNodes,
+    runtime: &Runtime,
+) -> (TokenStream, TokenStream) {
     let r: Vec<TokenStream> = pose
         .rotation
         .iter()
@@ -582,8 +653,8 @@ fn pose_tokens(names: &[Option<String>], pose: &PoseNodes) -> (TokenStream, Toke
         .map(|&id| operand(names, id))
         .collect();
     (
-        quote!(::ritz::nalgebra::Matrix3::new(#(#r),*)),
-        quote!(::ritz::nalgebra::Vector3::new(#(#u),*)),
+        quote!(#runtime::nalgebra::Matrix3::new(#(#r),*)),
+        quote!(#runtime::nalgebra::Vector3::new(#(#u),*)),
     )
 }
 

@@ -9,7 +9,17 @@ use super::MAX_ORDER;
 
 /// Why a model cannot be generated.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum CodegenError {
+    /// Two settings contradict each other (named by their setters, e.g. `auto_for` and
+    /// `order`): rejected whichever order they were set in.
+    Conflict {
+        first: &'static str,
+        second: &'static str,
+        reason: &'static str,
+    },
+    /// [`crate::Model::runtime_crate`] is not a plain path (`::ritz`, `::my_reexport::ritz`).
+    RuntimeCrate(String),
     /// The model name is not a lower-case Rust identifier.
     Name(String),
     /// No fields were selected.
@@ -24,17 +34,17 @@ pub enum CodegenError {
         operations: usize,
         limit: usize,
     },
-    /// [`Model::expanded_orders`]: an order whose expanded variant exceeds the budget.
+    /// [`crate::Model::expanded_orders`]: an order whose expanded variant exceeds the budget.
     ExpandedOverBudget {
         order: usize,
         operations: usize,
         budget: usize,
     },
-    /// [`Model::expanded_orders`] names an order the model does not have.
+    /// [`crate::Model::expanded_orders`] names an order the model does not have.
     ExpandedOrder(usize),
     /// A Magnus variant other than order 4 or 6 on at least one segment.
     Magnus { order: usize, segments: usize },
-    /// [`Model::order_for`]: no order up to `MAX_ORDER` meets the tolerance, or bad input.
+    /// [`crate::Model::order_for`]: no order up to `MAX_ORDER` meets the tolerance, or bad input.
     Tolerance(String),
     /// Writing the output failed.
     Io {
@@ -48,6 +58,15 @@ pub enum CodegenError {
 impl fmt::Display for CodegenError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            CodegenError::Conflict {
+                first,
+                second,
+                reason,
+            } => write!(f, "`{first}` conflicts with `{second}`: {reason}"),
+            CodegenError::RuntimeCrate(path) => write!(
+                f,
+                "runtime crate path {path:?} is not a plain path such as `::ritz` or `::my_reexport::ritz`"
+            ),
             CodegenError::Name(name) => write!(
                 f,
                 "model name {name:?} must be a lower-case Rust identifier (a-z, 0-9, _)"

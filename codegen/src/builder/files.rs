@@ -9,7 +9,7 @@ use quote::{format_ident, quote};
 use ritz::{FieldSpec, Operations, Path};
 
 use super::{CodegenError, Model, capitalised, lit, type_name};
-use crate::emit;
+use crate::emit::{self, Runtime};
 use crate::rational;
 use crate::series::CoordinateSpec;
 
@@ -76,6 +76,7 @@ pub struct GeneratedModel {
     /// [`Model::auto_for`]: every candidate considered, the chosen one first.
     pub choice: Vec<Candidate>,
     pub(super) header: String,
+    pub(super) runtime: Runtime,
 }
 
 /// A configuration [`Model::auto_for`] considered.
@@ -95,7 +96,8 @@ pub struct Candidate {
 
 impl Model {
     /// Generates and writes `$OUT_DIR/<name>.rs`, for `ritz::include_model!("<name>")`.
-    /// Prints `cargo:rerun-if-env-changed=OUT_DIR`... nothing else is read.
+    /// Reads `OUT_DIR` and `NUM_JOBS` (the threads to use), both set by cargo for build
+    /// scripts.
     pub fn write_to_out_dir(&self) -> Result<PathBuf, CodegenError> {
         let dir = std::env::var_os("OUT_DIR").ok_or(CodegenError::NoOutDir)?;
         self.write_to(FsPath::new(&dir))
@@ -104,7 +106,7 @@ impl Model {
     /// Generates and writes `<dir>/<name>.rs` (only if its content changed).
     pub fn write_to(&self, dir: &FsPath) -> Result<PathBuf, CodegenError> {
         let model = self.generate()?;
-        let path = dir.join(format!("{}.rs", self.name));
+        let path = dir.join(format!("{}.rs", self.name()));
         write_if_changed(&path, &model.single_file())?;
         Ok(path)
     }
@@ -133,12 +135,13 @@ impl GeneratedModel {
     /// The model-level items: coordinates, fields and `MODEL`; `includes` are the
     /// variant files (catalogue layout) or `None` for one self-contained file.
     fn model_items(&self, include_dir: Option<&str>) -> String {
+        let rt = &self.runtime;
         let n = self.coordinates.len();
         let field_tokens = self.fields.iter().map(|f| {
             let field = format_ident!("{}", format!("{:?}", f.field));
             let basis = format_ident!("{}", format!("{:?}", f.basis));
             let modes = lit(f.modes);
-            quote!(::ritz::FieldSpec { field: ::ritz::Field::#field, basis: ::ritz::Basis::#basis, modes: #modes })
+            quote!(#rt::FieldSpec { field: #rt::Field::#field, basis: #rt::Basis::#basis, modes: #modes })
         });
         let n_fields = lit(self.fields.len());
         let n = lit(n);
@@ -154,8 +157,8 @@ impl GeneratedModel {
             let chebyshev = c.trial.to_chebyshev();
             let chebyshev = chebyshev.iter().map(|r| emit::literal(rational::to_f64(r)));
             quote! {
-                ::ritz::Coordinate {
-                    field: ::ritz::Field::#field,
+                #rt::Coordinate {
+                    field: #rt::Field::#field,
                     mode: #mode,
                     power: ::std::borrow::Cow::Borrowed(&[#(#power),*]),
                     power_exact: ::std::borrow::Cow::Borrowed(&[#(#exact),*]),
@@ -185,11 +188,11 @@ impl GeneratedModel {
                 None => quote!(None),
             };
             quote! {
-                ::ritz::Variant {
-                    path: ::ritz::Path::#path,
+                #rt::Variant {
+                    path: #rt::Path::#path,
                     order: #order,
                     segments: #segments,
-                    operations: ::ritz::Operations { tip: #tip, at: #at, tip_jacobian: #tip_jacobian, jacobian_at: #jacobian_at, emitted: #emitted },
+                    operations: #rt::Operations { tip: #tip, at: #at, tip_jacobian: #tip_jacobian, jacobian_at: #jacobian_at, emitted: #emitted },
                     lines: #lines,
                     kinematics: &#ty,
                 }
@@ -209,7 +212,7 @@ impl GeneratedModel {
         let preferred_tokens = self.preferred.iter().map(|(order, path)| {
             let order = lit(*order);
             let path = format_ident!("{}", capitalised(path.name()));
-            quote!((#order, ::ritz::Path::#path))
+            quote!((#order, #rt::Path::#path))
         });
         let name = &self.name;
         let includes = include_dir.map(|dir| {
@@ -233,13 +236,13 @@ impl GeneratedModel {
             pub const N: usize = #n;
 
             /// The active fields with their bases and modes.
-            pub static FIELDS: [::ritz::FieldSpec; #n_fields] = [#(#field_tokens),*];
+            pub static FIELDS: [#rt::FieldSpec; #n_fields] = [#(#field_tokens),*];
 
             /// Each coordinate's trial function, exact and rounded.
-            pub static COORDINATES: [::ritz::Coordinate; #n] = [#(#coordinate_tokens),*];
+            pub static COORDINATES: [#rt::Coordinate; #n] = [#(#coordinate_tokens),*];
 
             /// The model and its compiled variants.
-            pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
+            pub static MODEL: #rt::ModelInfo = #rt::ModelInfo {
                 name: #name,
                 fields: &FIELDS,
                 coordinates: &COORDINATES,

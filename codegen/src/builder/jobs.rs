@@ -5,20 +5,34 @@ use std::time::Instant;
 
 use ritz::Path;
 
+use super::settings::{Plan, Resolved};
 use super::{Candidate, CodegenError, GeneratedModel, GeneratedVariant, Model, Strategy};
 use crate::emit;
 use crate::series::{self, CoordinateSpec, Series};
 
 impl Model {
+    /// Resolves the settings (an error for contradictory ones, whatever the order of the
+    /// calls), then expands, emits and formats every variant (nothing is written).
     pub fn generate(&self) -> Result<GeneratedModel, CodegenError> {
-        if let Some((tolerance, theta)) = self.auto {
-            return self.generate_auto(tolerance, theta);
+        match self.resolve()? {
+            Resolved::Fixed(plan) => plan.generate(),
+            Resolved::Auto {
+                plan,
+                series_order,
+                tolerance,
+                max_curvature,
+            } => plan.generate_auto(series_order, tolerance, max_curvature),
         }
-        self.validate()?;
+    }
+}
+
+impl Plan {
+    /// Every variant of the plan.
+    fn generate(&self) -> Result<GeneratedModel, CodegenError> {
         let start = Instant::now();
-        let fields = self.field_specs();
+        let fields = self.fields.clone();
         let coordinates = series::coordinates(&fields);
-        // Independent jobs, run on all cores: the expanded chain (orders in turn, since
+        // Independent jobs, run on the build's cores: the expanded chain (orders in turn, since
         // it stops at the first order that does not fit), each recursive order, each
         // Magnus variant.
         let recursive_wanted = matches!(
@@ -143,19 +157,24 @@ impl Model {
             generation_time: start.elapsed(),
             choice: Vec::new(),
             header: self.header.clone(),
+            runtime: self.runtime.clone(),
         })
     }
 
-    /// [`Model::auto_for`]: generates each candidate, keeps the cheapest.
-    fn generate_auto(&self, tolerance: f64, theta: f64) -> Result<GeneratedModel, CodegenError> {
+    /// [`Model::auto_for`]: generates each candidate (the series at `series_order`,
+    /// Magnus on the fewest segments meeting the tolerance), keeps the cheapest.
+    fn generate_auto(
+        &self,
+        series_order: Result<usize, String>,
+        tolerance: f64,
+        theta: f64,
+    ) -> Result<GeneratedModel, CodegenError> {
         let start = Instant::now();
-        let coordinates = series::coordinates(&self.field_specs());
+        let coordinates = series::coordinates(&self.fields);
         let mut models = Vec::new();
-        if self.tolerance_error.is_none() {
+        if let Ok(order) = series_order {
             let mut series_model = self.clone();
-            series_model.auto = None;
-            series_model.magnus.clear();
-            series_model.expanded_orders = None;
+            series_model.orders = vec![order];
             // Both strategies where they fit (the operation limit, the budget): the cost
             // decides between them, as between the series and Magnus.
             if !self.dynamics {
@@ -166,16 +185,12 @@ impl Model {
         // The Magnus estimates, computed once while choosing the segments.
         let mut estimates: Vec<(usize, usize, f64)> = Vec::new();
         if !self.dynamics {
-            self.validate_without_orders()?;
             for order in crate::magnus::ORDERS {
                 if let Some((n, estimate)) =
                     crate::choice::magnus_segments_for(&coordinates, order, tolerance, theta)
                 {
                     estimates.push((order, n, estimate));
                     let mut magnus_model = self.clone();
-                    magnus_model.auto = None;
-                    magnus_model.orders.clear();
-                    magnus_model.expanded_orders = None;
                     magnus_model.magnus = vec![(order, n)];
                     models.push(magnus_model.generate()?);
                 }
@@ -209,11 +224,9 @@ impl Model {
         ranked.sort_by_key(|(c, _, _)| c.cost);
         let choice: Vec<Candidate> = ranked.iter().map(|(c, _, _)| c.clone()).collect();
         let Some(&(ref best, m, v)) = ranked.first() else {
-            return Err(CodegenError::Tolerance(
-                self.tolerance_error.clone().unwrap_or_else(|| {
-                    format!("nothing meets the tolerance {tolerance:e} at ∫|K| = {theta} rad")
-                }),
-            ));
+            return Err(CodegenError::Tolerance(series_order.err().unwrap_or_else(
+                || format!("nothing meets the tolerance {tolerance:e} at ∫|K| = {theta} rad"),
+            )));
         };
         let mut chosen = models.swap_remove(m);
         let variant = chosen.variants.swap_remove(v);
@@ -297,13 +310,29 @@ impl Model {
     }
 }
 
+/// Threads for `jobs` units of work: cargo's job count when running in a build script
+/// (`num_jobs`, the value of `NUM_JOBS`, which cargo sets for build scripts from `-j`),
+/// else the `available` cores; at least 1 and no more than there are jobs.
+fn thread_count(num_jobs: Option<&str>, available: usize, jobs: usize) -> usize {
+    num_jobs
+        .and_then(|n| n.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(available)
+        .min(jobs)
+        .max(1)
+}
+
+/// [`thread_count`] from this process's `NUM_JOBS` and available cores.
+fn threads_for(jobs: usize) -> usize {
+    let available = std::thread::available_parallelism().map_or(1, |n| n.get());
+    thread_count(std::env::var("NUM_JOBS").ok().as_deref(), available, jobs)
+}
+
 /// Formats the kept variants (`quote` tokens → `syn::File` → `prettyplease`, then the
-/// straight-line bodies put in), on all
-/// available cores: each variant's code holds its header, then its unformatted tokens.
+/// straight-line bodies put in), on [`threads_for`] threads: each variant's code holds
+/// its header, then its unformatted tokens.
 fn format_variants(variants: &mut [GeneratedVariant]) {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(variants.len().max(1));
+    let threads = threads_for(variants.len());
     let chunk = variants.len().div_ceil(threads).max(1);
     std::thread::scope(|scope| {
         for part in variants.chunks_mut(chunk) {
@@ -349,13 +378,11 @@ enum JobResult {
     Variant(GeneratedVariant),
 }
 
-/// Runs `work` on every job, on all available cores (each thread takes the next job
+/// Runs `work` on every job, on [`threads_for`] threads (each thread takes the next job
 /// not yet taken); results in the order of `jobs`.
 fn run_jobs<J: Sync, R: Send>(jobs: &[J], work: impl Fn(&J) -> R + Sync) -> Vec<R> {
     use std::sync::atomic::{AtomicUsize, Ordering};
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(jobs.len().max(1));
+    let threads = threads_for(jobs.len());
     let next = AtomicUsize::new(0);
     let mut results: Vec<(usize, R)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
@@ -379,4 +406,26 @@ fn run_jobs<J: Sync, R: Send>(jobs: &[J], work: impl Fn(&J) -> R + Sync) -> Vec<
     });
     results.sort_by_key(|(index, _)| *index);
     results.into_iter().map(|(_, r)| r).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::thread_count;
+
+    #[test]
+    fn a_build_script_uses_cargos_job_count() {
+        assert_eq!(thread_count(Some("2"), 16, 40), 2);
+        assert_eq!(thread_count(Some("24"), 16, 40), 24);
+        // Never more threads than jobs.
+        assert_eq!(thread_count(Some("8"), 16, 3), 3);
+    }
+
+    #[test]
+    fn without_a_usable_job_count_every_core() {
+        assert_eq!(thread_count(None, 16, 40), 16);
+        assert_eq!(thread_count(Some(""), 16, 40), 16);
+        assert_eq!(thread_count(Some("zero"), 16, 40), 16);
+        assert_eq!(thread_count(Some("0"), 16, 40), 16);
+        assert_eq!(thread_count(None, 16, 0), 1);
+    }
 }

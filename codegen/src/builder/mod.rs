@@ -10,13 +10,19 @@
 //!     .order(3)
 //!     .write_to_out_dir()
 //!     .expect("ritz model generates");
-//! // lib.rs: `ritz::include_model!("arm");` then `arm::MODEL`, `arm::Recursive3::tip(&q)`.
+//! // lib.rs: `ritz::include_model!("arm");` then `arm::MODEL`, `arm::Order3::tip(&q)`
+//! // (`Order3`: the preferred variant at order 3, whichever strategy that is).
 //! ```
 //!
 //! The builder's parts: `settings` (what a [`Model`] records and checks), `jobs`
 //! (generation as independent jobs over the cores, [`Model::auto_for`]'s choice),
 //! `variant` (emitting one variant), `files` (the generated model and its file layouts,
 //! writing), `report` (the Markdown tables), `error` ([`CodegenError`]).
+//!
+//! Emitted code names each variant by strategy and order (`Recursive3`, `Expanded2`,
+//! `Magnus4x2`) and gives stable names that do not depend on which strategy won:
+//! `Order3`, the builder's preferred variant at order 3, and with [`Model::auto_for`]
+//! `Chosen`, the variant it chose.
 
 use proc_macro2::Literal;
 use ritz::Path;
@@ -35,9 +41,11 @@ pub use settings::Model;
 /// Which strategies to emit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Strategy {
-    /// At each order, the one with fewer operations.
+    /// At each order, the one with fewer operations (the default; with
+    /// [`Model::dynamics`], `recursive`, the only strategy with the dynamics stage).
     Auto,
-    /// Only `expanded` (an error where it exceeds the operation limit).
+    /// Only `expanded` (an error where it exceeds the operation limit, and with
+    /// [`Model::dynamics`]).
     Expanded,
     /// Only `recursive`.
     Recursive,

@@ -4,7 +4,8 @@ use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use ritz::{Operations, Path};
 
-use super::{GeneratedVariant, MAX_ORDER, Model, capitalised, lit, plural, type_name};
+use super::settings::Plan;
+use super::{GeneratedVariant, MAX_ORDER, capitalised, lit, plural, type_name};
 use crate::emit::{self, FunctionKind};
 use crate::program::Program;
 use crate::series::{self, CoordinateSpec, Series};
@@ -103,7 +104,7 @@ impl Tally {
     }
 }
 
-impl Model {
+impl Plan {
     /// Emits one variant (`series`: the expansion to `order`, for `expanded`).
     pub(super) fn variant(
         &self,
@@ -113,6 +114,7 @@ impl Model {
         segments: Option<usize>,
         series: Option<&Series>,
     ) -> GeneratedVariant {
+        let rt = &self.runtime;
         let n = coordinates.len();
         let mut tally = Tally::default();
         // Recursive on linear trial functions: the power form, one program per station.
@@ -177,6 +179,7 @@ impl Model {
                             n,
                             self.operation_limit,
                             &inputs,
+                            &self.runtime,
                         );
                         functions.push((kind, f));
                     }
@@ -207,6 +210,7 @@ impl Model {
                         &units,
                         n,
                         self.operation_limit,
+                        &self.runtime,
                     );
                     let stage_ident = format_ident!("{}", stage_name);
                     let inputs = emit::Inputs {
@@ -224,7 +228,15 @@ impl Model {
                             &slots,
                             kind.station(),
                         );
-                        let f = emit::function(&second, kind, &outputs, n, usize::MAX, &inputs);
+                        let f = emit::function(
+                            &second,
+                            kind,
+                            &outputs,
+                            n,
+                            usize::MAX,
+                            &inputs,
+                            &self.runtime,
+                        );
                         tally.record(kind, f, shared);
                     }
                 }
@@ -244,6 +256,7 @@ impl Model {
                 n,
                 self.operation_limit,
                 &emit::Inputs::coordinates(),
+                &self.runtime,
             );
             tally.record(FunctionKind::NextTerm, f, (0, 0));
         }
@@ -269,15 +282,15 @@ impl Model {
         );
         let directional = (self.dynamics && path == Path::Recursive).then(|| {
             quote! {
-                fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[::ritz::Pose; 3]> {
-                    Some(Self::directional_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed(v)))
+                fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[#rt::Pose; 3]> {
+                    Some(Self::directional_at(xi, #rt::support::fixed(q), #rt::support::fixed(v)))
                 }
             }
         });
         let next_term_impl = next_term.then(|| {
             quote! {
-                fn next_term(&self, q: &[f64]) -> Option<::ritz::Pose> {
-                    Some(Self::next_term(::ritz::support::fixed(q)))
+                fn next_term(&self, q: &[f64]) -> Option<#rt::Pose> {
+                    Some(Self::next_term(#rt::support::fixed(q)))
                 }
             }
         });
@@ -292,21 +305,21 @@ impl Model {
                 #items
             }
 
-            impl ::ritz::Kinematics for #type_name {
+            impl #rt::Kinematics for #type_name {
                 fn order(&self) -> usize { #order_lit }
-                fn path(&self) -> ::ritz::Path { ::ritz::Path::#path_ident }
+                fn path(&self) -> #rt::Path { #rt::Path::#path_ident }
                 fn n_coordinates(&self) -> usize { #n }
-                fn tip(&self, q: &[f64]) -> ::ritz::Pose {
-                    Self::tip(::ritz::support::fixed(q))
+                fn tip(&self, q: &[f64]) -> #rt::Pose {
+                    Self::tip(#rt::support::fixed(q))
                 }
-                fn at(&self, xi: f64, q: &[f64]) -> ::ritz::Pose {
-                    Self::at(xi, ::ritz::support::fixed(q))
+                fn at(&self, xi: f64, q: &[f64]) -> #rt::Pose {
+                    Self::at(xi, #rt::support::fixed(q))
                 }
-                fn tip_jacobian(&self, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
-                    Self::tip_jacobian(::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                fn tip_jacobian(&self, q: &[f64], d_rotation: &mut [#rt::nalgebra::Matrix3<f64>], d_displacement: &mut [#rt::nalgebra::Vector3<f64>]) -> #rt::Pose {
+                    Self::tip_jacobian(#rt::support::fixed(q), #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement))
                 }
-                fn jacobian_at(&self, xi: f64, q: &[f64], d_rotation: &mut [::ritz::nalgebra::Matrix3<f64>], d_displacement: &mut [::ritz::nalgebra::Vector3<f64>]) -> ::ritz::Pose {
-                    Self::jacobian_at(xi, ::ritz::support::fixed(q), ::ritz::support::fixed_mut(d_rotation), ::ritz::support::fixed_mut(d_displacement))
+                fn jacobian_at(&self, xi: f64, q: &[f64], d_rotation: &mut [#rt::nalgebra::Matrix3<f64>], d_displacement: &mut [#rt::nalgebra::Vector3<f64>]) -> #rt::Pose {
+                    Self::jacobian_at(xi, #rt::support::fixed(q), #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement))
                 }
                 #directional
                 #next_term_impl
@@ -359,6 +372,7 @@ impl Model {
             &units,
             2 * n,
             self.operation_limit,
+            &self.runtime,
         );
         let (n_lit, two_n) = (lit(n), lit(2 * n));
         let call = quote! {
@@ -388,6 +402,7 @@ impl Model {
             n,
             usize::MAX,
             &inputs,
+            &self.runtime,
         );
         tally.record(FunctionKind::DirectionalAt, f, (0, 0));
     }

@@ -543,15 +543,17 @@ fn automatic_choices(model: &ModelInfo) -> Vec<AutomaticChoice> {
     else {
         return Vec::new();
     };
+    // The catalogue's fields and expanded budget; `auto_for` chooses orders, strategy and
+    // Magnus variants itself. Kinematics only: a dynamics stage would keep Magnus out.
+    let base = definition.field_specs().into_iter().fold(
+        ritz_codegen::Model::new(definition.name())
+            .expanded_budget(ritz_codegen::catalogue::EXPANDED_BUDGET),
+        |model, spec| model.field(spec.field, spec.basis, spec.modes),
+    );
     let mut out = Vec::new();
     for &amplitude in &AMPLITUDES {
         for &tolerance in &TOLERANCES {
-            // Kinematics only: the catalogue's dynamics stage would keep Magnus out.
-            let generated = definition
-                .clone()
-                .dynamics(false)
-                .auto_for(tolerance, amplitude)
-                .generate();
+            let generated = base.clone().auto_for(tolerance, amplitude).generate();
             let (chosen, candidates) = match &generated {
                 Ok(g) => (
                     g.choice.first().map(|c| ChosenConfiguration {
