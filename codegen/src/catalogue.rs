@@ -98,12 +98,16 @@ pub fn generate() -> Result<Catalogue, CodegenError> {
 
 fn index_file(models: &[GeneratedModel]) -> String {
     use quote::{format_ident, quote};
+    let allow: proc_macro2::TokenStream = crate::builder::ALLOW_LINTS
+        .parse()
+        .expect("the lint attribute parses");
     let modules = models.iter().map(|m| {
         let name = format_ident!("{}", m.name);
         let file = format!("{}.rs", m.name);
         let doc = format!(" Catalogue model `{}`.", m.name);
         quote! {
             #[doc = #doc]
+            #allow
             pub mod #name {
                 include!(#file);
             }

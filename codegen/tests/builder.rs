@@ -316,3 +316,58 @@ fn the_runtime_crate_path_is_configurable() {
         );
     }
 }
+
+#[test]
+fn every_order_has_a_stable_name_and_auto_for_a_chosen_one() {
+    let model = Model::new("names")
+        .fields([Field::K3, Field::Phi12])
+        .modes(2)
+        .orders([1, 3])
+        .generate()
+        .expect("generates");
+    let file = model.single_file();
+    for &(order, path) in &model.preferred {
+        let target = format!(
+            "{}{order}",
+            if path == ritz_codegen::Path::Expanded {
+                "Expanded"
+            } else {
+                "Recursive"
+            }
+        );
+        assert!(
+            file.contains(&format!("pub type Order{order} = {target};")),
+            "order {order}"
+        );
+    }
+    assert_eq!(model.preferred.len(), 2);
+    assert!(
+        !file.contains("pub type Chosen"),
+        "Chosen only with auto_for"
+    );
+
+    let auto = Model::new("names")
+        .fields([Field::K3, Field::Phi12])
+        .modes(2)
+        .auto_for(1e-3, 2.0)
+        .generate()
+        .expect("generates");
+    let chosen = auto.variants[0].type_name();
+    assert!(
+        auto.single_file()
+            .contains(&format!("pub type Chosen = {chosen};")),
+        "{chosen}"
+    );
+}
+
+#[test]
+fn the_model_module_allows_lints() {
+    let file = small("lints").generate().expect("generates").single_file();
+    let attribute = format!("{}\npub mod lints {{", ritz_codegen::builder::ALLOW_LINTS);
+    assert!(
+        file.contains(&attribute),
+        "{}",
+        &file[..400.min(file.len())]
+    );
+    assert!(ritz_codegen::builder::ALLOW_LINTS.contains("clippy::all"));
+}

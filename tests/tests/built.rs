@@ -35,3 +35,29 @@ fn build_script_model_matches_the_generic_evaluator() {
         );
     }
 }
+
+/// `OrderN` names the builder's preferred variant at order `N`, whichever strategy won
+/// (README.md: `arm::Order3::tip(&q)`); `Chosen` exists only with `auto_for`.
+#[test]
+fn order_aliases_name_the_preferred_variants() {
+    use ritz::Kinematics;
+    use ritz_models::built::demo_arm;
+    let aliases: [(usize, &dyn Kinematics); 2] = [
+        (2, &demo_arm::Order2::default()),
+        (3, &demo_arm::Order3::default()),
+    ];
+    for (order, kinematics) in aliases {
+        let preferred = demo_arm::MODEL.preferred_variant(order).expect("compiled");
+        assert_eq!(kinematics.order(), order);
+        assert_eq!(kinematics.path(), preferred.kinematics.path());
+    }
+    let q = [0.01; demo_arm::N];
+    let direct = demo_arm::Order3::tip(&q);
+    let dynamic = demo_arm::MODEL
+        .preferred_variant(3)
+        .expect("compiled")
+        .kinematics
+        .tip(&q);
+    assert_eq!(direct.rotation, dynamic.rotation);
+    assert_eq!(direct.displacement, dynamic.displacement);
+}

@@ -8,7 +8,7 @@ use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use ritz::{FieldSpec, Operations, Path};
 
-use super::{CodegenError, Model, capitalised, lit, type_name};
+use super::{CodegenError, Model, capitalised, lit, plural, type_name};
 use crate::emit::{self, Runtime};
 use crate::rational;
 use crate::series::CoordinateSpec;
@@ -57,6 +57,13 @@ impl GeneratedVariant {
         self.code.lines().count()
     }
 }
+
+/// The lint attribute on the module that holds a generated model (the `pub mod` of
+/// [`GeneratedModel::single_file`], the catalogue's `pub mod` around each model file):
+/// generated code is not held to the including crate's lints, rustc's or clippy's (as
+/// prost and bindgen do). An outer attribute, since inner ones do not work in a file
+/// pulled in with `include!`. Laid out as `prettyplease` prints it.
+pub const ALLOW_LINTS: &str = "#[allow(\n    clippy::all,\n    clippy::pedantic,\n    clippy::nursery,\n    clippy::restriction,\n    missing_docs,\n    non_camel_case_types,\n    non_snake_case,\n    non_upper_case_globals,\n    unreachable_pub,\n    unused,\n    unused_qualifications\n)]";
 
 /// A generated model: metadata and variants, ready to be written.
 #[derive(Clone, Debug)]
@@ -214,6 +221,7 @@ impl GeneratedModel {
             let path = format_ident!("{}", capitalised(path.name()));
             quote!((#order, #rt::Path::#path))
         });
+        let aliases = self.aliases();
         let name = &self.name;
         let includes = include_dir.map(|dir| {
             let files = self
@@ -251,16 +259,56 @@ impl GeneratedModel {
                 preferred: &[#(#preferred_tokens),*],
             };
 
+            #aliases
+
             #includes
         };
         emit::format_file(tokens)
+    }
+
+    /// Stable names whatever strategy wins: `OrderN`, the preferred variant at order `N`
+    /// (one per entry of `preferred`), and `Chosen`, the variant [`Model::auto_for`]
+    /// chose (only when it was used).
+    fn aliases(&self) -> TokenStream {
+        let mut tokens = TokenStream::new();
+        for &(order, path) in &self.preferred {
+            let alias = format_ident!("Order{order}");
+            let target = type_name(path, order, None);
+            let doc = format!(
+                " The builder's preferred variant at order {order}: `{target}`, the {} strategy.",
+                path.name()
+            );
+            let target = format_ident!("{target}");
+            tokens.extend(quote! {
+                #[doc = #doc]
+                pub type #alias = #target;
+            });
+        }
+        if let Some(c) = self.choice.first() {
+            let target = type_name(c.path, c.order, c.segments);
+            let configuration = match c.segments {
+                Some(n) => format!("order {} on {}", c.order, plural(n, "segment")),
+                None => format!("order {}", c.order),
+            };
+            let doc = format!(
+                " The variant `Model::auto_for` chose: `{target}`, the {} strategy at {configuration}.",
+                c.path.name()
+            );
+            let target = format_ident!("{target}");
+            tokens.extend(quote! {
+                #[doc = #doc]
+                pub type Chosen = #target;
+            });
+        }
+        tokens
     }
 
     fn header_line(&self) -> String {
         format!("// @generated {}: do not edit by hand.\n", self.header)
     }
 
-    /// One self-contained file (for `OUT_DIR`): `pub mod <name> { … }`.
+    /// One self-contained file (for `OUT_DIR`): `pub mod <name> { … }`, the module
+    /// carrying [`ALLOW_LINTS`].
     pub fn single_file(&self) -> String {
         let mut body = self.model_items(None);
         for v in &self.variants {
@@ -278,7 +326,7 @@ impl GeneratedModel {
             })
             .collect();
         format!(
-            "{}\n/// Generated model `{}`.\npub mod {} {{\n{}}}\n",
+            "{}\n/// Generated model `{}`.\n{ALLOW_LINTS}\npub mod {} {{\n{}}}\n",
             self.header_line(),
             self.name,
             self.name,

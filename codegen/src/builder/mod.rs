@@ -35,7 +35,7 @@ mod settings;
 mod variant;
 
 pub use error::CodegenError;
-pub use files::{Candidate, GeneratedModel, GeneratedVariant, write_if_changed};
+pub use files::{ALLOW_LINTS, Candidate, GeneratedModel, GeneratedVariant, write_if_changed};
 pub use settings::Model;
 
 /// Which strategies to emit.

@@ -1072,6 +1072,70 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         (32, ::ritz::Path::Expanded),
     ],
 };
+/// The builder's preferred variant at order 1: `Expanded1`, the expanded strategy.
+pub type Order1 = Expanded1;
+/// The builder's preferred variant at order 2: `Expanded2`, the expanded strategy.
+pub type Order2 = Expanded2;
+/// The builder's preferred variant at order 3: `Expanded3`, the expanded strategy.
+pub type Order3 = Expanded3;
+/// The builder's preferred variant at order 4: `Expanded4`, the expanded strategy.
+pub type Order4 = Expanded4;
+/// The builder's preferred variant at order 5: `Expanded5`, the expanded strategy.
+pub type Order5 = Expanded5;
+/// The builder's preferred variant at order 6: `Expanded6`, the expanded strategy.
+pub type Order6 = Expanded6;
+/// The builder's preferred variant at order 7: `Expanded7`, the expanded strategy.
+pub type Order7 = Expanded7;
+/// The builder's preferred variant at order 8: `Expanded8`, the expanded strategy.
+pub type Order8 = Expanded8;
+/// The builder's preferred variant at order 9: `Expanded9`, the expanded strategy.
+pub type Order9 = Expanded9;
+/// The builder's preferred variant at order 10: `Expanded10`, the expanded strategy.
+pub type Order10 = Expanded10;
+/// The builder's preferred variant at order 11: `Expanded11`, the expanded strategy.
+pub type Order11 = Expanded11;
+/// The builder's preferred variant at order 12: `Expanded12`, the expanded strategy.
+pub type Order12 = Expanded12;
+/// The builder's preferred variant at order 13: `Expanded13`, the expanded strategy.
+pub type Order13 = Expanded13;
+/// The builder's preferred variant at order 14: `Expanded14`, the expanded strategy.
+pub type Order14 = Expanded14;
+/// The builder's preferred variant at order 15: `Expanded15`, the expanded strategy.
+pub type Order15 = Expanded15;
+/// The builder's preferred variant at order 16: `Expanded16`, the expanded strategy.
+pub type Order16 = Expanded16;
+/// The builder's preferred variant at order 17: `Expanded17`, the expanded strategy.
+pub type Order17 = Expanded17;
+/// The builder's preferred variant at order 18: `Expanded18`, the expanded strategy.
+pub type Order18 = Expanded18;
+/// The builder's preferred variant at order 19: `Expanded19`, the expanded strategy.
+pub type Order19 = Expanded19;
+/// The builder's preferred variant at order 20: `Expanded20`, the expanded strategy.
+pub type Order20 = Expanded20;
+/// The builder's preferred variant at order 21: `Expanded21`, the expanded strategy.
+pub type Order21 = Expanded21;
+/// The builder's preferred variant at order 22: `Expanded22`, the expanded strategy.
+pub type Order22 = Expanded22;
+/// The builder's preferred variant at order 23: `Expanded23`, the expanded strategy.
+pub type Order23 = Expanded23;
+/// The builder's preferred variant at order 24: `Expanded24`, the expanded strategy.
+pub type Order24 = Expanded24;
+/// The builder's preferred variant at order 25: `Expanded25`, the expanded strategy.
+pub type Order25 = Expanded25;
+/// The builder's preferred variant at order 26: `Expanded26`, the expanded strategy.
+pub type Order26 = Expanded26;
+/// The builder's preferred variant at order 27: `Expanded27`, the expanded strategy.
+pub type Order27 = Expanded27;
+/// The builder's preferred variant at order 28: `Expanded28`, the expanded strategy.
+pub type Order28 = Expanded28;
+/// The builder's preferred variant at order 29: `Expanded29`, the expanded strategy.
+pub type Order29 = Expanded29;
+/// The builder's preferred variant at order 30: `Expanded30`, the expanded strategy.
+pub type Order30 = Expanded30;
+/// The builder's preferred variant at order 31: `Expanded31`, the expanded strategy.
+pub type Order31 = Expanded31;
+/// The builder's preferred variant at order 32: `Expanded32`, the expanded strategy.
+pub type Order32 = Expanded32;
 include!("rollup/expanded_1.rs");
 include!("rollup/expanded_2.rs");
 include!("rollup/expanded_3.rs");
