@@ -12,6 +12,10 @@ use super::{CodegenError, DEFAULT_OPERATION_LIMIT, MAX_ORDER, Strategy};
 use crate::emit::Runtime;
 
 /// A model to generate: fields, bases, modes, orders and strategy.
+///
+/// Setters only record; [`Model::generate`] resolves the settings once, so the result
+/// does not depend on the order of the calls, and rejects contradictory ones (e.g.
+/// [`Model::order`] with [`Model::auto_for`]) with [`CodegenError::Conflict`].
 #[derive(Clone, Debug)]
 pub struct Model {
     name: String,
