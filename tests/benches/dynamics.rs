@@ -1,8 +1,8 @@
 //! Dynamics benchmarks: for every model compiled from `scenes/*.toml`
-//! (`ritz_scenes::COMPILED.as_slice()`) and every recursive variant of every catalogue model
-//! (`catalogue_dynamics`: ids `model/recursive_m/path/function`, in a scene made for it,
-//! `catalogue_scene`), on the compiled kinematics and on the generic evaluator of the
-//! same coordinates and order:
+//! (`ritz_scenes::COMPILED`) and every variant with a dynamics stage of the test suite's
+//! build-script model (`built_dynamics`: ids `demo_arm/recursive_m/path/function`, in a
+//! scene made for it, `model_scene`), on the compiled kinematics and on the generic
+//! evaluator of the same coordinates and order:
 //!
 //! - `residual`: one `SecondOrderSystem::residual` of the scene's `FlexibleLink` (mass
 //!   matrix times accelerations minus forces, assembled at the Gauss points);
@@ -211,10 +211,10 @@ fn dynamics(c: &mut Criterion) {
     }
 }
 
-/// The scene a catalogue model's dynamics are measured in: the model's fields as effects
+/// The scene a model's dynamics are measured in: the model's fields as effects
 /// (with the rotary inertia that shear and torsion need), a 1 m beam with the stiffnesses
 /// they use, a hub spun up to 3 rad/s over 0.2 s, steps of 1 ms; `order` the variant's.
-fn catalogue_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
+fn model_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
     use ritz::Field;
     let has = |f: Field| model.fields.iter().any(|s| s.field == f);
     let shear = has(Field::Phi12) || has(Field::Phi13);
@@ -243,7 +243,7 @@ fn catalogue_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
     }
     let spec = &model.fields[0];
     let text = format!(
-        "title = \"catalogue {name}, order {order}\"\n[beam]\n{beam}[model]\norder = {order}\n\
+        "title = \"model {name}, order {order}\"\n[beam]\n{beam}[model]\norder = {order}\n\
          basis = \"{basis}\"\nmodes = {modes}\neffects = [{effects}]\n[hub]\n\
          motion = {{ kind = \"spin_up\", rate = 3.0, ramp = 0.2 }}\n[simulation]\n\
          duration = 0.4\nstep = 1.0e-3\nrho_inf = 0.8\n",
@@ -252,21 +252,22 @@ fn catalogue_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
         modes = spec.modes,
         effects = effects.join(", "),
     );
-    ritz::scene::parse(&text, Path::new("<catalogue>"))
+    ritz::scene::parse(&text, Path::new("<model>"))
         .unwrap_or_else(|e| panic!("{}: {e}", model.name))
 }
 
-/// Every recursive variant of every catalogue model (the variants with a dynamics stage;
-/// `expanded` and Magnus are kinematics only), against the generic evaluator of the same
-/// order: groups `model/recursive_m`.
-fn catalogue_dynamics(c: &mut Criterion) {
-    for model in ritz_catalogue::catalogue() {
+/// Every variant with a dynamics stage of the test suite's build-script model `demo_arm`
+/// (orders 2 and 3; the catalogue is kinematics only), against the generic evaluator of
+/// the same order: groups `demo_arm/recursive_m`.
+fn built_dynamics(c: &mut Criterion) {
+    for model in [&ritz_tests::built::demo_arm::MODEL] {
+        let n = model.coordinates.len();
         for variant in model
             .variants
             .iter()
-            .filter(|v| v.path == ritz::Path::Recursive)
+            .filter(|v| v.kinematics.directional_at(0.5, &vec![0.0; n], &vec![0.0; n]).is_some())
         {
-            let scene = catalogue_scene(model, variant.order);
+            let scene = model_scene(model, variant.order);
             let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
                 .unwrap_or_else(|e| panic!("{}: {e}", model.name));
             let name = format!("{}/recursive_{}", model.name, variant.order);
@@ -294,6 +295,6 @@ fn catalogue_dynamics(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = config();
-    targets = dynamics, catalogue_dynamics
+    targets = dynamics, built_dynamics
 }
 criterion_main!(benches);
