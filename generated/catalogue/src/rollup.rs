@@ -262,6 +262,18 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
         (32, ::ritz::Path::Expanded),
     ],
 };
+/// The builder's preferred variant at order 1: `Expanded1`, the expanded strategy.
+pub type Order1 = Expanded1;
+/// The builder's preferred variant at order 2: `Expanded2`, the expanded strategy.
+pub type Order2 = Expanded2;
+/// The builder's preferred variant at order 4: `Expanded4`, the expanded strategy.
+pub type Order4 = Expanded4;
+/// The builder's preferred variant at order 8: `Expanded8`, the expanded strategy.
+pub type Order8 = Expanded8;
+/// The builder's preferred variant at order 16: `Expanded16`, the expanded strategy.
+pub type Order16 = Expanded16;
+/// The builder's preferred variant at order 32: `Expanded32`, the expanded strategy.
+pub type Order32 = Expanded32;
 include!("rollup/expanded_1.rs");
 include!("rollup/expanded_2.rs");
 include!("rollup/expanded_4.rs");

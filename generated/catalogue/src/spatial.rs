@@ -264,12 +264,10 @@ pub static MODEL: ::ritz::ModelInfo = ::ritz::ModelInfo {
 pub type Order1 = Expanded1;
 /// The builder's preferred variant at order 2: `Expanded2`, the expanded strategy.
 pub type Order2 = Expanded2;
-/// The builder's preferred variant at order 3: `Expanded3`, the expanded strategy.
-pub type Order3 = Expanded3;
-/// The builder's preferred variant at order 4: `Expanded4`, the expanded strategy.
-pub type Order4 = Expanded4;
-/// The builder's preferred variant at order 5: `Recursive5`, the recursive strategy.
-pub type Order5 = Recursive5;
+/// The builder's preferred variant at order 3: `Recursive3`, the recursive strategy.
+pub type Order3 = Recursive3;
+/// The builder's preferred variant at order 4: `Recursive4`, the recursive strategy.
+pub type Order4 = Recursive4;
 /// The builder's preferred variant at order 6: `Recursive6`, the recursive strategy.
 pub type Order6 = Recursive6;
 include!("spatial/expanded_1.rs");
