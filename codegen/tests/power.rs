@@ -124,8 +124,16 @@ fn shear_only_models_have_identity_rotation() {
 fn applies_only_to_linear_trial_functions_and_orders_whose_rounding_fits() {
     let three = series::coordinates(&specs(&[Field::K3], Basis::Legendre, 3));
     assert!(!power::applies(&three, 2));
+    // One clamped–free mode is `(1 − ξ) P_0^(2,0) = 1 − ξ`: linear, so the power form
+    // applies (ρ = 5 for a non-constant linear field; at order 2 the truncation bound
+    // stays ≤ 1 up to θ ≈ 1.5, where the power form's rounding (5·7.5 + 16) ε e^7.5 ≈
+    // 2e-11 is far below a tenth of the bound, 0.09; at small θ it is about 16ε, below
+    // ten times the Chebyshev form's 16ε). Two modes add `(1 − ξ)(4ξ − 1)` (up to scale): quadratic,
+    // so it does not, at any order.
     let clamped = series::coordinates(&specs(&[Field::K3], Basis::ClampedFree, 1));
-    assert_eq!(power::applies(&clamped, 2), clamped[0].trial.degree() <= 1);
+    assert!(power::applies(&clamped, 2));
+    let clamped_two = series::coordinates(&specs(&[Field::K3], Basis::ClampedFree, 2));
+    assert!((1..=8).all(|m| !power::applies(&clamped_two, m)));
     // The catalogue's spatial model: ρ = 5√3, the power form to order 6 and not beyond.
     let spatial = series::coordinates(&specs(&Field::ALL, Basis::Legendre, 2));
     assert!((power::majorant_ratio(&spatial) - 5.0 * 3f64.sqrt()).abs() < 1e-12);
