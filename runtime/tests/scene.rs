@@ -12,7 +12,11 @@ fn scene_file(name: &str) -> PathBuf {
 }
 
 fn parse_ok(text: &str) -> Scene {
-    match scene::parse(text, Path::new("scenes/x.toml")) {
+    parse_ok_as(text, "scenes/x.toml")
+}
+
+fn parse_ok_as(text: &str, file: &str) -> Scene {
+    match scene::parse(text, Path::new(file)) {
         Ok(scene) => scene,
         Err(e) => panic!("unexpected error: {e}"),
     }
@@ -662,17 +666,55 @@ fn scene_syntax_and_file_errors() {
     assert_eq!(s.title, "bom");
 }
 
-#[test]
-fn scene_never_panics_on_mangled_input() {
-    // Every prefix and a few byte-level corruptions of a full scene: errors, not panics.
-    let text = std::fs::read_to_string(scene_file("all_effects.toml")).unwrap();
-    let mut cut = 0;
-    while cut <= text.len() {
-        if text.is_char_boundary(cut) {
-            let _ = scene::parse(&text[..cut], Path::new("cut.toml"));
+/// Parses `text` as `cut.toml` and expects an error with a one-line message naming the
+/// file.
+fn mangled_is_rejected(text: &str, what: &str) {
+    match scene::parse(text, Path::new("cut.toml")) {
+        Ok(scene) => panic!("{what}: accepted {text:?} as {scene:?}"),
+        Err(e) => {
+            let message = e.to_string();
+            assert!(message.starts_with("cut.toml"), "{what}: {message}");
+            assert!(!message.contains('\n'), "{what}: {message:?}");
         }
-        cut += 7;
     }
+}
+
+#[test]
+fn scene_rejects_mangled_input_and_reads_complete_prefixes_as_the_whole() {
+    // The full scene with its last required key, `simulation.step`, moved to the end and
+    // written `0.001` (the same f64 as `1e-3`): every shorter prefix of its value, `0`,
+    // `0.`, `0.0`, `0.00`, is invalid, so each prefix that stops before the value is
+    // complete lacks a required key or holds a bad one, and must be an error; the prefix
+    // with the whole value (with or without the final newline) is the whole scene.
+    let file = std::fs::read_to_string(scene_file("all_effects.toml")).unwrap();
+    let tail = "step = 1e-3\nrho_inf = 1\n";
+    assert!(file.ends_with(tail), "{file:?}");
+    let text = format!(
+        "{}rho_inf = 1\nstep = 0.001\n",
+        &file[..file.len() - tail.len()]
+    );
+    let full = parse_ok_as(&file, "cut.toml");
+    assert_eq!(parse_ok_as(&text, "cut.toml"), full);
+    assert_eq!(full.simulation.step, 1e-3);
+    let complete = text.len() - 1; // after `step = 0.001`
+    let mut rejected = 0;
+    for cut in (0..=text.len()).filter(|&c| text.is_char_boundary(c)) {
+        let prefix = &text[..cut];
+        if cut < complete {
+            mangled_is_rejected(prefix, &format!("prefix of {cut} bytes"));
+            rejected += 1;
+        } else {
+            assert_eq!(
+                parse_ok_as(prefix, "cut.toml"),
+                full,
+                "prefix of {cut} bytes"
+            );
+        }
+    }
+    assert_eq!(rejected, complete);
+
+    // Byte-level corruptions (the first three occurrences replaced): each breaks the TOML
+    // or a value (`2.nan`), and must be an error.
     for (from, to) in [
         ("=", "= ="),
         ("[", ""),
@@ -681,11 +723,13 @@ fn scene_never_panics_on_mangled_input() {
         ("0", "nan"),
         (",", ""),
     ] {
-        let _ = scene::parse(&text.replacen(from, to, 3), Path::new("x.toml"));
+        let mangled = file.replacen(from, to, 3);
+        assert_ne!(mangled, file);
+        mangled_is_rejected(&mangled, &format!("{from:?} → {to:?}"));
     }
     for bytes in [&b"\xff\xfe"[..], b"[beam]\x00", b"a.b.c.d = [[[[1]]]]"] {
         let text = String::from_utf8_lossy(bytes);
-        let _ = scene::parse(&text, Path::new("x.toml"));
+        mangled_is_rejected(&text, &format!("{bytes:?}"));
     }
 }
 
