@@ -436,33 +436,64 @@ fn the_build_script_rejects_a_bad_scene_with_the_run_message() {
     fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The newest `build-script-build` of `ritz-models` in this test binary's target
-/// directory (`target/<profile>/build/ritz-models-*/`).
+/// The `build-script-build` whose run produced this test build's `OUT_DIR`, found
+/// through cargo's fingerprints (no modification times): `OUT_DIR` is
+/// `<profile>/build/ritz-models-<run>/out`; the run's fingerprint,
+/// `<profile>/.fingerprint/ritz-models-<run>/run-build-script-build-script-build.json`,
+/// lists the fingerprint of the compiled script it ran (dependency `build_script_build`,
+/// a `u64`), and the compiled script's directory `ritz-models-<compiled>` is the one
+/// whose `.fingerprint/ritz-models-<compiled>/build-script-build-script-build` holds
+/// that fingerprint (the `u64`'s little-endian bytes in hex). Panics, naming what it
+/// found, if the layout is not that.
 fn build_script() -> PathBuf {
-    let exe = std::env::current_exe().expect("test binary path");
-    // target/<profile>/deps/<test binary>
-    let profile = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>");
-    let mut scripts: Vec<(std::time::SystemTime, PathBuf)> = fs::read_dir(profile.join("build"))
-        .expect("target/<profile>/build")
+    let out_dir = Path::new(env!("OUT_DIR"));
+    let run = out_dir.parent().expect("<profile>/build/ritz-models-<run>");
+    let build = run.parent().expect("<profile>/build");
+    let profile = build.parent().expect("<profile>");
+    let run_name = run.file_name().expect("ritz-models-<run>");
+    let fingerprints = profile.join(".fingerprint");
+    let run_json = fingerprints
+        .join(run_name)
+        .join("run-build-script-build-script-build.json");
+    let text =
+        fs::read_to_string(&run_json).unwrap_or_else(|e| panic!("{}: {e}", run_json.display()));
+    let json: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", run_json.display()));
+    let compiled = json["deps"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|dep| dep[1] == "build_script_build")
+        .and_then(|dep| dep[3].as_u64())
+        .unwrap_or_else(|| panic!("{}: no build_script_build dependency", run_json.display()));
+    let wanted: String = compiled
+        .to_le_bytes()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let matches: Vec<PathBuf> = fs::read_dir(&fingerprints)
+        .expect("<profile>/.fingerprint")
         .filter_map(|entry| {
-            let entry = entry.ok()?;
-            let name = entry.file_name();
+            let name = entry.ok()?.file_name();
             if !name.to_string_lossy().starts_with("ritz-models-") {
                 return None;
             }
-            let script = entry.path().join("build-script-build");
-            let modified = fs::metadata(&script).ok()?.modified().ok()?;
-            Some((modified, script))
+            let hash = fs::read_to_string(
+                fingerprints
+                    .join(&name)
+                    .join("build-script-build-script-build"),
+            )
+            .ok()?;
+            (hash.trim() == wanted).then(|| build.join(&name).join("build-script-build"))
         })
         .collect();
-    scripts.sort();
-    scripts
-        .pop()
-        .expect("cargo built ritz-models' build script")
-        .1
+    match &matches[..] {
+        [script] if script.is_file() => script.clone(),
+        _ => panic!(
+            "{}: expected one compiled build script with fingerprint {wanted}, found {matches:?}",
+            run_json.display()
+        ),
+    }
 }
 
 /// The a-posteriori truncation estimate: released from a tip rotation of 0.5 rad, the
