@@ -238,23 +238,6 @@ pub fn exact_terms(coordinates: &[CoordinateSpec], q: &[f64], xi: f64, order: us
     terms
 }
 
-/// `Σ_{j>m} θ^j/j!`, the truncation bound of THEORY.md (entrywise, for `θ = ∫|K|`).
-pub fn tail_bound(theta: f64, m: usize) -> f64 {
-    let mut term = 1.0f64;
-    for j in 1..=m {
-        term *= theta / j as f64;
-    }
-    let mut sum = 0.0;
-    for j in m + 1..m + 400 {
-        term *= theta / j as f64;
-        sum += term;
-        if term < sum * 1e-18 {
-            break;
-        }
-    }
-    sum
-}
-
 /// Values of every node of a straight-line program in `f64`, each exact constant
 /// rounded once (`to_f64`, as the emitter writes it), `Coordinate(i)` read from
 /// `inputs[i]`: the arithmetic of the emitted function, operation for operation.

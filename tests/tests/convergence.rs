@@ -4,25 +4,12 @@
 
 use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::truncation::series_bound;
 use ritz::{Kinematics, ModelInfo, Path};
 use ritz_tests::{
     EPSILON, exact_pose, log_log_slope, orthogonality_defect, pose_difference, random_direction,
     rng, scaled, total_rotation,
 };
-
-/// `Σ_{j>m} θ^j/j!`, the truncation bound of THEORY.md.
-fn tail_bound(theta: f64, m: usize) -> f64 {
-    let mut term = 1.0;
-    for j in 1..=m {
-        term *= theta / j as f64;
-    }
-    let mut sum = 0.0;
-    for j in m + 1..m + 200 {
-        term *= theta / j as f64;
-        sum += term;
-    }
-    sum
-}
 
 const WINDOW: (f64, f64) = (1e-10, 1e-4);
 
@@ -94,7 +81,7 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                 // 2 % over the midpoint-rule value of ∫|K|, which can fall short where K changes sign.
                 let theta_unit = 1.02 * total_rotation(model.coordinates, &direction);
                 for &(s, _) in &points {
-                    let b = tail_bound(theta_unit * s, m);
+                    let b = series_bound(theta_unit * s, m);
                     let d = defect(s);
                     if d > 2.0 * b + b * b + 64.0 * EPSILON {
                         failures.push(format!(

@@ -20,10 +20,11 @@ use std::f64::consts::PI;
 
 use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::truncation::series_bound;
 use ritz::{ModelInfo, Path, Pose};
 use ritz_codegen::series::{self, CoordinateSpec};
 use ritz_tests::{
-    EPSILON, exact_pose, exact_terms, pose_difference, random_direction, rng, scaled, tail_bound,
+    EPSILON, exact_pose, exact_terms, pose_difference, random_direction, rng, scaled,
     total_rotation,
 };
 
@@ -71,7 +72,7 @@ fn exp_partial(theta: f64, k: usize) -> f64 {
 /// huge when `k < θ`: where the series is not converged, its rounding errors are not
 /// damped either.
 fn propagation_weight(theta: f64, k: usize) -> f64 {
-    exp_partial(theta, k).min(3.0 * (1.0 + theta + tail_bound(theta, k)))
+    exp_partial(theta, k).min(3.0 * (1.0 + theta + series_bound(theta, k)))
 }
 
 /// The recursion's rounding bound: `n ε Σ_{i=0..m} |t_i| w(θ, m − i)` with `n = m²`
@@ -182,7 +183,7 @@ fn rollup_to_2pi_compiled_order_32() {
         // Against the closed circle: truncation (THEORY.md) plus rounding.
         let theta_xi = theta * xi;
         let truncation = pose_difference(&exact.partial_sum_f64(m), &circle_at(theta, xi));
-        let tail = tail_bound(theta_xi, m);
+        let tail = series_bound(theta_xi, m);
         let total = pose_difference(&pose, &circle_at(theta, xi));
         let total_bound = tail + rounding_bound + CLOSED_FORM_SLACK;
         println!(
@@ -231,7 +232,7 @@ fn rollup_to_4pi_generic_order_64() {
         let rounding = exact.rounding_error(m, &pose);
         let n = n_recursion(m);
         let rounding_bound = recursion_bound(&terms, theta);
-        let tail = tail_bound(q[0] * xi, m);
+        let tail = series_bound(q[0] * xi, m);
         let truncation = pose_difference(&exact.partial_sum_f64(m), &circle_at(q[0], xi));
         let total = pose_difference(&pose, &circle_at(q[0], xi));
         let total_bound = tail + rounding_bound + CLOSED_FORM_SLACK;
@@ -260,7 +261,7 @@ fn rollup_to_4pi_generic_order_64() {
     // The compiled order 32 at 4π: truncation is visible and within its bound.
     let variant = rollup.preferred_variant(32).unwrap();
     let error = pose_difference(&variant.kinematics.tip(&q), &circle(q[0]));
-    let tail = tail_bound(q[0], 32);
+    let tail = series_bound(q[0], 32);
     println!(
         "rollup 4π, compiled order 32 (truncation-limited): |R − circle| = {error:.3e} ≤ \
          Σ_(j>32) θ^j/j! = {tail:.3e}, margin {:.3}",
@@ -460,7 +461,7 @@ fn several_turns_no_nan_and_the_next_term_flags_the_error() {
             } else {
                 n_expanded(m, true) * scale
             };
-            let bound = tail_bound(case.theta, m) + rounding_bound + 1e-13;
+            let bound = series_bound(case.theta, m) + rounding_bound + 1e-13;
             println!(
                 "| {} | {path} | {m} | {error:.2e} | {next:.2e} | {scale:.2e} | {bound:.2e} | {} |",
                 case.label,
@@ -581,7 +582,7 @@ fn orthogonality_and_determinant_defects_by_order() {
             let frob = frobenius_defect(&rotation);
             let det = det_defect(&rotation);
             // ‖E‖_F ≤ 3 × (entrywise truncation + rounding bound).
-            let e = 3.0 * (tail_bound(case.theta, m) + rounding);
+            let e = 3.0 * (series_bound(case.theta, m) + rounding);
             let (frob_bound, det_bound) = defect_bounds(e);
             table += &format!(
                 "| {} | {m} | {frob:.2e} | {det:+.2e} | {frob_bound:.2e} |\n",
