@@ -53,6 +53,8 @@ fn amplitude_for(error: impl Fn(f64) -> f64, target: f64, upper: f64) -> f64 {
 fn error_falls_with_slope_order_plus_one_for_every_variant() {
     let mut report = Vec::new();
     let mut failures = Vec::new();
+    let mut skipped = Vec::new();
+    let mut checked = 0;
     for model in ritz_models::catalogue() {
         for variant in model.variants {
             let m = variant.order;
@@ -92,7 +94,15 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                         ));
                     }
                 }
-                let defect_slope = if m <= 10 && d_hi > 1e-10 {
+                // The slope check (b) where it applies; otherwise the reason it is skipped,
+                // reported with the results.
+                let defect_slope: Result<f64, String> = if m > 10 {
+                    Err(format!("order {m} > 10: the defect reaches rounding first"))
+                } else if d_hi <= 1e-10 {
+                    Err(format!(
+                        "the defect at the largest amplitude, {d_hi:.1e}, stays below 1e-10"
+                    ))
+                } else {
                     let (a, b) = (
                         amplitude_for(defect, 1e-13, s_hi),
                         amplitude_for(defect, 1e-10, s_hi),
@@ -101,14 +111,18 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                         .map(|k| a * (b / a).powf(k as f64 / 4.0))
                         .map(|s| (s, defect(s)))
                         .collect();
-                    log_log_slope(&points)
-                } else {
-                    f64::NAN
+                    Ok(log_log_slope(&points))
+                };
+                let label = format!("{:8} {:9} m={m:2} xi={xi}", model.name, variant.path.name());
+                let defect_text = match &defect_slope {
+                    Ok(slope) => format!("defect slope {slope:.2}"),
+                    Err(reason) => {
+                        skipped.push(format!("{label}: defect slope not checked: {reason}"));
+                        "defect slope not checked".to_string()
+                    }
                 };
                 report.push(format!(
-                    "{:8} {:9} m={m:2} xi={xi}: slope {slope:6.3} (want {}), amplitudes {s_lo:.3e}..{s_hi:.3e}, defect {d_lo:.1e}..{d_hi:.1e}, defect slope {defect_slope:.2}",
-                    model.name,
-                    variant.path.name(),
+                    "{label}: slope {slope:6.3} (want {}), amplitudes {s_lo:.3e}..{s_hi:.3e}, defect {d_lo:.1e}..{d_hi:.1e}, {defect_text}",
                     m + 1
                 ));
                 if (slope - (m as f64 + 1.0)).abs() > 0.3 {
@@ -118,18 +132,27 @@ fn error_falls_with_slope_order_plus_one_for_every_variant() {
                         variant.path.name()
                     ));
                 }
-                if defect_slope < m as f64 + 0.7 {
-                    // NaN (not measurable) compares false.
-                    failures.push(format!(
-                        "{} {} order {m}: orthogonality defect slope {defect_slope} below m + 1",
-                        model.name,
-                        variant.path.name()
-                    ));
+                if let Ok(d) = defect_slope {
+                    checked += 1;
+                    // A NaN slope (a zero defect in the window) fails too.
+                    if d.is_nan() || d < m as f64 + 0.7 {
+                        failures.push(format!(
+                            "{} {} order {m}: orthogonality defect slope {d} below m + 1",
+                            model.name,
+                            variant.path.name()
+                        ));
+                    }
                 }
             }
         }
     }
     println!("{}", report.join("\n"));
+    println!(
+        "orthogonality defect slope: checked in {checked} cases, not checked in {}:\n{}",
+        skipped.len(),
+        skipped.join("\n")
+    );
+    assert!(checked > 0, "the defect slope was never checked");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
