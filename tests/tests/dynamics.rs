@@ -90,9 +90,13 @@ fn check(link: &mut FlexibleLink, label: &str) {
     let scale = generated.amax().max(1.0);
     let difference = (&generated - &lagrange).amax();
     println!("{label}: residual scale {scale:.3e}, |Kane − Lagrange| = {difference:.3e}");
+    // The difference is the error of the nested central differences (h = 1e-4) of the
+    // energies: measured 4.7e-11 of the scale (spin-up with rotary inertia, payload and
+    // gravity); the tolerance is 10 times that, still 2e4 ε: rounding cannot reach it.
     assert!(
-        difference < 1e-5 * scale,
-        "{label}: generated {generated} vs Lagrange {lagrange}"
+        difference < 5e-10 * scale,
+        "{label}: |Kane − Lagrange| = {difference:e} ≥ 5e-10 × {scale:e}: generated \
+         {generated} vs Lagrange {lagrange}"
     );
 }
 
@@ -133,7 +137,12 @@ fn equations_agree_with_lagrange_for_a_torque_driven_hub() {
         "torque hub: |Kane − Lagrange| = {difference:.3e} (scale {:.3e})",
         generated.amax()
     );
-    assert!(difference < 1e-5 * generated.amax().max(1.0));
+    // Measured 8.4e-12 of the scale (the central differences' error); 10 times that.
+    let scale = generated.amax().max(1.0);
+    assert!(
+        difference < 1e-10 * scale,
+        "|Kane − Lagrange| = {difference:e} ≥ 1e-10 × {scale:e}"
+    );
 }
 
 #[test]
