@@ -7,6 +7,7 @@ use std::path::Path;
 use ritz::dynamics::FlexibleLink;
 use ritz::integrator::{GeneralizedAlpha, Newton, State};
 use ritz::scene::{self, Scene};
+use ritz_tests::spin_up_reference::{Formulation, SpinUpCase, simulate};
 
 fn scene_path(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -96,12 +97,28 @@ fn spin_up_order_1_diverges_above_the_first_frequency_and_order_2_stays_bounded(
         diverged,
         "the linear model must lose stability above ω1 = 3.80 rad/s"
     );
-    let (peak, t, diverged, _) = spin_up("spin_up_linear.toml", 2.0);
-    println!("order 1, Ω = 2: peak {peak:.4} m at {t:.2} s");
-    assert!(!diverged && peak < 1.0);
-    let (peak, t, diverged, _) = spin_up("spin_up.toml", 6.0);
-    println!("order 2, Ω = 6: peak {peak:.4} m at {t:.2} s");
-    assert!(!diverged && peak < 1.0);
+    // Below ω1 the linear model and, above it, the foreshortening model (order 2) stay
+    // bounded at the peaks of the independent reference (clamped–free eigenfunctions,
+    // RK4; tests/src/spin_up_reference.rs), within the tolerances of
+    // `spin_up_matches_an_independent_reference` (the measured differences 2.6e-6 and
+    // 2.6e-3 times 10 and about 4).
+    for (scene, rate, formulation, tolerance) in [
+        ("spin_up_linear.toml", 2.0, Formulation::Linear, 2.6e-5),
+        ("spin_up.toml", 6.0, Formulation::Foreshortening, 1e-2),
+    ] {
+        let (peak, t, diverged, _) = spin_up(scene, rate);
+        let reference = simulate(&SpinUpCase::benchmark(rate), formulation, 6, 1e-3).peak;
+        let relative = (peak - reference).abs() / reference;
+        println!(
+            "{scene}, Ω = {rate}: peak {peak:.5} m at {t:.2} s, reference {reference:.5} m, \
+             relative difference {relative:.2e}"
+        );
+        assert!(!diverged, "{scene} Ω = {rate} diverged");
+        assert!(
+            relative < tolerance,
+            "{scene} Ω = {rate}: peak {peak} vs reference {reference}"
+        );
+    }
 }
 
 /// The spin-up at order 2 on the generic path with `modes` Legendre modes: peak |u2|.
@@ -216,13 +233,16 @@ fn with_numerical_dissipation_energy_does_not_increase() {
 
 #[test]
 fn spin_up_matches_an_independent_reference() {
-    use ritz_tests::spin_up_reference::{Formulation, SpinUpCase, simulate};
     // Reference: clamped–free eigenfunctions (6 modes), RK4 — the conventional linear model
     // and the foreshortening model of Kane, Ryan & Banerjee (tests/src/spin_up_reference.rs).
+    // Tolerances: about 10 times the measured relative differences (2.6e-6 for the linear
+    // model, the same equations in another basis; 2.6e-4, 1.1e-3, 2.6e-3 for the
+    // foreshortening model, whose reference is linearised in `q`: the models differ
+    // there, growing with Ω), at most 1e-2.
     let mut rows = Vec::new();
     for (scene, rate, formulation, tolerance) in [
-        ("spin_up_linear.toml", 2.0, Formulation::Linear, 2e-3),
-        ("spin_up.toml", 2.0, Formulation::Foreshortening, 1e-2),
+        ("spin_up_linear.toml", 2.0, Formulation::Linear, 2.6e-5),
+        ("spin_up.toml", 2.0, Formulation::Foreshortening, 2.6e-3),
         ("spin_up.toml", 4.0, Formulation::Foreshortening, 1e-2),
         ("spin_up.toml", 6.0, Formulation::Foreshortening, 1e-2),
     ] {
