@@ -180,16 +180,25 @@ fn jacobians_match_central_differences() {
 #[test]
 fn several_turns_stay_finite_and_accurate_on_8_segments() {
     // ∫|K| = 2π and 4π (one and two turns) along a random direction, on 8 segments. The
-    // tolerances are the measured errors (docs/MAGNUS.md) with a margin of about 3; the
-    // planar direction concentrates its curvature (peaks of several times the mean), so
-    // it is the harder case. The series strategies are outside their range here: the
+    // rotation and the displacement are checked apart, each against about 3 times its
+    // measured error (docs/MAGNUS.md): entries of R are at most 1 while |u| is 3 to 9
+    // here, so a common tolerance sized for u would not see R. The planar rotation is
+    // about e3 alone: its exponents commute and Gauss quadrature of the polynomial K3 is
+    // exact, so R is exact to rounding (measured ≤ 5e-15; tolerance 5e-14, 225 ε) at
+    // any amplitude, while u carries the method's error. The planar direction
+    // concentrates its curvature (peaks of several times the mean), so it is the harder
+    // case for u: at 4π on 8 segments Magnus is at the edge of its range (u off by 0.19
+    // and 0.12 of |u| = 8.8). The series strategies are outside their range here: the
     // highest compiled order is far worse. R stays orthogonal to rounding throughout.
     use std::f64::consts::PI;
-    let tolerances: [(&str, f64, [f64; 2]); 4] = [
-        ("planar", 2.0 * PI, [3e-2, 1e-2]),
-        ("planar", 4.0 * PI, [0.6, 0.4]),
-        ("spatial", 2.0 * PI, [3e-3, 6e-5]),
-        ("spatial", 4.0 * PI, [3e-2, 4e-3]),
+    // (model, ∫|K|, [(R, u) tolerance of order 4, of order 6]); measured (R, u):
+    // planar 2π (3.8e-15, 9.8e-3), (3.3e-15, 2.8e-3); 4π (2.0e-15, 0.188), (3.0e-15, 0.120);
+    // spatial 2π (3.1e-4, 1.03e-3), (4.2e-6, 1.9e-5); 4π (3.3e-3, 1.10e-2), (1.3e-4, 1.19e-3).
+    let tolerances: [(&str, f64, [(f64, f64); 2]); 4] = [
+        ("planar", 2.0 * PI, [(5e-14, 3e-2), (5e-14, 9e-3)]),
+        ("planar", 4.0 * PI, [(5e-14, 0.6), (5e-14, 0.36)]),
+        ("spatial", 2.0 * PI, [(1e-3, 3e-3), (1.3e-5, 6e-5)]),
+        ("spatial", 4.0 * PI, [(1e-2, 3.3e-2), (4e-4, 3.6e-3)]),
     ];
     for (name, theta, [tolerance4, tolerance6]) in tolerances {
         let model = ritz_models::model(name).expect("catalogue model");
@@ -200,17 +209,29 @@ fn several_turns_stay_finite_and_accurate_on_8_segments() {
         let reference = exact_pose(model.coordinates, &q, 1.0);
         let series = model.variants.last().expect("a series variant");
         let series_error = pose_difference(&series.kinematics.tip(&q), &reference);
-        for (order, tolerance) in [(4, tolerance4), (6, tolerance6)] {
+        for (order, (r_tolerance, u_tolerance)) in [(4, tolerance4), (6, tolerance6)] {
             let pose = magnus(model, order, 8).tip(&q);
             assert!(pose.is_finite(), "{name}");
+            let r_error = (pose.rotation - reference.rotation).abs().max();
+            let u_error = (pose.displacement - reference.displacement).abs().max();
             let error = pose_difference(&pose, &reference);
             let defect = orthogonality_defect(&pose.rotation);
             eprintln!(
-                "{name} ∫|K| = {theta:.2}: magnus {order} on 8 error {error:.2e}, \
-                 |RᵀR − I| {defect:.1e}; {} {} error {series_error:.2e}",
-                series.path, series.order
+                "{name} ∫|K| = {theta:.2}: magnus {order} on 8 error R {r_error:.2e}, u \
+                 {u_error:.2e} (|u| = {:.2}), |RᵀR − I| {defect:.1e}; {} {} error \
+                 {series_error:.2e}",
+                reference.displacement.norm(),
+                series.path,
+                series.order
             );
-            assert!(error < tolerance, "{name} θ = {theta}: error {error:e}");
+            assert!(
+                r_error < r_tolerance,
+                "{name} θ = {theta}, magnus {order}: R error {r_error:e}"
+            );
+            assert!(
+                u_error < u_tolerance,
+                "{name} θ = {theta}, magnus {order}: u error {u_error:e}"
+            );
             assert!(error < series_error / 10.0, "{name} θ = {theta}: {error:e}");
             assert!(defect < 1e-13, "{name}: |RᵀR − I| {defect:e}");
         }
