@@ -436,63 +436,94 @@ fn the_build_script_rejects_a_bad_scene_with_the_run_message() {
     fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The `build-script-build` whose run produced this test build's `OUT_DIR`, found
-/// through cargo's fingerprints (no modification times): `OUT_DIR` is
-/// `<profile>/build/ritz-models-<run>/out`; the run's fingerprint,
-/// `<profile>/.fingerprint/ritz-models-<run>/run-build-script-build-script-build.json`,
-/// lists the fingerprint of the compiled script it ran (dependency `build_script_build`,
-/// a `u64`), and the compiled script's directory `ritz-models-<compiled>` is the one
-/// whose `.fingerprint/ritz-models-<compiled>/build-script-build-script-build` holds
-/// that fingerprint (the `u64`'s little-endian bytes in hex). Panics, naming what it
-/// found, if the layout is not that.
+/// The `build-script-build` of the `ritz-models` this test binary links, found through
+/// cargo's fingerprints (`<profile>/.fingerprint/<package>-<hash>/`, each unit's
+/// fingerprint a `u64` written as its little-endian bytes in hex, next to a JSON file
+/// listing its dependencies' fingerprints), not through modification times: this test
+/// binary (`deps/<name>-<hash>`) depends on the `ritz_models` library, the library on
+/// the run of its build script (`build_script_build`), the run on the compiled script
+/// (`build_script_build` again), which is `<profile>/build/ritz-models-<hash>/
+/// build-script-build`. Panics, naming the step, if cargo's layout is not that.
 fn build_script() -> PathBuf {
-    let out_dir = Path::new(env!("OUT_DIR"));
-    let run = out_dir.parent().expect("<profile>/build/ritz-models-<run>");
-    let build = run.parent().expect("<profile>/build");
-    let profile = build.parent().expect("<profile>");
-    let run_name = run.file_name().expect("ritz-models-<run>");
+    let exe = std::env::current_exe().expect("test binary path");
+    // target/<profile>/deps/<test binary>-<hash>
+    let profile = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
     let fingerprints = profile.join(".fingerprint");
-    let run_json = fingerprints
-        .join(run_name)
-        .join("run-build-script-build-script-build.json");
-    let text =
-        fs::read_to_string(&run_json).unwrap_or_else(|e| panic!("{}: {e}", run_json.display()));
+    let stem = exe.file_stem().expect("a file name").to_string_lossy();
+    let (_, hash) = stem.rsplit_once('-').expect("<name>-<hash>");
+    let test = fs::read_dir(&fingerprints)
+        .expect("<profile>/.fingerprint")
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|dir| dir.to_string_lossy().ends_with(&format!("-{hash}")))
+        .flat_map(|dir| fs::read_dir(dir).into_iter().flatten())
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .find(|file| {
+            let name = file.file_name().unwrap_or_default().to_string_lossy();
+            name.starts_with("test-integration-test-") && name.ends_with(".json")
+        })
+        .unwrap_or_else(|| panic!("no fingerprint of the test binary {}", exe.display()));
+    let library = unit(
+        &fingerprints,
+        "lib-ritz_models",
+        dependency(&test, "ritz_models"),
+    );
+    let run = unit(
+        &fingerprints,
+        "run-build-script-build-script-build",
+        dependency(&library.with_extension("json"), "build_script_build"),
+    );
+    let compiled = unit(
+        &fingerprints,
+        "build-script-build-script-build",
+        dependency(&run.with_extension("json"), "build_script_build"),
+    );
+    let dir = compiled
+        .parent()
+        .and_then(Path::file_name)
+        .expect("ritz-models-<hash>");
+    let script = profile.join("build").join(dir).join("build-script-build");
+    assert!(script.is_file(), "{} is missing", script.display());
+    script
+}
+
+/// The fingerprint of dependency `name` in the fingerprint JSON `file`.
+fn dependency(file: &Path, name: &str) -> u64 {
+    let text = fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     let json: serde_json::Value =
-        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", run_json.display()));
-    let compiled = json["deps"]
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    json["deps"]
         .as_array()
         .into_iter()
         .flatten()
-        .find(|dep| dep[1] == "build_script_build")
+        .find(|dep| dep[1] == name)
         .and_then(|dep| dep[3].as_u64())
-        .unwrap_or_else(|| panic!("{}: no build_script_build dependency", run_json.display()));
-    let wanted: String = compiled
+        .unwrap_or_else(|| panic!("{}: no dependency {name}", file.display()))
+}
+
+/// The one fingerprint file `<profile>/.fingerprint/ritz-models-*/<file>` holding
+/// `fingerprint`.
+fn unit(fingerprints: &Path, file: &str, fingerprint: u64) -> PathBuf {
+    let wanted: String = fingerprint
         .to_le_bytes()
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect();
-    let matches: Vec<PathBuf> = fs::read_dir(&fingerprints)
+    let found: Vec<PathBuf> = fs::read_dir(fingerprints)
         .expect("<profile>/.fingerprint")
-        .filter_map(|entry| {
-            let name = entry.ok()?.file_name();
-            if !name.to_string_lossy().starts_with("ritz-models-") {
-                return None;
-            }
-            let hash = fs::read_to_string(
-                fingerprints
-                    .join(&name)
-                    .join("build-script-build-script-build"),
-            )
-            .ok()?;
-            (hash.trim() == wanted).then(|| build.join(&name).join("build-script-build"))
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|dir| {
+            let name = dir.file_name().unwrap_or_default().to_string_lossy();
+            name.starts_with("ritz-models-")
         })
+        .map(|dir| dir.join(file))
+        .filter(|path| fs::read_to_string(path).is_ok_and(|h| h.trim() == wanted))
         .collect();
-    match &matches[..] {
-        [script] if script.is_file() => script.clone(),
-        _ => panic!(
-            "{}: expected one compiled build script with fingerprint {wanted}, found {matches:?}",
-            run_json.display()
-        ),
+    match <[PathBuf; 1]>::try_from(found) {
+        Ok([path]) => path,
+        Err(found) => panic!("{file} with fingerprint {wanted}: found {found:?}"),
     }
 }
 
