@@ -194,7 +194,8 @@ fn several_turns_stay_finite_and_accurate_on_8_segments() {
     // (model, ∫|K|, [(R, u) tolerance of order 4, of order 6]); measured (R, u):
     // planar 2π (3.8e-15, 9.8e-3), (3.3e-15, 2.8e-3); 4π (2.0e-15, 0.188), (3.0e-15, 0.120);
     // spatial 2π (3.1e-4, 1.03e-3), (4.2e-6, 1.9e-5); 4π (3.3e-3, 1.10e-2), (1.3e-4, 1.19e-3).
-    let tolerances: [(&str, f64, [(f64, f64); 2]); 4] = [
+    type Tolerances = [(f64, f64); 2];
+    let tolerances: [(&str, f64, Tolerances); 4] = [
         ("planar", 2.0 * PI, [(5e-14, 3e-2), (5e-14, 9e-3)]),
         ("planar", 4.0 * PI, [(5e-14, 0.6), (5e-14, 0.36)]),
         ("spatial", 2.0 * PI, [(1e-3, 3e-3), (1.3e-5, 6e-5)]),
