@@ -41,7 +41,7 @@ fn build_script_model_matches_the_generic_evaluator() {
 #[test]
 fn order_aliases_name_the_preferred_variants() {
     use ritz::Kinematics;
-    use ritz_models::built::demo_arm;
+    use ritz_tests::built::demo_arm;
     let aliases: [(usize, &dyn Kinematics); 2] = [
         (2, &demo_arm::Order2::default()),
         (3, &demo_arm::Order3::default()),

@@ -437,33 +437,13 @@ fn the_build_script_rejects_a_bad_scene_with_the_run_message() {
     fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The newest `build-script-build` of `ritz-scenes` in this test binary's target
-/// directory (`target/<profile>/build/ritz-scenes-*/`).
+/// The compiled build script of the `ritz-scenes` this test binary links: the script
+/// records its own path when it runs (`ritz_scenes::BUILD_SCRIPT`), so no search of the
+/// target directory is needed.
 fn build_script() -> PathBuf {
-    let exe = std::env::current_exe().expect("test binary path");
-    // target/<profile>/deps/<test binary>
-    let profile = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>");
-    let mut scripts: Vec<(std::time::SystemTime, PathBuf)> = fs::read_dir(profile.join("build"))
-        .expect("target/<profile>/build")
-        .filter_map(|entry| {
-            let entry = entry.ok()?;
-            let name = entry.file_name();
-            if !name.to_string_lossy().starts_with("ritz-scenes-") {
-                return None;
-            }
-            let script = entry.path().join("build-script-build");
-            let modified = fs::metadata(&script).ok()?.modified().ok()?;
-            Some((modified, script))
-        })
-        .collect();
-    scripts.sort();
-    scripts
-        .pop()
-        .expect("cargo built ritz-scenes' build script")
-        .1
+    let script = PathBuf::from(ritz_scenes::BUILD_SCRIPT);
+    assert!(script.is_file(), "{} is missing", script.display());
+    script
 }
 
 /// The a-posteriori truncation estimate: released from a tip rotation of 0.5 rad, the

@@ -11,3 +11,7 @@
 //! `ritz::CompiledScene::find`.
 
 include!(concat!(env!("OUT_DIR"), "/scenes.rs"));
+
+/// The path of the compiled build script that generated these models (as cargo ran
+/// it), for tests that run it on other scenes.
+pub const BUILD_SCRIPT: &str = env!("RITZ_SCENES_BUILD_SCRIPT");
