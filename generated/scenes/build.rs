@@ -18,7 +18,10 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     // The script's own path, for the test that runs it on a bad scene (`BUILD_SCRIPT`).
     if let Ok(script) = std::env::current_exe() {
-        println!("cargo:rustc-env=RITZ_SCENES_BUILD_SCRIPT={}", script.display());
+        println!(
+            "cargo:rustc-env=RITZ_SCENES_BUILD_SCRIPT={}",
+            script.display()
+        );
     }
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let manifest_dir =

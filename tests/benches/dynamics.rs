@@ -262,11 +262,11 @@ fn model_scene(model: &ritz::ModelInfo, order: usize) -> Scene {
 fn built_dynamics(c: &mut Criterion) {
     for model in [&ritz_tests::built::demo_arm::MODEL] {
         let n = model.coordinates.len();
-        for variant in model
-            .variants
-            .iter()
-            .filter(|v| v.kinematics.directional_at(0.5, &vec![0.0; n], &vec![0.0; n]).is_some())
-        {
+        for variant in model.variants.iter().filter(|v| {
+            v.kinematics
+                .directional_at(0.5, &vec![0.0; n], &vec![0.0; n])
+                .is_some()
+        }) {
             let scene = model_scene(model, variant.order);
             let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
                 .unwrap_or_else(|e| panic!("{}: {e}", model.name));

@@ -50,5 +50,7 @@ fn next_term_is_the_first_omitted_series_term() {
             assert!(variant.kinematics.next_term(&q).is_none());
         }
     }
-    assert!(checked > 100, "checked {checked} variants × amplitudes");
+    // Every series variant at three amplitudes: planar 7 recursive + 4 expanded, spatial
+    // 5 + 3, rollup 6 + 6 (docs/ARCHITECTURE.md, "The catalogue").
+    assert_eq!(checked, 3 * (11 + 8 + 12), "variants × amplitudes checked");
 }

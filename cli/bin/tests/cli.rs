@@ -144,7 +144,7 @@ fn list_describes_the_catalogue() {
             assert!(name == "expanded" || name == "recursive", "{name}");
             assert!(!usizes(orders).is_empty(), "empty {name} in {model}");
         }
-        let segments = if model["name"] == "spatial" {
+        let segments = if model["model"] == "spatial" {
             serde_json::json!([1])
         } else {
             serde_json::json!([1, 8])
@@ -501,7 +501,7 @@ fn wrong_input_exits_2_with_one_line() {
             "[0, 1]",
         ),
         (&["--model", "planar", "--order", "0", q6], "order"),
-        (&["--model", "planar", "--order", "9", q6], "1..=8"),
+        (&["--model", "planar", "--order", "9", q6], "1..=6, 8"),
         (
             &[
                 "--model",
@@ -512,7 +512,7 @@ fn wrong_input_exits_2_with_one_line() {
                 "expanded",
                 q6,
             ],
-            "1..=7",
+            "1..=4",
         ),
         (
             &[

@@ -33,7 +33,7 @@ fn stdout(output: &Output) -> String {
 
 /// The workspace root.
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 const MINIMAL: &str = "\

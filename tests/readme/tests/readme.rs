@@ -2,7 +2,7 @@
 //! code block, character for character, and the model they generate evaluates.
 
 use ritz::Kinematics;
-use ritz::reference::generic::GenericEvaluator;
+use ritz::generic::GenericEvaluator;
 
 /// The README's first Rust block, split at its `// src/lib.rs` line.
 fn readme_files() -> (String, String) {
@@ -11,7 +11,9 @@ fn readme_files() -> (String, String) {
     let start = readme.find("```rust\n").expect("a Rust block in README.md") + "```rust\n".len();
     let end = start + readme[start..].find("```").expect("the block closes");
     let block = &readme[start..end];
-    let split = block.find("// src/lib.rs").expect("the block shows src/lib.rs");
+    let split = block
+        .find("// src/lib.rs")
+        .expect("the block shows src/lib.rs");
     (
         format!("{}\n", block[..split].trim_end_matches('\n')),
         block[split..].to_string(),
@@ -47,5 +49,5 @@ fn the_readme_model_evaluates_as_the_generic_evaluator_does() {
         difference < 64.0 * f64::EPSILON * generic.term_magnitude(),
         "{difference:e}"
     );
-    assert_eq!(arm::Order3.order(), 3);
+    assert_eq!(arm::Order3::default().order(), 3);
 }
