@@ -427,13 +427,13 @@ impl Model {
     }
 
     /// The order from a tolerance: the smallest `m` whose truncation bound
-    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::truncation`) at `θ = max_curvature` (the largest
+    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::reference::truncation`) at `θ = max_curvature` (the largest
     /// `∫|K| dξ` expected, rad) is at most `tolerance`; with [`Strategy::Auto`] (the
     /// default) the variant is the one with fewer operations. `generate` reports
     /// [`CodegenError::Tolerance`] when no order up to 64 meets it.
     pub fn order_for(mut self, tolerance: f64, max_curvature: f64) -> Model {
         let order = if valid_tolerance(tolerance, max_curvature) {
-            ritz::truncation::order_for(tolerance, max_curvature)
+            ritz::reference::truncation::order_for(tolerance, max_curvature)
         } else {
             Err(format!(
                 "tolerance {tolerance} must be > 0 and max_curvature {max_curvature} finite and ≥ 0"
@@ -798,7 +798,7 @@ impl Model {
                     .iter()
                     .find(|&&(order, segments, _)| (order, segments) == (v.order, n))
                     .map_or(f64::INFINITY, |&(_, _, estimate)| estimate),
-                None => ritz::truncation::series_bound(theta, v.order),
+                None => ritz::reference::truncation::series_bound(theta, v.order),
             },
             cost: crate::choice::cost(v.operations.tip, v.tip_depth, v.tip_calls),
         };

@@ -2,13 +2,13 @@
 //! segments of `[0, ξ]`, unrolled into one straight-line program (docs/MAGNUS.md).
 //!
 //! `g = [[R_ek, x], [0, 1]]` obeys `g' = g A(ξ)`, `A = [[K̃, kt], [0, 0]]` (THEORY.md,
-//! `ritz::exact`). Segment `k` of `N` is `[ξ k/N, ξ (k + 1)/N]`, of length `h = ξ/N`; its
+//! `ritz::reference::exact`). Segment `k` of `N` is `[ξ k/N, ξ (k + 1)/N]`, of length `h = ξ/N`; its
 //! Gauss–Legendre points are `ξ c_kj`, `c_kj = (k + c_j)/N`, with `c_j` the nodes on
 //! `[0, 1]` (`1/2 ∓ √3/6` for order 4; `1/2 ∓ √15/10`, `1/2` for order 6). The trial
 //! functions there, `ψ_i(ξ c_kj) = Σ_m a_im c_kj^m ξ^m`, have coefficients in `Q(√3)` or
 //! `Q(√15)`: they are computed exactly ([`Quadratic`]) and each rounded to the nearest
 //! `f64` once. Each segment contributes `exp(Ω_k)` (right multiplication, as in
-//! `ritz::exact`), with the closed-form SE(3) exponential whose scalar coefficients are
+//! `ritz::reference::exact`), with the closed-form SE(3) exponential whose scalar coefficients are
 //! calls into `ritz::se3`. Jacobians are the forward derivative of the same program
 //! ([`Program::derivative`]).
 
@@ -235,7 +235,7 @@ fn magnus4(p: &mut Program, a: &[Twist], h: NodeId) -> Twist {
 }
 
 /// The sixth-order exponent for `g' = g A` from `A` at the three Gauss points, the
-/// formula of `ritz::exact` (Blanes, Casas & Ros 2000, written for right
+/// formula of `ritz::reference::exact` (Blanes, Casas & Ros 2000, written for right
 /// multiplication): `α1 = h A2`, `α2 = (√15 h/3)(A3 − A1)`, `α3 = (10 h/3)(A3 − 2 A2 +
 /// A1)`, `C1 = −[α1, α2]`, `C2 = [α1, 2 α3 + C1]/60`,
 /// `Ω = α1 + α3/12 − [−20 α1 − α3 + C1, α2 + C2]/240`.
@@ -452,7 +452,7 @@ pub fn magnus(
 }
 
 /// The a-priori error estimate of the order-`order` Magnus method on `segments` segments
-/// for fields with `∫|K| = θ`: [`ritz::truncation::sampled_estimate`] (the worst error
+/// for fields with `∫|K| = θ`: [`ritz::reference::truncation::sampled_estimate`] (the worst error
 /// against the exact reference over fixed sampled fields, times a safety factor) of this
 /// module's program, evaluated at generation time.
 pub fn error_estimate(
@@ -485,7 +485,7 @@ pub fn error_estimate(
         Station::General,
         false,
     );
-    ritz::truncation::sampled_estimate(&runtime, theta, |xi, q| {
+    ritz::reference::truncation::sampled_estimate(&runtime, theta, |xi, q| {
         let values = program.evaluate(xi, q);
         let value = |id: NodeId| values[id.0 as usize];
         let r = outputs.pose.rotation;

@@ -87,7 +87,7 @@ pub fn rounding_fits(rho: f64, order: usize) -> bool {
     let n = 4.0 * order as f64 + 8.0;
     let mut theta = 1e-4;
     while theta < 200.0 {
-        let tail = ritz::truncation::series_bound(theta, order);
+        let tail = ritz::reference::truncation::series_bound(theta, order);
         if tail > 1.0 {
             return true;
         }

@@ -96,7 +96,7 @@ fn auto_for_weighs_magnus_against_the_series() {
         .expect("a series candidate");
     assert_eq!(
         series.order,
-        ritz::truncation::order_for(1e-3, 2.0).unwrap()
+        ritz::reference::truncation::order_for(1e-3, 2.0).unwrap()
     );
     let chosen = &model.choice[0];
     assert!(chosen.error <= 1e-3);

@@ -2,7 +2,7 @@
 //! evaluator (shifted-Chebyshev loops, Jacobians by differentiating the recursion): pose
 //! and Jacobian at the tip and at general `ξ`, for every order and several field sets.
 
-use ritz::generic::GenericKinematics;
+use ritz::reference::generic::GenericKinematics;
 use ritz::{Basis, Field, FieldSpec, Kinematics};
 use ritz_codegen::power;
 use ritz_codegen::program::Program;

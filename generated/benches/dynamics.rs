@@ -9,7 +9,7 @@
 //! - `iteration_matrix`: one `SecondOrderSystem::iteration_matrix`, the matrix Newton
 //!   uses (whatever `FlexibleLink` implements);
 //! - `iteration_matrix_fd`: the central-difference iteration matrix,
-//!   `ritz::integrator::finite_difference_iteration_matrix` (`2n` residuals);
+//!   `ritz::simulator::integrator::finite_difference_iteration_matrix` (`2n` residuals);
 //! - `step`: one `GeneralizedAlpha::step` of the scene's step size, with its Newton
 //!   iterations (the scene's `newton_tolerance` and `newton_iterations`).
 //!
@@ -29,11 +29,11 @@ use criterion::measurement::WallTime;
 use criterion::{
     BatchSize, BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main,
 };
-use ritz::dynamics::FlexibleLink;
-use ritz::generic::GenericKinematics;
-use ritz::integrator::{self, GeneralizedAlpha, Newton, SecondOrderSystem, State};
 use ritz::nalgebra::{DMatrix, DVector};
+use ritz::reference::generic::GenericKinematics;
 use ritz::scene::Scene;
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::integrator::{self, GeneralizedAlpha, Newton, SecondOrderSystem, State};
 use ritz_models::scenes::CompiledScene;
 
 #[allow(
@@ -84,7 +84,7 @@ fn link(scene: &Scene, compiled: &CompiledScene, generic: bool) -> FlexibleLink 
     } else {
         Box::new(kinematics)
     };
-    FlexibleLink::new(scene, kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"))
+    FlexibleLink::new(&scene.link(), kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `STATES` states spread evenly over the scene's first `TRAJECTORY_STEPS` steps, the mean
@@ -97,7 +97,8 @@ fn trajectory(
 ) -> (Vec<State>, f64, usize) {
     let h = scene.simulation.step;
     let newton = newton(scene);
-    let steps = ritz::simulate::step_count(scene.simulation.duration, h).clamp(1, TRAJECTORY_STEPS);
+    let steps = ritz::simulator::driver::step_count(scene.simulation.duration, h)
+        .clamp(1, TRAJECTORY_STEPS);
     let stride = (steps / STATES).max(1);
     let (q0, v0) = link.initial_state();
     let mut state =
@@ -199,7 +200,7 @@ fn dynamics(c: &mut Criterion) {
             compiled.key,
             scene.file.display(),
             fast.dimension(),
-            ritz::simulate::step_count(scene.simulation.duration, scene.simulation.step)
+            ritz::simulator::driver::step_count(scene.simulation.duration, scene.simulation.step)
                 .clamp(1, TRAJECTORY_STEPS),
         );
         let mut group = c.benchmark_group(compiled.key);
@@ -269,9 +270,12 @@ fn catalogue_dynamics(c: &mut Criterion) {
             let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
                 .unwrap_or_else(|e| panic!("{}: {e}", model.name));
             let name = format!("{}/recursive_{}", model.name, variant.order);
-            let mut fast =
-                FlexibleLink::new(&scene, Box::new(variant.kinematics), model.coordinates)
-                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let mut fast = FlexibleLink::new(
+                &scene.link(),
+                Box::new(variant.kinematics),
+                model.coordinates,
+            )
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
             let (states, iterations, refined) = trajectory(&scene, &mut fast, &method);
             eprintln!(
                 "{name}: {} coordinates; {iterations:.2} Newton iterations per step, \
@@ -282,7 +286,7 @@ fn catalogue_dynamics(c: &mut Criterion) {
             bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
             let generic = GenericKinematics::new(model.coordinates, variant.order)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            let mut slow = FlexibleLink::new(&scene, Box::new(generic), model.coordinates)
+            let mut slow = FlexibleLink::new(&scene.link(), Box::new(generic), model.coordinates)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
             group.finish();

@@ -6,7 +6,7 @@
 //! - `label` is `strategy_order[_segments]` for a compiled variant (`recursive_4`,
 //!   `expanded_2`, `magnus_4_8`), `generic_order` for the generic evaluator at every
 //!   truncation order the model compiles, `exact` for the exact reference
-//!   (`ritz::exact::pose`);
+//!   (`ritz::reference::exact::pose`);
 //! - `function` is `tip`, `at` (general `ξ`), `tip_jacobian` or `jacobian_at` (the exact
 //!   reference has no Jacobian: `tip` and `at` only).
 //!
@@ -29,9 +29,9 @@ use std::hint::black_box;
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main};
-use ritz::exact::{self, RitzField};
-use ritz::generic::GenericKinematics;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::reference::exact::{self, RitzField};
+use ritz::reference::generic::GenericKinematics;
 use ritz::{Kinematics, ModelInfo, Variant};
 
 mod support;

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use ritz::Coordinate;
 use ritz::scene::Scene;
-use ritz::simulate::{Extreme, Run, Sample, Status};
+use ritz::simulator::driver::{Extreme, Run, Sample, Status};
 use serde::Serialize;
 
 /// The time series file.
@@ -593,8 +593,8 @@ fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ritz::dynamics::{Energies, Observables};
     use ritz::nalgebra::Vector3;
+    use ritz::simulator::dynamics::{Energies, Observables};
     use std::time::Duration;
 
     fn coordinates() -> Vec<Coordinate> {

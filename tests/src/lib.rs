@@ -3,8 +3,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use ritz::exact::{self, RitzField};
 use ritz::nalgebra::Matrix3;
+use ritz::reference::exact::{self, RitzField};
 use ritz::{Coordinate, Pose};
 
 /// `f64` machine epsilon.
@@ -38,7 +38,7 @@ pub fn total_rotation(coordinates: &[Coordinate], q: &[f64]) -> f64 {
     (0..n)
         .map(|i| {
             let xi = (i as f64 + 0.5) / n as f64;
-            ritz::exact::StrainField::strain(&field, xi)
+            ritz::reference::exact::StrainField::strain(&field, xi)
                 .curvature
                 .norm()
         })

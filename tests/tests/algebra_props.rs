@@ -8,8 +8,8 @@
 use num_bigint::BigInt;
 use proptest::prelude::*;
 use ritz::ModelInfo;
-use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::reference::generic::GenericEvaluator;
 use ritz_codegen::qpoly::{Monomial, QPoly};
 use ritz_codegen::rational::{Rational, int, ratio, to_f64};
 use ritz_codegen::series;

@@ -6,8 +6,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::reference::generic::GenericEvaluator;
 
 struct Counting;
 

@@ -1,7 +1,7 @@
 //! The model that `ritz-models`' build script generates with the builder (a clamped–free
 //! basis for K3, Legendre for phi12) agrees with the generic evaluator.
 
-use ritz::generic::GenericEvaluator;
+use ritz::reference::generic::GenericEvaluator;
 use ritz::{Basis, Field};
 use ritz_tests::{EPSILON, pose_difference, random_direction, rng};
 

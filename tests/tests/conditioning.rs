@@ -6,8 +6,8 @@
 //! transverse displacement per unit `q_i` of a `K3` coordinate at `q = 0`). Run with
 //! `--nocapture` for the figures.
 
-use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{DMatrix, DVector};
+use ritz::reference::generic::GenericEvaluator;
 use ritz::{Basis, Field, FieldSpec};
 use ritz_codegen::basis::trial_function;
 use ritz_codegen::rational::{Rational, int, ratio, to_f64};

@@ -2,8 +2,8 @@
 //! with slope `m + 1`, `R_ekᵀ R_ek − I` is `O(ε^(m+1))`, the strategies agree with each
 //! other and with the generic evaluator, and the Jacobians match finite differences.
 
-use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::reference::generic::GenericEvaluator;
 use ritz::{Kinematics, ModelInfo, Path};
 use ritz_tests::{
     EPSILON, exact_pose, log_log_slope, orthogonality_defect, pose_difference, random_direction,

@@ -2,10 +2,10 @@
 //! (central differences) from the kinetic, strain and potential energy of the same
 //! truncated kinematics; and free vibration conserves energy.
 
-use ritz::dynamics::FlexibleLink;
-use ritz::integrator::{GeneralizedAlpha, Newton, SecondOrderSystem, State};
 use ritz::nalgebra::DVector;
 use ritz::scene;
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::integrator::{GeneralizedAlpha, Newton, SecondOrderSystem, State};
 
 fn link(text: &str) -> FlexibleLink {
     let scene = scene::parse(text, std::path::Path::new("test.toml")).expect("test scene parses");
@@ -13,7 +13,12 @@ fn link(text: &str) -> FlexibleLink {
     let variant = model
         .variant(ritz::Path::Recursive, 3)
         .expect("demo_arm has order 3");
-    FlexibleLink::new(&scene, Box::new(variant.kinematics), model.coordinates).expect("link builds")
+    FlexibleLink::new(
+        &scene.link(),
+        Box::new(variant.kinematics),
+        model.coordinates,
+    )
+    .expect("link builds")
 }
 
 const BEAM: &str = r#"
@@ -165,8 +170,8 @@ fn free_vibration_conserves_energy_without_numerical_dissipation() {
 /// the full matrix at a step's coefficients differs only by the left-out terms, which
 /// are `O(c_v)` and `O(c_q)` (a few per cent of `‖S‖` at most at `h = 1e-3`).
 fn check_tangent(link: &mut FlexibleLink, label: &str) {
-    use ritz::integrator::finite_difference_iteration_matrix;
     use ritz::nalgebra::DMatrix;
+    use ritz::simulator::integrator::finite_difference_iteration_matrix;
     let n = link.dimension();
     let q = DVector::from_fn(n, |i, _| 0.2 * ((i as f64) * 1.3 + 0.4).sin());
     let v = DVector::from_fn(n, |i, _| 0.5 * ((i as f64) * 0.7 + 1.1).cos());

@@ -10,7 +10,7 @@
 //!   `|computed − S_m|` is the rounding error alone;
 //! - the *closed circle*: constant curvature `λ` bends the beam into a circular arc,
 //!   `R = rot_z(λ)`, `u = (sin λ/λ − 1, (1 − cos λ)/λ, 0)` at the tip;
-//! - the *exact kinematics* `ritz::exact` (Magnus on SE(3), about `1e-14`) for other fields.
+//! - the *exact kinematics* `ritz::reference::exact` (Magnus on SE(3), about `1e-14`) for other fields.
 //!
 //! Rounding bounds are `n ε Σ_j |t_j|` with `ε = f64::EPSILON = 2^−52` (twice the unit
 //! roundoff) and `Σ_j |t_j| = Σ_{j=0..m} (max |R_j| + max |u_j|)`; `n` is stated with each
@@ -18,8 +18,8 @@
 
 use std::f64::consts::PI;
 
-use ritz::generic::GenericEvaluator;
 use ritz::nalgebra::{Matrix3, Vector3};
+use ritz::reference::generic::GenericEvaluator;
 use ritz::{ModelInfo, Path, Pose};
 use ritz_codegen::series::{self, CoordinateSpec};
 use ritz_tests::{
@@ -446,7 +446,7 @@ fn several_turns_no_nan_and_the_next_term_flags_the_error() {
             let error = pose_difference(&pose, &case.reference);
             // The estimate: the first omitted term from the generic evaluator at order
             // m + 1 (at m = 64, the maximum, the last term kept), plus ε Σ|t_j|.
-            let next_order = (m + 1).min(ritz::generic::MAX_ORDER);
+            let next_order = (m + 1).min(ritz::reference::generic::MAX_ORDER);
             let mut g = GenericEvaluator::new(case.model.coordinates, next_order).unwrap();
             g.pose(1.0, &case.q);
             let (r, u) = g.terms()[next_order - 1];

@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use ritz::Field;
-use ritz::generic::GenericEvaluator;
+use ritz::reference::generic::GenericEvaluator;
 use ritz::scene::{self, Scene};
 use ritz_tests::{EPSILON, pose_difference, random_direction, rng};
 

@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
-use ritz::dynamics::FlexibleLink;
-use ritz::integrator::{GeneralizedAlpha, Newton, State};
 use ritz::scene::{self, Scene};
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
 
 fn scene_path(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -23,7 +23,7 @@ fn load(name: &str, edit: impl Fn(String) -> String) -> Scene {
 fn link(scene: &Scene) -> FlexibleLink {
     let (kinematics, coordinates, _) =
         ritz_models::scenes::compiled(&scene.model.key()).expect("shipped scenes are compiled");
-    FlexibleLink::new(scene, Box::new(kinematics), coordinates).expect("link builds")
+    FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates).expect("link builds")
 }
 
 /// Runs `scene` for `duration`, calling `each(t, link, state)` after every step; stops when
@@ -121,10 +121,11 @@ fn spin_up_generic(modes: usize, rate: f64) -> (f64, f64) {
         })
         .collect();
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
-    let kinematics = ritz::generic::GenericKinematics::new(&coordinates, scene.model.order)
-        .expect("order in range");
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)
+            .expect("order in range");
     let mut link =
-        FlexibleLink::new(&scene, Box::new(kinematics), &coordinates).expect("link builds");
+        FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("link builds");
     let (q0, v0) = link.initial_state();
     let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
     let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid");

@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use ritz::dynamics::FlexibleLink;
-use ritz::integrator::{GeneralizedAlpha, Newton, State};
 use ritz::scene;
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
 
 /// First clamped–free bending frequency of the Euler–Bernoulli beam, `β₁² √(EI/ρA L⁴)`
 /// with `β₁ = 1.8751040687…` (root of `cos β cosh β = −1`): 3.5160 rad/s here.
@@ -28,7 +28,7 @@ fn stiff_shear_long_run_is_stable_and_dissipative() {
     );
     let (kinematics, coordinates, _) =
         ritz_models::scenes::compiled(&scene.model.key()).expect("shear_stiff is compiled");
-    let mut link = FlexibleLink::new(&scene, Box::new(kinematics), coordinates).unwrap();
+    let mut link = FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates).unwrap();
 
     let (q0, v0) = link.initial_state();
     let e0 = link.energies(0.0, &q0, &v0).total();

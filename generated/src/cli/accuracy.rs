@@ -16,7 +16,7 @@
 //!   Gauss–Legendre on 64 panels), so the total curvature is exactly `A` and the shear
 //!   angles scale with it (about `SHEAR_RATIO · A`): every strain has degree one in `A`.
 //! - **Error**: max-abs entrywise difference of `R_ek(1)` and `u_k(1)` from
-//!   `ritz::exact::pose` (converged to about `1e-14`); median and worst over the fields
+//!   `ritz::reference::exact::pose` (converged to about `1e-14`); median and worst over the fields
 //!   of each amplitude. For the truncated series, THEORY.md's bound `Σ_{j>m} A^j/j!`.
 //! - **Time**: of `tip(q)` per call, on a ring of all the fields of every amplitude (the
 //!   exact reference, whose step count adapts to the amplitude: on the fields of each
@@ -36,8 +36,8 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use plotters::prelude::*;
-use ritz::exact::{self, RitzField};
-use ritz::generic::GenericKinematics;
+use ritz::reference::exact::{self, RitzField};
+use ritz::reference::generic::GenericKinematics;
 use ritz::{Kinematics, ModelInfo, Operations, Path, Pose};
 use serde::Serialize;
 
@@ -502,7 +502,7 @@ fn measure_model(
                         bound: c
                             .segments
                             .is_none()
-                            .then(|| ritz::truncation::series_bound(amplitude, c.order)),
+                            .then(|| ritz::reference::truncation::series_bound(amplitude, c.order)),
                         estimate: c.segments.map(|n| {
                             ritz_codegen::magnus::error_estimate(&specs, c.order, n, amplitude)
                         }),
@@ -607,7 +607,7 @@ fn directions(model: &ModelInfo, count: usize) -> Vec<Vec<f64>> {
 /// `direction` scaled so that `∫|K| = amplitude` (or, without curvature, its largest
 /// entry equals `amplitude`).
 fn scaled(model: &ModelInfo, direction: &[f64], amplitude: f64) -> Vec<f64> {
-    let theta = ritz::truncation::total_curvature(&ritz_field(model, direction));
+    let theta = ritz::reference::truncation::total_curvature(&ritz_field(model, direction));
     let size = if theta > 0.0 {
         theta
     } else {
@@ -741,7 +741,7 @@ fn write_report(s: &mut String, m: &Measurements) -> std::fmt::Result {
         s,
         "The tip pose `R_ek(1)`, `u_k(1)` of every catalogue model by every compiled variant \
          (`ModelInfo::variants` and `ModelInfo::magnus`) and by the generic evaluator at each \
-         compiled truncation order, against the exact reference (`ritz::exact::pose`, converged \
+         compiled truncation order, against the exact reference (`ritz::reference::exact::pose`, converged \
          to about 1e-14). Error: max-abs entrywise difference over `R_ek` and `u_k`, median and \
          worst over {} seeded random strain fields at each total curvature `∫|K| dξ` = {} rad. \
          Time: median over {} batches of the time per `tip` call. Plot: `accuracy.svg`. Run \
@@ -898,15 +898,15 @@ fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
          the smallest order whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at \
          `θ = max_curvature` (expanded or recursive, the lower cost) against Magnus of \
          order 4 and 6 on the fewest segments (1, 2, 4, … 64) whose estimate meets it \
-         (`ritz::truncation::sampled_estimate`: {}× the worst error over {} fixed fields, \
+         (`ritz::reference::truncation::sampled_estimate`: {}× the worst error over {} fixed fields, \
          not those of the table above), and keeps the one with the lowest cost: the tip \
          function's operations or {} times its critical path, whichever is larger, each \
          `ritz::se3` call counted as {} (`ritz_codegen::choice`). Against \
          it: the fastest compiled configuration whose bound or estimate meets the \
          tolerance, by measured tip time. Scenes (`order = \"auto\"`) need the dynamics \
          stage, which only the recursive series has: they choose the series order alone.\n",
-        number(ritz::truncation::ESTIMATE_SAFETY),
-        ritz::truncation::ESTIMATE_FIELDS,
+        number(ritz::reference::truncation::ESTIMATE_SAFETY),
+        ritz::reference::truncation::ESTIMATE_FIELDS,
         ritz_codegen::choice::LATENCY,
         ritz_codegen::choice::CALL_COST
     )?;

@@ -21,8 +21,8 @@
 
 use std::io::{self, Write};
 
-use ritz::exact::{self, RitzField, StrainField};
 use ritz::nalgebra::Matrix3;
+use ritz::reference::exact::{self, RitzField, StrainField};
 use ritz::{Field, ModelInfo, Pose};
 
 /// Below this the error is taken to be at the rounding level.

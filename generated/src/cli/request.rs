@@ -5,8 +5,8 @@
 
 use std::collections::BTreeMap;
 
-use ritz::exact::{self, RitzField};
-use ritz::generic::{GenericKinematics, MAX_ORDER};
+use ritz::reference::exact::{self, RitzField};
+use ritz::reference::generic::{GenericKinematics, MAX_ORDER};
 use ritz::{Coordinate, Kinematics, ModelInfo, Path, Pose};
 use serde::{Deserialize, Serialize, Serializer};
 
@@ -34,7 +34,7 @@ impl Source {
 pub enum Order {
     /// Order `m` of the series.
     Truncated(usize),
-    /// The untruncated reference, `ritz::exact::pose`.
+    /// The untruncated reference, `ritz::reference::exact::pose`.
     Exact,
 }
 

@@ -17,9 +17,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use ritz::dynamics::FlexibleLink;
 use ritz::scene::Scene;
-use ritz::simulate::{self, Run, Status};
+use ritz::simulator::driver::{self, Run, Status};
+use ritz::simulator::dynamics::FlexibleLink;
 use ritz::{Coordinate, Kinematics};
 use ritz_models::output::{self, Report, Source};
 
@@ -53,14 +53,16 @@ pub fn run(scene_file: &Path, out: Option<&Path>, duration: Option<f64>) -> Resu
     }
 
     let chosen = choose(&scene)?;
-    let mut link = FlexibleLink::new(&scene, chosen.kinematics, &chosen.coordinates)
+    let mut link = FlexibleLink::new(&scene.link(), chosen.kinematics, &chosen.coordinates)
         .map_err(|e| Failure::Input(format!("{}: {e}", scene.file.display())))?;
     let dimension = link.dimension();
 
     let duration = scene.simulation.duration;
-    let steps = simulate::step_count(duration, scene.simulation.step);
+    let steps = driver::step_count(duration, scene.simulation.step);
     let mut progress = Progress::new(steps);
-    let result = simulate::simulate(&mut link, &scene, duration, |t| progress.tick(t));
+    let result = driver::simulate(&mut link, &scene.integration(), duration, |t| {
+        progress.tick(t)
+    });
     progress.finish();
     let run = result.map_err(|e| Failure::Failed(format!("{}: {e}", scene.file.display())))?;
 
@@ -129,8 +131,9 @@ fn generic(scene: &Scene, _key: &str) -> Result<Chosen, Failure> {
         })
         .collect();
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
-    let kinematics = ritz::generic::GenericKinematics::new(&coordinates, scene.model.order)
-        .map_err(|e| Failure::Input(format!("{}: model.order: {e}", scene.file.display())))?;
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)
+            .map_err(|e| Failure::Input(format!("{}: model.order: {e}", scene.file.display())))?;
     Ok(Chosen {
         kinematics: Box::new(kinematics),
         coordinates: Cow::Owned(coordinates),

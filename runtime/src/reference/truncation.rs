@@ -64,7 +64,7 @@ pub const ESTIMATE_SAFETY: f64 = 4.0;
 
 /// The a-priori error estimate of a method that has no closed-form bound (the Magnus
 /// integrators): `ESTIMATE_SAFETY` times the worst entrywise error of `pose_at(ξ, q)`
-/// against the exact reference ([`crate::exact::pose`]) over [`ESTIMATE_FIELDS`] fixed
+/// against the exact reference ([`crate::reference::exact::pose`]) over [`ESTIMATE_FIELDS`] fixed
 /// pseudo-random fields of the model's coordinates, each scaled to `∫_0^1 |K| dξ = θ`
 /// (shear angles [`ESTIMATE_SHEAR_RATIO`] as large), at the [`ESTIMATE_STATIONS`].
 /// Deterministic: the same coordinates, `θ` and method give the same number. Unlike
@@ -76,9 +76,9 @@ pub fn sampled_estimate(
 ) -> f64 {
     let mut worst = 0.0f64;
     for q in sample_fields(coordinates, theta) {
-        let field = crate::exact::RitzField { coordinates, q: &q };
+        let field = crate::reference::exact::RitzField { coordinates, q: &q };
         for xi in ESTIMATE_STATIONS {
-            let reference = crate::exact::pose(&field, xi).pose;
+            let reference = crate::reference::exact::pose(&field, xi).pose;
             let pose = pose_at(xi, &q);
             let r = (pose.rotation - reference.rotation).amax();
             let u = (pose.displacement - reference.displacement).amax();
@@ -118,7 +118,7 @@ pub fn sample_fields(coordinates: &[crate::Coordinate], theta: f64) -> Vec<Vec<f
                     }
                 })
                 .collect();
-            let field = crate::exact::RitzField {
+            let field = crate::reference::exact::RitzField {
                 coordinates,
                 q: &direction,
             };
@@ -133,7 +133,7 @@ pub fn sample_fields(coordinates: &[crate::Coordinate], theta: f64) -> Vec<Vec<f
 }
 
 /// `∫_0^1 |K(ξ)| dξ` of a field: 3-point Gauss–Legendre on 64 panels.
-pub fn total_curvature(field: &impl crate::exact::StrainField) -> f64 {
+pub fn total_curvature(field: &impl crate::reference::exact::StrainField) -> f64 {
     const PANELS: usize = 64;
     const OFFSET: f64 = 0.387_298_334_620_741_7; // √(3/5) / 2
     let nodes = [0.5 - OFFSET, 0.5, 0.5 + OFFSET];
@@ -210,11 +210,11 @@ mod tests {
             assert!((q[0].abs() - theta).abs() < 1e-14, "{q:?}");
         }
         let exact = |xi: f64, q: &[f64]| {
-            let field = crate::exact::RitzField {
+            let field = crate::reference::exact::RitzField {
                 coordinates: &coordinates,
                 q,
             };
-            crate::exact::pose(&field, xi).pose
+            crate::reference::exact::pose(&field, xi).pose
         };
         assert_eq!(sampled_estimate(&coordinates, theta, exact), 0.0);
         let undeformed = sampled_estimate(&coordinates, theta, |_, _| crate::Pose::identity());

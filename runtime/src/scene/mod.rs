@@ -24,6 +24,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::de::{DeTable, DeValue};
 
+mod convert;
+
+pub use crate::simulator::{LoadProfile, TorqueProfile};
 use crate::{Basis, Field};
 
 // ---------------------------------------------------------------------------------------
@@ -218,7 +221,7 @@ pub struct Accuracy {
     /// required with `order = "auto"`.
     pub max_curvature: Option<f64>,
     /// `true` when the order was chosen by `order = "auto"`: the smallest with
-    /// `Σ_{j>m} θ^j/j! ≤ tolerance` (`crate::truncation::order_for`).
+    /// `Σ_{j>m} θ^j/j! ≤ tolerance` (`crate::reference::truncation::order_for`).
     pub auto_order: bool,
 }
 
@@ -257,69 +260,10 @@ pub enum HubMotion {
     Torque {
         /// Hub moment of inertia about `e3`, kg m² (> 0).
         inertia: f64,
-        /// The applied torque.
+        /// The applied torque (`hub.motion.profile`, tagged by `kind`: `"bang_bang"`,
+        /// `"constant"`, `"pulse"`).
         profile: TorqueProfile,
     },
-}
-
-/// The torque on a torque-driven hub (`hub.motion.profile`, tagged by `kind`); zero
-/// before `t = 0`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum TorqueProfile {
-    /// `kind = "bang_bang"`: `+amplitude` for `t < duration/2`, `−amplitude` until
-    /// `duration`, then 0 (rest to rest).
-    BangBang {
-        /// Torque, N m (any sign).
-        amplitude: f64,
-        /// Total duration, s (> 0).
-        duration: f64,
-    },
-    /// `kind = "constant"`: `amplitude` for all `t ≥ 0`.
-    Constant {
-        /// Torque, N m (any sign).
-        amplitude: f64,
-    },
-    /// `kind = "pulse"`: `amplitude` for `0 ≤ t < duration`, then 0.
-    Pulse {
-        /// Torque, N m (any sign).
-        amplitude: f64,
-        /// Duration, s (> 0).
-        duration: f64,
-    },
-}
-
-impl TorqueProfile {
-    /// The torque at time `t`, N m.
-    pub fn torque(&self, t: f64) -> f64 {
-        if t.is_nan() || t < 0.0 {
-            return 0.0;
-        }
-        match *self {
-            TorqueProfile::BangBang {
-                amplitude,
-                duration,
-            } => {
-                if t < 0.5 * duration {
-                    amplitude
-                } else if t < duration {
-                    -amplitude
-                } else {
-                    0.0
-                }
-            }
-            TorqueProfile::Constant { amplitude } => amplitude,
-            TorqueProfile::Pulse {
-                amplitude,
-                duration,
-            } => {
-                if t < duration {
-                    amplitude
-                } else {
-                    0.0
-                }
-            }
-        }
-    }
 }
 
 /// A rigid tip mass (`[payload]`), attached to the tip section.
@@ -352,46 +296,9 @@ pub struct Load {
     /// `true`: the load turns with the tip section (a follower load); `false` (default):
     /// fixed in the body frame.
     pub follower: bool,
-    /// Time history of the load (default step).
+    /// Time history of the load (`load.profile`, tagged by `kind`: `"step"`, `"ramp"`,
+    /// `"pulse"`; default step).
     pub profile: LoadProfile,
-}
-
-/// The time history of the tip load (`load.profile`, tagged by `kind`): the load is
-/// `factor(t)` times `force` and `moment`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum LoadProfile {
-    /// `kind = "step"`: on from `t = 0`.
-    Step,
-    /// `kind = "ramp"`: linear from 0 at `t = 0` to full at `duration`, then held.
-    Ramp {
-        /// Ramp time, s (> 0).
-        duration: f64,
-    },
-    /// `kind = "pulse"`: on for `0 ≤ t < duration`, then off.
-    Pulse {
-        /// Pulse length, s (> 0).
-        duration: f64,
-    },
-}
-
-impl LoadProfile {
-    /// The load factor at time `t` (0 before `t = 0`).
-    pub fn factor(&self, t: f64) -> f64 {
-        if t.is_nan() || t < 0.0 {
-            return 0.0;
-        }
-        match *self {
-            LoadProfile::Step => 1.0,
-            LoadProfile::Ramp { duration } => (t / duration).min(1.0),
-            LoadProfile::Pulse { duration } => {
-                if t < duration {
-                    1.0
-                } else {
-                    0.0
-                }
-            }
-        }
-    }
 }
 
 /// The initial state (`[initial]`); velocities start at zero. At most one of the two is
@@ -1116,7 +1023,7 @@ impl Ctx<'_, '_> {
                          expected)",
                     ));
                 };
-                let order = crate::truncation::order_for(tolerance, theta)
+                let order = crate::reference::truncation::order_for(tolerance, theta)
                     .map_err(|e| self.bad("model.order", Some("\"auto\"".into()), e))?;
                 (order, true)
             }

@@ -13,7 +13,7 @@
 //! ```
 //!
 //! Every `R_j`, `u_j` is a polynomial in `ξ`, kept as shifted-Chebyshev coefficients
-//! ([`crate::chebyshev`]): products and integrals are exact in that basis and evaluation
+//! ([`crate::kinematics::chebyshev`]): products and integrals are exact in that basis and evaluation
 //! is stable. The Jacobian follows by forward differentiation of the same recursion,
 //! `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)`, `∂u_j = ∫ (∂R_j e1 + ∂R_{j−1} φ + R_{j−1} ∂φ)`.
 //! The directional mode ([`GenericEvaluator::directional`]) runs the recursion on
@@ -29,8 +29,8 @@ use std::fmt;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::chebyshev::{add_product, basis_values, integrate};
-use crate::model::{Coordinate, Field, Kinematics, Path, Pose};
+use crate::kinematics::chebyshev::{add_product, basis_values, integrate};
+use crate::{Coordinate, Field, Kinematics, Path, Pose};
 
 /// The highest truncation order the generic evaluator supports.
 pub const MAX_ORDER: usize = 64;

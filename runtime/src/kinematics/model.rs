@@ -6,7 +6,7 @@ use std::fmt;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::chebyshev;
+use crate::kinematics::chebyshev;
 
 /// A strain field of the Timoshenko beam, in cross-section components.
 ///

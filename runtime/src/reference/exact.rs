@@ -124,7 +124,7 @@ const MAX_STEPS: usize = 1 << 16;
 ///
 /// ```
 /// use nalgebra::{Vector2, Vector3};
-/// use ritz::exact::{Strain, pose};
+/// use ritz::reference::exact::{Strain, pose};
 /// // A beam rolled into a circle: K3 = 2π.
 /// let circle = |_xi: f64| Strain {
 ///     curvature: Vector3::new(0.0, 0.0, 2.0 * std::f64::consts::PI),

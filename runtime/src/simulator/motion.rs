@@ -15,6 +15,8 @@
 
 use std::f64::consts::PI;
 
+use nalgebra::Vector3;
+
 /// Hub angle, rate and acceleration at time t.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HubState {
@@ -110,6 +112,20 @@ fn spin_up_ramp(rate: f64, ramp: f64, t: f64) -> HubState {
         rate: rate / (2.0 * PI) * s,
         acceleration: 2.0 * rate / ramp * half * half,
     }
+}
+
+/// The motion of the body (hub) frame that drives the link, in body components: what a
+/// moving base — this hub, or later the previous link of a chain — imposes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseMotion {
+    /// Angular velocity `ω`, rad/s.
+    pub omega: Vector3<f64>,
+    /// Angular acceleration `α`, rad/s².
+    pub alpha: Vector3<f64>,
+    /// Acceleration of the frame's origin, m/s².
+    pub origin_acceleration: Vector3<f64>,
+    /// Gravity `g_b`, m/s² (zero without the gravity effect).
+    pub gravity: Vector3<f64>,
 }
 
 #[cfg(test)]

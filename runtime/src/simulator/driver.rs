@@ -1,10 +1,10 @@
-//! The simulation driver: a scene's flexible link integrated with fixed-step
-//! generalized-α (`integrator`), sampled into a time series.
+//! The simulation driver: a flexible link integrated with fixed-step generalized-α
+//! (`integrator`), sampled into a time series.
 //!
 //! [`simulate`] starts from [`FlexibleLink::initial_state`], takes `⌈duration / step⌉`
-//! steps of the scene's `simulation.step` (the last one ends exactly at `duration`, so it
-//! is shorter when `duration` is not a multiple of the step) with the scene's
-//! `simulation.rho_inf`, and records a [`Sample`] at `t = 0` and after every step — or
+//! steps of [`Integration::step`] (the last one ends exactly at `duration`, so it is
+//! shorter when `duration` is not a multiple of the step) with [`Integration::rho_inf`],
+//! and records a [`Sample`] at `t = 0` and after every step — or
 //! after every `k`-th step when there are more than [`MAX_SAMPLES`] steps, so that at
 //! most about [`MAX_SAMPLES`] samples are kept; the last step is always recorded.
 //!
@@ -19,9 +19,11 @@ use std::time::{Duration, Instant};
 
 use nalgebra::DVector;
 
-use crate::dynamics::{Energies, FlexibleLink, Observables};
-use crate::integrator::{GeneralizedAlpha, IntegratorError, Newton, SecondOrderSystem, State};
-use crate::scene::Scene;
+use crate::simulator::Integration;
+use crate::simulator::dynamics::{Energies, FlexibleLink, Observables};
+use crate::simulator::integrator::{
+    GeneralizedAlpha, IntegratorError, Newton, SecondOrderSystem, State,
+};
 
 /// The most samples a run keeps (about: the stride is `⌈steps / MAX_SAMPLES⌉`, and the
 /// samples at `t = 0` and at the last step are always kept).
@@ -194,9 +196,10 @@ pub fn step_count(duration: f64, step: f64) -> usize {
     n.max(1.0) as usize
 }
 
-/// Integrates `link` with fixed-step generalized-α from the scene's `[simulation]`
-/// (`step`, `rho_inf`), from the initial state to `duration` (the scene's, or an
-/// override), calling `on_step(t)` after every successful step (module docs).
+/// Integrates `link` with fixed-step generalized-α by `integration` (`step`, `rho_inf`,
+/// Newton's settings), from the initial state to `duration`, calling `on_step(t)` after
+/// every successful step (module docs). The tip deflection that counts as a divergence is
+/// the link's length.
 ///
 /// # Errors
 /// [`IntegratorError::NewtonFailed`] or [`IntegratorError::SingularMatrix`] (with the
@@ -205,19 +208,16 @@ pub fn step_count(duration: f64, step: f64) -> usize {
 /// not an error.
 pub fn simulate(
     link: &mut FlexibleLink,
-    scene: &Scene,
+    integration: &Integration,
     duration: f64,
     on_step: impl FnMut(f64),
 ) -> Result<Run, IntegratorError> {
     let settings = Settings {
-        length: scene.beam.length,
-        step: scene.simulation.step,
-        rho_inf: scene.simulation.rho_inf,
+        length: link.length(),
+        step: integration.step,
+        rho_inf: integration.rho_inf,
         duration,
-        newton: Newton {
-            tolerance: scene.simulation.newton_tolerance,
-            max_iterations: scene.simulation.newton_iterations,
-        },
+        newton: integration.newton,
     };
     drive(link, &settings, on_step)
 }
@@ -263,7 +263,7 @@ impl Recorded for FlexibleLink {
     }
 }
 
-/// The scene's numbers the driver uses.
+/// The numbers the driver uses.
 #[derive(Clone, Copy, Debug)]
 struct Settings {
     /// Beam length, m: the divergence threshold of the tip deflection.

@@ -31,11 +31,10 @@ use std::cell::RefCell;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
-use crate::generic::GenericEvaluator;
-
-use crate::integrator::SecondOrderSystem;
-use crate::motion::Prescribed;
-use crate::scene::{Effect, HubMotion, Load, Scene, TorqueProfile};
+use crate::reference::generic::GenericEvaluator;
+use crate::simulator::integrator::SecondOrderSystem;
+use crate::simulator::motion::BaseMotion;
+use crate::simulator::{HubDrive, InitialShape, Link, TipLoad};
 use crate::{Coordinate, Field, Kinematics, Pose};
 
 /// Kinetic, strain and gravitational potential energy, in J.
@@ -70,17 +69,7 @@ pub struct Observables {
     pub hub_torque: f64,
 }
 
-/// How the hub moves.
-#[derive(Clone, Debug)]
-enum HubDrive {
-    Prescribed(Prescribed),
-    Torque {
-        inertia: f64,
-        profile: TorqueProfile,
-    },
-}
-
-/// A scene's flexible link: its kinematics, parameters and Gauss rule.
+/// A flexible link's equations of motion: its kinematics, parameters and Gauss rule.
 pub struct FlexibleLink {
     kinematics: Box<dyn Kinematics>,
     n: usize,
@@ -90,7 +79,7 @@ pub struct FlexibleLink {
     rotary: Option<Matrix3<f64>>,
     payload: Option<(f64, Matrix3<f64>)>,
     gravity: Option<Vector3<f64>>,
-    load: Option<Load>,
+    load: Option<TipLoad>,
     hub: HubDrive,
     stiffness: DMatrix<f64>,
     damping: f64,
@@ -109,20 +98,6 @@ struct Station {
     d_displacement: Vec<Vector3<f64>>,
     rate: Pose,
     convective: Pose,
-}
-
-/// The motion of the body (hub) frame that drives the link, in body components: what a
-/// moving base — this hub, or later the previous link of a chain — imposes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BaseMotion {
-    /// Angular velocity `ω`, rad/s.
-    pub omega: Vector3<f64>,
-    /// Angular acceleration `α`, rad/s².
-    pub alpha: Vector3<f64>,
-    /// Acceleration of the frame's origin, m/s².
-    pub origin_acceleration: Vector3<f64>,
-    /// Gravity `g_b`, m/s² (zero without the gravity effect).
-    pub gravity: Vector3<f64>,
 }
 
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
@@ -169,16 +144,16 @@ pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 }
 
 impl FlexibleLink {
-    /// The link of `scene` with the given kinematics (which must support
+    /// The flexible link `link` with the given kinematics (which must support
     /// `Kinematics::directional_at`: a model generated with dynamics, or the generic
     /// evaluator) and their coordinates. A compiled model is passed as
     /// `Box::new(variant.kinematics)`.
     ///
     /// # Errors
     /// A one-line message when the kinematics lack the dynamics stage or do not match the
-    /// scene's coordinates.
+    /// link's coordinates, or the initial shape does not fit them.
     pub fn new(
-        scene: &Scene,
+        link: &Link,
         kinematics: Box<dyn Kinematics>,
         coordinates: &[Coordinate],
     ) -> Result<FlexibleLink, String> {
@@ -187,33 +162,31 @@ impl FlexibleLink {
             return Err(format!(
                 "the kinematics have {} coordinates but the model {} has {n}",
                 kinematics.n_coordinates(),
-                scene.model.key()
+                link.name
             ));
         }
         let zero = vec![0.0; n];
         if kinematics.directional_at(0.5, &zero, &zero).is_none() {
             return Err(format!(
                 "the kinematics of model {} have no dynamics stage (generate them with Model::dynamics(true))",
-                scene.model.key()
+                link.name
             ));
         }
-        let spec = &scene.model;
-        let beam = &scene.beam;
         let degree = coordinates
             .iter()
             .map(|c| c.chebyshev.len().saturating_sub(1))
             .max()
             .unwrap_or(0);
         let m = kinematics.order();
-        let rotary_on = spec.has(Effect::RotaryInertia);
         let translational_points = m * (degree + 1) + 2;
-        let rotary_points = if rotary_on || spec.has(Effect::Payload) {
+        let rotary_points = if link.rotary_inertia.is_some() || link.payload.is_some() {
             2 * m * (degree + 1) + 1
         } else {
             0
         };
         let gauss = gauss_legendre(translational_points.max(rotary_points).max(degree + 1));
-        let length = beam.length;
+        let length = link.length;
+        let modulus = link.stiffness;
         let mut stiffness = DMatrix::zeros(n, n);
         for i in 0..n {
             for k in 0..n {
@@ -222,11 +195,11 @@ impl FlexibleLink {
                     continue;
                 }
                 let modulus = match ci.field {
-                    Field::K1 => beam.gj / length,
-                    Field::K2 => beam.ei[0] / length,
-                    Field::K3 => beam.ei[1] / length,
-                    Field::Phi12 => beam.kga[0] * length,
-                    Field::Phi13 => beam.kga[1] * length,
+                    Field::K1 => modulus.gj / length,
+                    Field::K2 => modulus.ei[0] / length,
+                    Field::K3 => modulus.ei[1] / length,
+                    Field::Phi12 => modulus.kga[0] * length,
+                    Field::Phi13 => modulus.kga[1] * length,
                 };
                 let integral: f64 = gauss
                     .iter()
@@ -235,54 +208,36 @@ impl FlexibleLink {
                 stiffness[(i, k)] = modulus * integral;
             }
         }
-        let hub = match &scene.hub.motion {
-            HubMotion::Fixed => HubDrive::Prescribed(Prescribed::Fixed),
-            HubMotion::ConstantRate { rate } => {
-                HubDrive::Prescribed(Prescribed::ConstantRate { rate: *rate })
-            }
-            HubMotion::SpinUp { rate, ramp } => HubDrive::Prescribed(Prescribed::SpinUp {
-                rate: *rate,
-                ramp: *ramp,
-            }),
-            HubMotion::Torque { inertia, profile } => HubDrive::Torque {
-                inertia: *inertia,
-                profile: profile.clone(),
-            },
-        };
-        let (initial_q, tip_rotation) = match &scene.initial {
-            Some(initial) if !initial.q.is_empty() => {
-                if initial.q.len() != n {
+        let (initial_q, tip_rotation) = match &link.initial {
+            InitialShape::Coordinates(q) if !q.is_empty() => {
+                if q.len() != n {
                     return Err(format!(
-                        "{}: initial.q has {} values but the model has {n} coordinates",
-                        scene.file.display(),
-                        initial.q.len()
+                        "initial.q has {} values but the model has {n} coordinates",
+                        q.len()
                     ));
                 }
-                (initial.q.clone(), 0.0)
+                (q.clone(), 0.0)
             }
-            Some(initial) => (vec![0.0; n], initial.tip_rotation),
-            None => (vec![0.0; n], 0.0),
+            InitialShape::Coordinates(_) | InitialShape::Rest => (vec![0.0; n], 0.0),
+            InitialShape::TipRotation(angle) => (vec![0.0; n], *angle),
         };
-        let mut link = FlexibleLink {
+        let mut flexible = FlexibleLink {
             kinematics,
             n,
             length,
-            rho_a: beam.rho_a,
-            radius: scene.hub.radius,
-            rotary: rotary_on.then(|| Matrix3::from_diagonal(&Vector3::from(beam.rho_i))),
-            payload: scene
+            rho_a: link.rho_a,
+            radius: link.hub_radius,
+            rotary: link
+                .rotary_inertia
+                .map(|rho_i| Matrix3::from_diagonal(&Vector3::from(rho_i))),
+            payload: link
                 .payload
-                .as_ref()
                 .map(|p| (p.mass, Matrix3::from_diagonal(&Vector3::from(p.inertia)))),
-            gravity: scene.gravity.as_ref().map(|g| Vector3::from(g.g)),
-            load: scene.load.clone(),
-            hub,
+            gravity: link.gravity.map(Vector3::from),
+            load: link.load,
+            hub: link.hub,
             stiffness,
-            damping: if spec.has(Effect::Damping) {
-                beam.damping
-            } else {
-                0.0
-            },
+            damping: link.damping,
             gauss,
             initial_q,
             tip_rotation: 0.0,
@@ -291,10 +246,10 @@ impl FlexibleLink {
                 .map(RefCell::new),
         };
         if tip_rotation != 0.0 {
-            link.initial_q = link.lowest_mode_with_tip_rotation(tip_rotation)?;
+            flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
         }
-        link.tip_rotation = tip_rotation;
-        Ok(link)
+        flexible.tip_rotation = tip_rotation;
+        Ok(flexible)
     }
 
     /// Number of second-order coordinates: the elastic ones, plus the hub angle (last)
@@ -313,6 +268,11 @@ impl FlexibleLink {
         matches!(self.hub, HubDrive::Torque { .. })
     }
 
+    /// Beam length `L`, m.
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
     /// The constant stiffness matrix `K` of the elastic coordinates.
     pub fn stiffness(&self) -> &DMatrix<f64> {
         &self.stiffness
@@ -323,7 +283,7 @@ impl FlexibleLink {
         &self.gauss
     }
 
-    /// Initial `(q, q̇)` from the scene's `[initial]` (hub angle 0, at rest).
+    /// Initial `(q, q̇)` from the link's initial shape (hub angle 0, at rest).
     pub fn initial_state(&self) -> (DVector<f64>, DVector<f64>) {
         let mut q = DVector::zeros(self.dimension());
         q.rows_mut(0, self.n).copy_from_slice(&self.initial_q);

@@ -1,0 +1,22 @@
+//! The kinematics contract: what generated code implements and everything it calls.
+//!
+//! - `model`: the vocabulary shared by generated models, the references and the
+//!   simulator: [`Field`], [`Basis`], [`FieldSpec`], [`Coordinate`], [`Pose`], [`Path`],
+//!   the [`Kinematics`] trait, [`Variant`], [`ModelInfo`], [`Operations`] (all
+//!   re-exported at the crate root, where generated code names them: `::ritz::Pose`).
+//! - [`chebyshev`]: shifted-Chebyshev polynomials, the form of the trial functions.
+//! - [`se3`]: the scalar functions of the closed-form SE(3) exponential that generated
+//!   Magnus code calls (`::ritz::se3::exp_a`).
+//! - [`support`]: slice-to-array helpers generated code calls (`::ritz::support::fixed`).
+//!
+//! Generated code reaches these through the crate root only; their place here may
+//! change without regenerating the catalogue.
+
+pub mod chebyshev;
+mod model;
+pub mod se3;
+pub mod support;
+
+pub use model::{
+    Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,
+};

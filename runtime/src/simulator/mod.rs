@@ -1,0 +1,25 @@
+//! The simulator: the equations of motion of a flexible link on a moving hub, their time
+//! integration and the fixed-step driver.
+//!
+//! - [`dynamics`]: [`dynamics::FlexibleLink`], the equations of motion assembled from
+//!   generated kinematics, its energies, observables and iteration matrix.
+//! - [`motion`]: prescribed hub motions and [`motion::BaseMotion`], what a moving base
+//!   imposes on the link.
+//! - [`integrator`]: generalized-α with Newton iterations for any
+//!   [`integrator::SecondOrderSystem`].
+//! - [`driver`]: the fixed-step run behind `ritz run`, sampling and divergence detection.
+//!
+//! The simulator is configured by plain values ([`Link`], [`Integration`]): it never sees
+//! a scene file or its TOML types. `crate::scene` converts a validated scene into them
+//! (`Scene::link`, `Scene::integration`).
+
+pub mod driver;
+pub mod dynamics;
+pub mod integrator;
+mod link;
+pub mod motion;
+
+pub use link::{
+    HubDrive, InitialShape, Integration, Link, LoadProfile, Stiffness, TipLoad, TipMass,
+    TorqueProfile,
+};
