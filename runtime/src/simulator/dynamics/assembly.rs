@@ -1,0 +1,210 @@
+//! The equations of motion at the Gauss points: the kinematics at a station, the
+//! acceleration of a neutral-axis point, the inertia forces (Kane's form; rotary inertia
+//! and payload by Lagrange's form) with the energies, and the tip load.
+
+use nalgebra::{DVector, Matrix3, Vector3};
+
+use super::{Energies, FlexibleLink, Station, axial};
+use crate::simulator::HubDrive;
+use crate::simulator::motion::BaseMotion;
+
+impl FlexibleLink {
+    pub(super) fn station(&self, xi: f64, q: &[f64], v: &[f64]) -> Station {
+        let mut d_rotation = vec![Matrix3::zeros(); self.n];
+        let mut d_displacement = vec![Vector3::zeros(); self.n];
+        let pose = self
+            .kinematics
+            .jacobian_at(xi, q, &mut d_rotation, &mut d_displacement);
+        let [_, rate, convective] = self
+            .kinematics
+            .directional_at(xi, q, v)
+            .expect("checked in new");
+        Station {
+            pose,
+            d_rotation,
+            d_displacement,
+            rate,
+            convective,
+        }
+    }
+
+    /// The neutral-axis point at a station: position `p = r e1 + L (ξ e1 + u)`, inertial
+    /// velocity `V = ω × p + L u̇` and acceleration
+    /// `A = a_0 + α × p + ω × (ω × p) + 2 ω × L u̇ + L (J q̈ + D²u[q̇, q̇]) − g_b`
+    /// (body components), for the elastic accelerations `ae`.
+    pub(super) fn point(
+        &self,
+        s: &Station,
+        xi: f64,
+        base: &BaseMotion,
+        ae: &[f64],
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let l = self.length;
+        let p = Vector3::new(self.radius + l * xi, 0.0, 0.0) + l * s.pose.displacement;
+        let p_dot = l * s.rate.displacement;
+        let mut j_a = Vector3::zeros();
+        for (column, &ak) in s.d_displacement.iter().zip(ae) {
+            j_a += column * ak;
+        }
+        let accel = base.origin_acceleration
+            + base.alpha.cross(&p)
+            + base.omega.cross(&base.omega.cross(&p))
+            + 2.0 * base.omega.cross(&p_dot)
+            + l * (j_a + s.convective.displacement)
+            - base.gravity;
+        let velocity = base.omega.cross(&p) + p_dot;
+        (p, velocity, accel)
+    }
+
+    /// `D²R[e_i, v]` for every coordinate, by polarisation of `D²R[w, w]`.
+    fn mixed_rotation(&self, xi: f64, q: &[f64], v: &[f64]) -> Vec<Matrix3<f64>> {
+        let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if speed == 0.0 {
+            return vec![Matrix3::zeros(); self.n];
+        }
+        (0..self.n)
+            .map(|i| {
+                let direction = |sign: f64| -> Vec<f64> {
+                    let mut w: Vec<f64> = v.iter().map(|x| sign * x / speed).collect();
+                    w[i] += 1.0;
+                    w
+                };
+                let plus = self
+                    .kinematics
+                    .directional_at(xi, q, &direction(1.0))
+                    .expect("checked in new")[2]
+                    .rotation;
+                let minus = self
+                    .kinematics
+                    .directional_at(xi, q, &direction(-1.0))
+                    .expect("checked in new")[2]
+                    .rotation;
+                // D²R[e_i + v̂] − D²R[e_i − v̂] = 4 D²R[e_i, v̂], and D²R[e_i, v] = |v| D²R[e_i, v̂].
+                (plus - minus) * (0.25 * speed)
+            })
+            .collect()
+    }
+
+    /// The left-hand side of the equations without the elastic and applied terms:
+    /// the inertia forces of every coordinate (elastic first, then the hub row, which is
+    /// always computed: for a prescribed hub it is the driving torque's reaction), and
+    /// the energies.
+    pub(super) fn inertia(
+        &self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+    ) -> (DVector<f64>, f64, Energies) {
+        let n = self.n;
+        let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+        let hub = self.hub_kinematics(angle, rate, acceleration);
+        let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+        let l = self.length;
+        let e3 = Vector3::z();
+        let mut forces = DVector::zeros(n);
+        let mut hub_row = 0.0;
+        let mut energies = Energies::default();
+        // The rotary contribution (Lagrange form) of inertia `inertia` (per length × L dξ
+        // weight, or a point inertia) at a station.
+        let rotary = |s: &Station,
+                      xi: f64,
+                      inertia: &Matrix3<f64>,
+                      weight: f64,
+                      forces: &mut DVector<f64>,
+                      hub_row: &mut f64|
+         -> f64 {
+            let r = &s.pose.rotation;
+            let r_dot = &s.rate.rotation;
+            let mixed = self.mixed_rotation(xi, qe, ve);
+            let mut r_ddot = s.convective.rotation;
+            for (column, &ak) in s.d_rotation.iter().zip(ae) {
+                r_ddot += column * ak;
+            }
+            let omega_s = r.transpose() * hub.omega + axial(&(r.transpose() * r_dot));
+            let omega_s_dot = r_dot.transpose() * hub.omega
+                + r.transpose() * hub.alpha
+                + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
+            let momentum = inertia * omega_s;
+            let momentum_rate = inertia * omega_s_dot;
+            for i in 0..n {
+                let r_i = &s.d_rotation[i];
+                let w_i = axial(&(r.transpose() * r_i));
+                let w_i_dot = axial(&(r_dot.transpose() * r_i + r.transpose() * mixed[i]));
+                let d_omega = r_i.transpose() * hub.omega
+                    + axial(&(r_i.transpose() * r_dot + r.transpose() * mixed[i]));
+                forces[i] += weight
+                    * (w_i_dot.dot(&momentum) + w_i.dot(&momentum_rate) - d_omega.dot(&momentum));
+            }
+            // Hub row: ∂ω_s/∂θ̇ = Rᵀ e3, its rate Ṙᵀ e3 (T does not depend on θ).
+            *hub_row += weight
+                * ((r_dot.transpose() * e3).dot(&momentum)
+                    + (r.transpose() * e3).dot(&momentum_rate));
+            0.5 * weight * omega_s.dot(&momentum)
+        };
+        for &(xi, w) in &self.gauss {
+            let s = self.station(xi, qe, ve);
+            let (p, velocity, accel) = self.point(&s, xi, &hub, ae);
+            let mass = self.rho_a * l * w;
+            for i in 0..n {
+                forces[i] += mass * l * s.d_displacement[i].dot(&accel);
+            }
+            hub_row += mass * e3.cross(&p).dot(&accel);
+            energies.kinetic += 0.5 * mass * velocity.norm_squared();
+            energies.potential -= mass * hub.gravity.dot(&p);
+            if let Some(inertia) = &self.rotary {
+                energies.kinetic += rotary(&s, xi, inertia, l * w, &mut forces, &mut hub_row);
+            }
+        }
+        if let Some((mass, inertia)) = &self.payload {
+            let s = self.station(1.0, qe, ve);
+            let (p, velocity, accel) = self.point(&s, 1.0, &hub, ae);
+            for i in 0..n {
+                forces[i] += mass * l * s.d_displacement[i].dot(&accel);
+            }
+            hub_row += mass * e3.cross(&p).dot(&accel);
+            energies.kinetic += 0.5 * mass * velocity.norm_squared();
+            energies.potential -= mass * hub.gravity.dot(&p);
+            energies.kinetic += rotary(&s, 1.0, inertia, 1.0, &mut forces, &mut hub_row);
+        }
+        let k_q = &self.stiffness * DVector::from_column_slice(qe);
+        energies.strain = 0.5 * k_q.dot(&DVector::from_column_slice(qe));
+        if let HubDrive::Torque { inertia, .. } = &self.hub {
+            hub_row += inertia * acceleration;
+            energies.kinetic += 0.5 * inertia * rate * rate;
+        }
+        (forces, hub_row, energies)
+    }
+
+    /// Generalised forces of the tip load at `t`: `Q_i = L J_i(1)·F + W_i(1)·M_s`.
+    pub(super) fn tip_load(&self, t: f64, q: &[f64]) -> DVector<f64> {
+        let mut out = DVector::zeros(self.n);
+        let Some(load) = &self.load else { return out };
+        let factor = load.profile.factor(t);
+        if factor == 0.0 {
+            return out;
+        }
+        let mut d_rotation = vec![Matrix3::zeros(); self.n];
+        let mut d_displacement = vec![Vector3::zeros(); self.n];
+        let pose = self
+            .kinematics
+            .tip_jacobian(q, &mut d_rotation, &mut d_displacement);
+        let r = pose.rotation;
+        let (force, moment) = (
+            Vector3::from(load.force) * factor,
+            Vector3::from(load.moment) * factor,
+        );
+        // Dead loads are fixed in the hub frame; follower loads turn with the tip section.
+        let force_body = if load.follower { r * force } else { force };
+        let moment_section = if load.follower {
+            moment
+        } else {
+            r.transpose() * moment
+        };
+        for i in 0..self.n {
+            let w_i = axial(&(r.transpose() * d_rotation[i]));
+            out[i] = self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
+        }
+        out
+    }
+}
