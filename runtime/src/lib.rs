@@ -6,7 +6,7 @@
 //!   [`Kinematics`] trait, [`Pose`], [`ModelInfo`], the coordinate vocabulary — and what
 //!   generated code calls ([`se3`], [`support`]). Generated code names all of it through
 //!   the crate root (`::ritz::Pose`, `::ritz::se3::exp_a`, `::ritz::support::fixed`).
-//! - [`reference`]: what specialised code is measured against — the exact kinematics
+//! - [`reference`](mod@reference): what specialised code is measured against — the exact kinematics
 //!   ([`reference::exact`]), the generic evaluator ([`reference::generic`]), and the
 //!   truncation bound ([`reference::truncation`]).
 //! - [`simulator`]: the equations of motion of a flexible link on a moving hub, the
