@@ -427,8 +427,8 @@ impl Model {
     }
 
     /// The order from a tolerance: the smallest `m` whose truncation bound
-    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::reference::truncation`) at `θ = max_curvature` (the largest
-    /// `∫|K| dξ` expected, rad) is at most `tolerance`; with [`Strategy::Auto`] (the
+    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::reference::truncation`) at `θ = max_curvature`
+    /// (the largest `∫|K| dξ` expected, rad) is at most `tolerance`; with [`Strategy::Auto`] (the
     /// default) the variant is the one with fewer operations. `generate` reports
     /// [`CodegenError::Tolerance`] when no order up to 64 meets it.
     pub fn order_for(mut self, tolerance: f64, max_curvature: f64) -> Model {

@@ -2,8 +2,8 @@
 //! segments of `[0, ξ]`, unrolled into one straight-line program (docs/MAGNUS.md).
 //!
 //! `g = [[R_ek, x], [0, 1]]` obeys `g' = g A(ξ)`, `A = [[K̃, kt], [0, 0]]` (THEORY.md,
-//! `ritz::reference::exact`). Segment `k` of `N` is `[ξ k/N, ξ (k + 1)/N]`, of length `h = ξ/N`; its
-//! Gauss–Legendre points are `ξ c_kj`, `c_kj = (k + c_j)/N`, with `c_j` the nodes on
+//! `ritz::reference::exact`). Segment `k` of `N` is `[ξ k/N, ξ (k + 1)/N]`, of length
+//! `h = ξ/N`; its Gauss–Legendre points are `ξ c_kj`, `c_kj = (k + c_j)/N`, with `c_j` the nodes on
 //! `[0, 1]` (`1/2 ∓ √3/6` for order 4; `1/2 ∓ √15/10`, `1/2` for order 6). The trial
 //! functions there, `ψ_i(ξ c_kj) = Σ_m a_im c_kj^m ξ^m`, have coefficients in `Q(√3)` or
 //! `Q(√15)`: they are computed exactly ([`Quadratic`]) and each rounded to the nearest

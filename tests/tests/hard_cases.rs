@@ -10,7 +10,8 @@
 //!   `|computed − S_m|` is the rounding error alone;
 //! - the *closed circle*: constant curvature `λ` bends the beam into a circular arc,
 //!   `R = rot_z(λ)`, `u = (sin λ/λ − 1, (1 − cos λ)/λ, 0)` at the tip;
-//! - the *exact kinematics* `ritz::reference::exact` (Magnus on SE(3), about `1e-14`) for other fields.
+//! - the *exact kinematics* `ritz::reference::exact` (Magnus on SE(3), about `1e-14`) for
+//!   other fields.
 //!
 //! Rounding bounds are `n ε Σ_j |t_j|` with `ε = f64::EPSILON = 2^−52` (twice the unit
 //! roundoff) and `Σ_j |t_j| = Σ_{j=0..m} (max |R_j| + max |u_j|)`; `n` is stated with each

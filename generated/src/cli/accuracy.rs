@@ -741,8 +741,8 @@ fn write_report(s: &mut String, m: &Measurements) -> std::fmt::Result {
         s,
         "The tip pose `R_ek(1)`, `u_k(1)` of every catalogue model by every compiled variant \
          (`ModelInfo::variants` and `ModelInfo::magnus`) and by the generic evaluator at each \
-         compiled truncation order, against the exact reference (`ritz::reference::exact::pose`, converged \
-         to about 1e-14). Error: max-abs entrywise difference over `R_ek` and `u_k`, median and \
+         compiled truncation order, against the exact reference \
+         (`ritz::reference::exact::pose`, converged to about 1e-14). Error: max-abs entrywise difference over `R_ek` and `u_k`, median and \
          worst over {} seeded random strain fields at each total curvature `∫|K| dξ` = {} rad. \
          Time: median over {} batches of the time per `tip` call. Plot: `accuracy.svg`. Run \
          took {:.0} s.\n",
@@ -898,8 +898,8 @@ fn automatic_choice(s: &mut String, m: &Measurements) -> std::fmt::Result {
          the smallest order whose bound `Σ_{{j>m}} θ^j/j!` meets the tolerance at \
          `θ = max_curvature` (expanded or recursive, the lower cost) against Magnus of \
          order 4 and 6 on the fewest segments (1, 2, 4, … 64) whose estimate meets it \
-         (`ritz::reference::truncation::sampled_estimate`: {}× the worst error over {} fixed fields, \
-         not those of the table above), and keeps the one with the lowest cost: the tip \
+         (`ritz::reference::truncation::sampled_estimate`: {}× the worst error over {} fixed \
+         fields, not those of the table above), and keeps the one with the lowest cost: the tip \
          function's operations or {} times its critical path, whichever is larger, each \
          `ritz::se3` call counted as {} (`ritz_codegen::choice`). Against \
          it: the fastest compiled configuration whose bound or estimate meets the \

@@ -14,8 +14,8 @@ use crate::{Basis, Field};
 /// A validated scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
-    /// The file the scene was read from (as given to [`parse`](super::parse) or [`load`](super::load)); used in
-    /// messages.
+    /// The file the scene was read from (as given to [`parse`](super::parse) or
+    /// [`load`](super::load)); used in messages.
     pub file: PathBuf,
     /// Title: `title`, or the file stem when not given.
     pub title: String,

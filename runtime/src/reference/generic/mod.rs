@@ -13,8 +13,8 @@
 //! ```
 //!
 //! Every `R_j`, `u_j` is a polynomial in `ξ`, kept as shifted-Chebyshev coefficients
-//! ([`crate::kinematics::chebyshev`]): products and integrals are exact in that basis and evaluation
-//! is stable. The Jacobian follows by forward differentiation of the same recursion,
+//! ([`crate::kinematics::chebyshev`]): products and integrals are exact in that basis and
+//! evaluation is stable. The Jacobian follows by forward differentiation of the same recursion,
 //! `∂R_j = ∫ (∂R_{j−1} K̃ + R_{j−1} ∂K̃)`, `∂u_j = ∫ (∂R_j e1 + ∂R_{j−1} φ + R_{j−1} ∂φ)`.
 //! The directional mode ([`GenericEvaluator::directional`]) runs the recursion on
 //! second-order jets along a direction `v` instead, for the pose with its first and
