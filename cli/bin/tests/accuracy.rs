@@ -193,11 +193,11 @@ fn fields(model: &ritz::ModelInfo, amplitude: f64, count: usize, seed: u64) -> V
                     if c.field.is_curvature() { v } else { 0.1 * v }
                 })
                 .collect();
-            let field = ritz::exact::RitzField {
+            let field = ritz::reference::exact::RitzField {
                 coordinates: model.coordinates,
                 q: &d,
             };
-            let theta = ritz::truncation::total_curvature(&field);
+            let theta = ritz::reference::truncation::total_curvature(&field);
             let size = if theta > 0.0 {
                 theta
             } else {
@@ -258,11 +258,11 @@ fn reported_times_agree_with_an_independent_timing() {
         {
             let reported = e["time_ns"].as_f64().expect("a time");
             let own = time_ns(inputs, |q| {
-                let field = ritz::exact::RitzField {
+                let field = ritz::reference::exact::RitzField {
                     coordinates: info.coordinates,
                     q,
                 };
-                ritz::exact::pose(&field, 1.0).pose
+                ritz::reference::exact::pose(&field, 1.0).pose
             });
             ratios.push((reported / own, format!("exact at {}", e["amplitude"])));
         }
@@ -273,8 +273,9 @@ fn reported_times_agree_with_an_independent_timing() {
             let segments = c["segments"].as_u64().map(|n| n as usize);
             let reported = c["time_ns"].as_f64().expect("a time");
             let own = if path == Path::Generic.name() {
-                let generic = ritz::generic::GenericKinematics::new(info.coordinates, order)
-                    .expect("a compiled order");
+                let generic =
+                    ritz::reference::generic::GenericKinematics::new(info.coordinates, order)
+                        .expect("a compiled order");
                 time_ns(&ring, |q| generic.tip(q))
             } else {
                 let v = info

@@ -205,7 +205,7 @@ impl Plan {
                     .iter()
                     .find(|&&(order, segments, _)| (order, segments) == (v.order, n))
                     .map_or(f64::INFINITY, |&(_, _, estimate)| estimate),
-                None => ritz::truncation::series_bound(theta, v.order),
+                None => ritz::reference::truncation::series_bound(theta, v.order),
             },
             cost: crate::choice::cost(v.operations.tip, v.tip_depth, v.tip_calls),
         };

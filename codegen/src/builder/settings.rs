@@ -168,7 +168,7 @@ impl Model {
     }
 
     /// The order from a tolerance: the smallest `m` whose truncation bound
-    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::truncation`) at `θ = max_curvature` (the largest
+    /// `Σ_{j>m} θ^j/j!` (THEORY.md, `ritz::reference::truncation`) at `θ = max_curvature` (the largest
     /// `∫|K| dξ` expected, rad) is at most `tolerance`; with [`Strategy::Auto`] (the
     /// default) the variant is the one with fewer operations. `generate` reports
     /// [`CodegenError::Tolerance`] when no order up to 64 meets it, and
@@ -417,7 +417,7 @@ impl Model {
             }
             return Ok(Resolved::Auto {
                 plan,
-                series_order: ritz::truncation::order_for(tolerance, max_curvature),
+                series_order: ritz::reference::truncation::order_for(tolerance, max_curvature),
                 tolerance,
                 max_curvature,
             });
@@ -428,7 +428,7 @@ impl Model {
                 if !valid_tolerance(tolerance, max_curvature) {
                     return Err(invalid_tolerance(tolerance, max_curvature));
                 }
-                let order = ritz::truncation::order_for(tolerance, max_curvature)
+                let order = ritz::reference::truncation::order_for(tolerance, max_curvature)
                     .map_err(CodegenError::Tolerance)?;
                 vec![order]
             }

@@ -2,7 +2,7 @@
 //! code block, character for character, and the model they generate evaluates.
 
 use ritz::Kinematics;
-use ritz::generic::GenericEvaluator;
+use ritz::reference::generic::GenericEvaluator;
 
 /// The README's first Rust block, split at its `// src/lib.rs` line.
 fn readme_files() -> (String, String) {

@@ -5,7 +5,7 @@
 //! scene's model up in it by key ([`CompiledScene::find`]), whatever the scene's file
 //! name or path.
 
-use crate::{Coordinate, Kinematics, ModelInfo};
+use super::{Coordinate, Kinematics, ModelInfo};
 
 /// A model compiled from one or more scene files.
 pub struct CompiledScene {

@@ -1,0 +1,351 @@
+//! The equations of motion of a flexible link on a hub turning about the body axis `e3`
+//! (THEORY.md, "Energies and equations of motion"), assembled from generated kinematics.
+//!
+//! The body (hub) frame turns by `θ(t)` about the inertial `Z = e3`; the beam root sits at
+//! `r e1`. A point of the neutral axis is at `p(ξ) = r e1 + L (ξ e1 + u_k(ξ, q))` (body
+//! components), its inertial velocity `V = ω × p + L u̇` and acceleration
+//!
+//! ```text
+//! A = α × p + ω × (ω × p) + 2 ω × L u̇ + L (J q̈ + D²u[q̇, q̇]) − g_b,
+//! ```
+//!
+//! with `J = ∂u/∂q`, `ω = θ̇ e3`, `α = θ̈ e3` and `g_b` gravity in body components. Kane's
+//! form of the elastic equations is `∫ ρA L Jᵀ A dX1 + K q + c K q̇ = Q_ext`; the hub
+//! angle, when torque-driven, adds `I_h θ̈ + ∫ ρA (e3 × p) · A dX1 = τ(t)`.
+//!
+//! Rotary inertia follows Lagrange's equations for `T_r = ½ ∫ ω_sᵀ J_ρ ω_s dX1` with the
+//! section rate of the truncated kinematics, `ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ))` (THEORY.md):
+//! for each elastic coordinate `d/dt ∂T_r/∂q̇_i − ∂T_r/∂q_i = ∫ (Ẇ_iᵀ J_ρ ω_s + W_iᵀ J_ρ ω̇_s
+//! − (∂ω_s/∂q_i)ᵀ J_ρ ω_s) dX1` with `W_i = vect(skew(Rᵀ R_i))`. The mixed derivatives
+//! `Ṙ_i = D²R[e_i, q̇]` come from the generated second directional derivatives by
+//! polarisation, `D²R[a, b] = ¼ (D²R[a + b] − D²R[a − b])`, exact for the polynomial `R`.
+//! A payload is the same at `ξ = 1` with a point mass and its inertia in the tip section.
+//!
+//! Spatial integrals use a Gauss–Legendre rule exact for the integrands: with trial
+//! functions of degree `d` and order `m`, `u` has degree `m(d + 1) + 1` in `ξ` and `R`
+//! degree `m(d + 1)`, so `m(d + 1) + 2` points integrate the translational terms and
+//! `2m(d + 1) + 1` the rotary ones exactly. The stiffness `K_ik = (S_f / L) ∫ ψ_i ψ_k dξ`
+//! (curvatures, `S_f` = GJ, EI2, EI3) or `κGA_f L ∫ ψ_i ψ_k dξ` (shear) uses the same rule.
+//!
+//! Files: this one holds [`FlexibleLink`] (built from a plain [`Link`]), its stiffness and
+//! the residual; `assembly.rs` the inertia forces and tip load at the Gauss points,
+//! `iteration.rs` the iteration and mass matrices, `observe.rs` energies, observables
+//! and the truncation estimate, `modes.rs` the lowest mode (an initial tip rotation),
+//! `gauss.rs` the Gauss–Legendre rule.
+
+use std::cell::RefCell;
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use crate::reference::generic::GenericEvaluator;
+use crate::simulator::integrator::SecondOrderSystem;
+use crate::simulator::motion::BaseMotion;
+use crate::simulator::{HubDrive, InitialShape, Link, TipLoad};
+use crate::{Coordinate, Field, Kinematics, Pose};
+
+mod assembly;
+mod gauss;
+mod iteration;
+mod modes;
+mod observe;
+
+pub use gauss::gauss_legendre;
+
+/// Kinetic, strain and gravitational potential energy, in J.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// `T`: beam, rotary inertia, payload and (torque-driven) hub.
+    pub kinetic: f64,
+    /// `U = ½ qᵀ K q`.
+    pub strain: f64,
+    /// Gravitational potential `−∫ g · r dm` (0 without gravity).
+    pub potential: f64,
+}
+
+impl Energies {
+    /// `T + U + V`.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.strain + self.potential
+    }
+}
+
+/// What a simulation records at each step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observables {
+    /// Hub angle `θ`, rad.
+    pub hub_angle: f64,
+    /// Tip displacement `L u_k(1)` in the hub frame, m.
+    pub tip_displacement: Vector3<f64>,
+    /// Tip section rotation as a rotation vector (axis × angle, from the nearest rotation
+    /// to `R_ek(1)`), rad.
+    pub tip_rotation: Vector3<f64>,
+    /// Torque driving the hub, N m (the prescribed motion's reaction, or the applied torque).
+    pub hub_torque: f64,
+}
+
+/// A flexible link's equations of motion: its kinematics, parameters and Gauss rule.
+pub struct FlexibleLink {
+    kinematics: Box<dyn Kinematics>,
+    n: usize,
+    length: f64,
+    rho_a: f64,
+    radius: f64,
+    rotary: Option<Matrix3<f64>>,
+    payload: Option<(f64, Matrix3<f64>)>,
+    gravity: Option<Vector3<f64>>,
+    load: Option<TipLoad>,
+    hub: HubDrive,
+    stiffness: DMatrix<f64>,
+    damping: f64,
+    gauss: Vec<(f64, f64)>,
+    initial_q: Vec<f64>,
+    tip_rotation: f64,
+    /// The generic recursion at order `m + 1`, for the next series term (none at the
+    /// generator's highest order).
+    next_term: Option<RefCell<GenericEvaluator>>,
+}
+
+/// Kinematics at one station: pose, Jacobian columns, `D[q̇]`, `D²[q̇, q̇]`.
+struct Station {
+    pose: Pose,
+    d_rotation: Vec<Matrix3<f64>>,
+    d_displacement: Vec<Vector3<f64>>,
+    rate: Pose,
+    convective: Pose,
+}
+
+/// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
+fn axial(a: &Matrix3<f64>) -> Vector3<f64> {
+    0.5 * Vector3::new(
+        a[(2, 1)] - a[(1, 2)],
+        a[(0, 2)] - a[(2, 0)],
+        a[(1, 0)] - a[(0, 1)],
+    )
+}
+
+impl FlexibleLink {
+    /// The flexible link `link` with the given kinematics (which must support
+    /// `Kinematics::directional_at`: a model generated with dynamics, or the generic
+    /// evaluator) and their coordinates. A compiled model is passed as
+    /// `Box::new(variant.kinematics)`.
+    ///
+    /// # Errors
+    /// A one-line message when the kinematics lack the dynamics stage or do not match the
+    /// link's coordinates, or the initial shape does not fit them.
+    pub fn new(
+        link: &Link,
+        kinematics: Box<dyn Kinematics>,
+        coordinates: &[Coordinate],
+    ) -> Result<FlexibleLink, String> {
+        let n = coordinates.len();
+        if kinematics.n_coordinates() != n {
+            return Err(format!(
+                "the kinematics have {} coordinates but the model {} has {n}",
+                kinematics.n_coordinates(),
+                link.name
+            ));
+        }
+        let zero = vec![0.0; n];
+        if kinematics.directional_at(0.5, &zero, &zero).is_none() {
+            return Err(format!(
+                "the kinematics of model {} have no dynamics stage (generate them with Model::dynamics(true))",
+                link.name
+            ));
+        }
+        let degree = coordinates
+            .iter()
+            .map(|c| c.chebyshev.len().saturating_sub(1))
+            .max()
+            .unwrap_or(0);
+        let m = kinematics.order();
+        let translational_points = m * (degree + 1) + 2;
+        let rotary_points = if link.rotary_inertia.is_some() || link.payload.is_some() {
+            2 * m * (degree + 1) + 1
+        } else {
+            0
+        };
+        let gauss = gauss_legendre(translational_points.max(rotary_points).max(degree + 1));
+        let length = link.length;
+        let modulus = link.stiffness;
+        let mut stiffness = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for k in 0..n {
+                let (ci, ck) = (&coordinates[i], &coordinates[k]);
+                if ci.field != ck.field {
+                    continue;
+                }
+                let modulus = match ci.field {
+                    Field::K1 => modulus.gj / length,
+                    Field::K2 => modulus.ei[0] / length,
+                    Field::K3 => modulus.ei[1] / length,
+                    Field::Phi12 => modulus.kga[0] * length,
+                    Field::Phi13 => modulus.kga[1] * length,
+                };
+                let integral: f64 = gauss
+                    .iter()
+                    .map(|&(x, w)| w * ci.trial(x) * ck.trial(x))
+                    .sum();
+                stiffness[(i, k)] = modulus * integral;
+            }
+        }
+        let (initial_q, tip_rotation) = match &link.initial {
+            InitialShape::Coordinates(q) if !q.is_empty() => {
+                if q.len() != n {
+                    return Err(format!(
+                        "initial.q has {} values but the model has {n} coordinates",
+                        q.len()
+                    ));
+                }
+                (q.clone(), 0.0)
+            }
+            InitialShape::Coordinates(_) | InitialShape::Rest => (vec![0.0; n], 0.0),
+            InitialShape::TipRotation(angle) => (vec![0.0; n], *angle),
+        };
+        let mut flexible = FlexibleLink {
+            kinematics,
+            n,
+            length,
+            rho_a: link.rho_a,
+            radius: link.hub_radius,
+            rotary: link
+                .rotary_inertia
+                .map(|rho_i| Matrix3::from_diagonal(&Vector3::from(rho_i))),
+            payload: link
+                .payload
+                .map(|p| (p.mass, Matrix3::from_diagonal(&Vector3::from(p.inertia)))),
+            gravity: link.gravity.map(Vector3::from),
+            load: link.load,
+            hub: link.hub,
+            stiffness,
+            damping: link.damping,
+            gauss,
+            initial_q,
+            tip_rotation: 0.0,
+            next_term: GenericEvaluator::new(coordinates, m + 1)
+                .ok()
+                .map(RefCell::new),
+        };
+        if tip_rotation != 0.0 {
+            flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
+        }
+        flexible.tip_rotation = tip_rotation;
+        Ok(flexible)
+    }
+
+    /// Number of second-order coordinates: the elastic ones, plus the hub angle (last)
+    /// when the hub is torque-driven.
+    pub fn dimension(&self) -> usize {
+        self.n + usize::from(self.torque_driven())
+    }
+
+    /// The number of elastic coordinates.
+    pub fn elastic_coordinates(&self) -> usize {
+        self.n
+    }
+
+    /// `true` when the hub angle is a coordinate.
+    pub fn torque_driven(&self) -> bool {
+        matches!(self.hub, HubDrive::Torque { .. })
+    }
+
+    /// Beam length `L`, m.
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// The constant stiffness matrix `K` of the elastic coordinates.
+    pub fn stiffness(&self) -> &DMatrix<f64> {
+        &self.stiffness
+    }
+
+    /// The Gauss rule on `[0, 1]` used for the spatial integrals.
+    pub fn gauss_rule(&self) -> &[(f64, f64)] {
+        &self.gauss
+    }
+
+    /// Initial `(q, q̇)` from the link's initial shape (hub angle 0, at rest).
+    pub fn initial_state(&self) -> (DVector<f64>, DVector<f64>) {
+        let mut q = DVector::zeros(self.dimension());
+        q.rows_mut(0, self.n).copy_from_slice(&self.initial_q);
+        (q, DVector::zeros(self.dimension()))
+    }
+
+    /// The hub angle, rate and acceleration at `t` for the state `(q, v, a)`.
+    fn hub_state(
+        &self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+    ) -> (f64, f64, f64) {
+        match &self.hub {
+            HubDrive::Prescribed(p) => {
+                let s = p.state(t);
+                (s.angle, s.rate, s.acceleration)
+            }
+            HubDrive::Torque { .. } => (q[self.n], v[self.n], a[self.n]),
+        }
+    }
+
+    /// The base motion of this hub: rotation about `e3` by `θ(t)`, origin fixed.
+    fn hub_kinematics(&self, angle: f64, rate: f64, acceleration: f64) -> BaseMotion {
+        let gravity_body = match self.gravity {
+            // g_b = R_z(θ)ᵀ g.
+            Some(g) => {
+                let (s, c) = angle.sin_cos();
+                Vector3::new(c * g.x + s * g.y, -s * g.x + c * g.y, g.z)
+            }
+            None => Vector3::zeros(),
+        };
+        BaseMotion {
+            omega: Vector3::new(0.0, 0.0, rate),
+            alpha: Vector3::new(0.0, 0.0, acceleration),
+            origin_acceleration: Vector3::zeros(),
+            gravity: gravity_body,
+        }
+    }
+}
+
+impl SecondOrderSystem for FlexibleLink {
+    fn dimension(&self) -> usize {
+        FlexibleLink::dimension(self)
+    }
+
+    /// `r = inertia forces + K q + c K q̇ − Q_ext` (and, with a torque-driven hub,
+    /// `I_h θ̈ + hub inertia − τ(t)`).
+    fn residual(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) {
+        let n = self.n;
+        let (forces, hub_row, _) = self.inertia(t, q, v, a);
+        let qe = DVector::from_column_slice(&q.as_slice()[..n]);
+        let ve = DVector::from_column_slice(&v.as_slice()[..n]);
+        let elastic = &self.stiffness * (qe + ve * self.damping);
+        let load = self.tip_load(t, &q.as_slice()[..n]);
+        for i in 0..n {
+            out[i] = forces[i] + elastic[i] - load[i];
+        }
+        if let HubDrive::Torque { profile, .. } = &self.hub {
+            out[n] = hub_row - profile.torque(t);
+        }
+    }
+
+    /// [`FlexibleLink::generated_iteration_matrix`].
+    fn iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+    }
+}
