@@ -5,7 +5,7 @@
 
 CRITERION_DIR defaults to $CARGO_TARGET_DIR/criterion, else target/criterion. Reads every
 `*/new/benchmark.json` and its `estimates.json` (the median's point estimate) as written by
-`cargo bench -p ritz-tests --bench kinematics` and `--bench dynamics` (ids
+`cargo bench -p ritz-benches --bench kinematics` and `--bench dynamics` (ids
 `group/label/function`), and prints: the kinematics medians per catalogue model, the ratio
 generic / specialised per model, strategy and order, and the dynamics medians per scene
 model with the ratio generic / compiled.

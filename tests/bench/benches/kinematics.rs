@@ -16,9 +16,9 @@
 //! of the loop.
 //!
 //! ```text
-//! cargo bench -p ritz-tests --bench kinematics                      # everything
-//! cargo bench -p ritz-tests --bench kinematics -- 'planar/recursive_4/'  # a regex filter
-//! RITZ_BENCH_MEASUREMENT=3 cargo bench -p ritz-tests --bench kinematics -- spatial
+//! cargo bench -p ritz-benches --bench kinematics                      # everything
+//! cargo bench -p ritz-benches --bench kinematics -- 'planar/recursive_4/'  # a regex filter
+//! RITZ_BENCH_MEASUREMENT=3 cargo bench -p ritz-benches --bench kinematics -- spatial
 //! ```
 //!
 //! Times: `RITZ_BENCH_WARM_UP` (s, default 0.3), `RITZ_BENCH_MEASUREMENT` (s, default 1),

@@ -3,7 +3,7 @@
 //! does before comparing or writing files). The issue's target: under 1 s in release.
 //!
 //! ```text
-//! cargo bench -p ritz-codegen --bench generation
+//! cargo bench -p ritz-benches --bench generation
 //! ```
 
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -19,7 +19,7 @@
 //! model), one per iteration. Times and filters as in `benches/kinematics.rs`:
 //!
 //! ```text
-//! cargo bench -p ritz-tests --bench dynamics -- 'spin_up|/step'
+//! cargo bench -p ritz-benches --bench dynamics -- 'spin_up|/step'
 //! ```
 
 use std::hint::black_box;

@@ -1,0 +1,1 @@
+//! Criterion benchmarks of ritz live in `benches/` (docs/BENCHMARKS.md); this library is empty.
