@@ -2,7 +2,11 @@
 //! user's `build.rs` would (written only to `OUT_DIR`):
 //!
 //! - `demo_arm`: a clamped–free basis for `K3` beside Legendre for `phi12`, two orders
-//!   and the dynamics stage (`tests/built.rs`, `tests/dynamics.rs`);
+//!   and the dynamics stage with rotary inertia and payload (`tests/built.rs`,
+//!   `tests/dynamics.rs`, `tests/projected.rs`): projected equations at order 2, the
+//!   Gauss-point assembly alone at order 3 (above the projection limit);
+//! - `general_base_fixture`: `K1, K2, K3` on one Legendre mode, orders 2 and 3, the
+//!   projected equations of the general base-motion class (`tests/projected.rs`);
 //! - `magnus_fixture`: `K3` and `phi12` on two Legendre modes with Magnus of orders 4
 //!   and 6 on 1, 2, 4 and 8 segments, for the convergence slope in the segments
 //!   (`tests/magnus.rs`; the catalogue keeps 1 and 8 segments only).
@@ -18,9 +22,22 @@ fn main() {
         .modes(3)
         .orders([2, 3])
         .dynamics(true)
+        .inertia(true, true)
         .write_to_out_dir();
     if let Err(e) = result {
         fail("demo_arm", &e);
+    }
+    let result = Model::new("general_base_fixture")
+        .fields([Field::K1, Field::K2, Field::K3])
+        .basis(Basis::Legendre)
+        .modes(1)
+        .orders([2, 3])
+        .dynamics(true)
+        .inertia(true, true)
+        .base_motion(ritz_codegen::BaseClass::General)
+        .write_to_out_dir();
+    if let Err(e) = result {
+        fail("general_base_fixture", &e);
     }
     let result = Model::new("magnus_fixture")
         .fields([Field::K3, Field::Phi12])

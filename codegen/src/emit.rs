@@ -462,6 +462,12 @@ struct Body {
 /// Source of unique placeholder ids (unique across threads; they never reach a file).
 static NEXT_BODY: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
+/// A fresh placeholder id: `__ritz_body!(id);` in a token stream, replaced by its
+/// statements after formatting ([`substitute_bodies`]).
+pub fn next_body_id() -> usize {
+    NEXT_BODY.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// The placeholder's macro name.
 const PLACEHOLDER: &str = "__ritz_body!(";
 

@@ -11,6 +11,7 @@ pub mod emit;
 pub mod magnus;
 pub mod power;
 pub mod program;
+pub mod projection;
 pub mod qpoly;
 pub mod rational;
 pub mod series;
@@ -18,5 +19,5 @@ pub mod strategy;
 pub mod xipoly;
 
 pub use builder::{Candidate, CodegenError, GeneratedModel, GeneratedVariant, Model, Strategy};
-pub use ritz::{Basis, Field, FieldSpec, Path};
+pub use ritz::{BaseClass, Basis, Field, FieldSpec, Path};
 pub mod catalogue;

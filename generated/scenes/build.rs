@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use ritz::scene::{self, HubMotion, ModelSpec};
+use ritz::scene::{self, Effect, HubMotion, ModelSpec};
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
@@ -76,6 +76,7 @@ fn main() {
             .modes(spec.modes)
             .order(spec.order)
             .dynamics(true)
+            .inertia(spec.has(Effect::RotaryInertia), spec.has(Effect::Payload))
             .generated_by(format!(
                 "by ritz-scenes' build script for the scenes with model key `{key}`"
             ))

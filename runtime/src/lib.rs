@@ -32,6 +32,9 @@ pub mod scene;
 pub mod simulator;
 
 pub use kinematics::{
+    BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
+};
+pub use kinematics::{
     Basis, CompiledKinematics, CompiledScene, Coordinate, Field, FieldSpec, Kinematics, ModelInfo,
     Operations, Path, Pose, Variant, se3, support,
 };

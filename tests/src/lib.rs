@@ -3,10 +3,11 @@
 
 /// The models this crate's build script generates with the `ritz_codegen::Model`
 /// builder, pulled in with `ritz::include_model!` as a user's crate would: `demo_arm`
-/// and `magnus_fixture`.
+/// `magnus_fixture` and `general_base_fixture`.
 pub mod built {
     ritz::include_model!("demo_arm");
     ritz::include_model!("magnus_fixture");
+    ritz::include_model!("general_base_fixture");
 }
 
 use rand::{RngExt, SeedableRng};

@@ -30,6 +30,7 @@ use ritz::Path;
 mod error;
 mod files;
 mod jobs;
+mod projected;
 mod report;
 mod settings;
 mod variant;
@@ -58,6 +59,11 @@ pub const MAX_ORDER: usize = 64;
 
 /// Default largest single emitted function, in operations.
 pub const DEFAULT_OPERATION_LIMIT: usize = 20_000;
+
+/// The default [`Model::projection_limit`]: the largest a-priori count of monomials in
+/// `q` of a projected row ([`crate::projection::estimated_monomials`]) for which the
+/// projected equations are emitted.
+pub const DEFAULT_PROJECTION_LIMIT: u128 = 1_000;
 
 /// An unsuffixed integer literal (`6`, not `6usize`).
 fn lit(n: usize) -> Literal {

@@ -8,7 +8,7 @@
 
 use ritz::{Basis, Field, FieldSpec};
 
-use super::{CodegenError, DEFAULT_OPERATION_LIMIT, MAX_ORDER, Strategy};
+use super::{CodegenError, DEFAULT_OPERATION_LIMIT, DEFAULT_PROJECTION_LIMIT, MAX_ORDER, Strategy};
 use crate::emit::Runtime;
 
 /// A model to generate: fields, bases, modes, orders and strategy.
@@ -32,6 +32,9 @@ pub struct Model {
     strategy: Option<Strategy>,
     operation_limit: usize,
     dynamics: bool,
+    inertia: crate::projection::Inertia,
+    base: ritz::BaseClass,
+    projection_limit: u128,
     magnus: Option<Vec<(usize, usize)>>,
     header: String,
     runtime: String,
@@ -50,6 +53,9 @@ pub(super) struct Plan {
     pub(super) expanded_budget: usize,
     pub(super) expanded_orders: Option<Vec<usize>>,
     pub(super) dynamics: bool,
+    pub(super) inertia: crate::projection::Inertia,
+    pub(super) base: ritz::BaseClass,
+    pub(super) projection_limit: u128,
     pub(super) magnus: Vec<(usize, usize)>,
     pub(super) header: String,
     pub(super) runtime: Runtime,
@@ -110,6 +116,12 @@ impl Model {
             strategy: None,
             operation_limit: DEFAULT_OPERATION_LIMIT,
             dynamics: false,
+            inertia: crate::projection::Inertia {
+                rotary: false,
+                payload: false,
+            },
+            base: ritz::BaseClass::Planar,
+            projection_limit: DEFAULT_PROJECTION_LIMIT,
             magnus: None,
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
             runtime: Runtime::default().as_str().to_string(),
@@ -252,6 +264,29 @@ impl Model {
     /// [`CodegenError::Conflict`].
     pub fn dynamics(mut self, on: bool) -> Model {
         self.dynamics = on;
+        self
+    }
+
+    /// With [`Model::dynamics`]: the inertia the equations include besides the beam's
+    /// translation (a scene's `rotary_inertia` and `payload` effects). Default: neither.
+    pub fn inertia(mut self, rotary: bool, payload: bool) -> Model {
+        self.inertia = crate::projection::Inertia { rotary, payload };
+        self
+    }
+
+    /// With [`Model::dynamics`]: the base-motion class of the projected equations
+    /// (default [`ritz::BaseClass::Planar`], a hub turning about `e3`).
+    pub fn base_motion(mut self, base: ritz::BaseClass) -> Model {
+        self.base = base;
+        self
+    }
+
+    /// With [`Model::dynamics`]: the largest a-priori size of the projected equations
+    /// ([`crate::projection::estimated_monomials`]) for which they are emitted; above it
+    /// the model keeps only the Gauss-point assembly (default
+    /// [`DEFAULT_PROJECTION_LIMIT`]).
+    pub fn projection_limit(mut self, monomials: u128) -> Model {
+        self.projection_limit = monomials;
         self
     }
 
@@ -407,6 +442,9 @@ impl Model {
             expanded_budget: self.expanded_budget,
             expanded_orders: self.expanded_orders.clone(),
             dynamics: self.dynamics,
+            inertia: self.inertia,
+            base: self.base,
+            projection_limit: self.projection_limit,
             magnus,
             header: self.header.clone(),
             runtime,

@@ -245,6 +245,16 @@ impl Plan {
         if self.dynamics && path == Path::Recursive {
             self.directional_stage(coordinates, order, &mut tally);
         }
+        let projection = (self.dynamics
+            && path == Path::Recursive
+            && crate::projection::estimated_monomials(coordinates.len(), order, self.inertia)
+                <= self.projection_limit)
+            .then(|| {
+                let projection =
+                    crate::projection::project(coordinates, order, self.base, self.inertia);
+                let type_ident = format_ident!("{}", type_name(path, order, segments));
+                super::projected::emit_projection(&projection, &type_ident, &self.runtime)
+            });
         let next_term = path != Path::Magnus && order < MAX_ORDER;
         if next_term {
             let mut program = Program::new();
@@ -261,8 +271,8 @@ impl Plan {
             tally.record(FunctionKind::NextTerm, f, (0, 0));
         }
         let Tally {
-            items,
-            bodies,
+            mut items,
+            mut bodies,
             tip_calls,
             tip_depth,
             operations,
@@ -287,6 +297,19 @@ impl Plan {
                 }
             }
         });
+        let (projected_impl, projected_fn) = match projection {
+            Some(p) => {
+                items.extend(p.items);
+                bodies.extend(p.bodies);
+                (
+                    p.trait_impl,
+                    quote! {
+                        fn projected(&self) -> Option<&dyn #rt::ProjectedEquations> { Some(self) }
+                    },
+                )
+            }
+            None => (TokenStream::new(), TokenStream::new()),
+        };
         let next_term_impl = next_term.then(|| {
             quote! {
                 fn next_term(&self, q: &[f64]) -> Option<#rt::Pose> {
@@ -323,7 +346,10 @@ impl Plan {
                 }
                 #directional
                 #next_term_impl
+                #projected_fn
             }
+
+            #projected_impl
         };
         let header = format!(
             "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.\n\n",

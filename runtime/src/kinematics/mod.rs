@@ -8,6 +8,8 @@
 //! - [`se3`]: the scalar functions of the closed-form SE(3) exponential that generated
 //!   Magnus code calls (`::ritz::se3::exp_a`).
 //! - [`support`]: slice-to-array helpers generated code calls (`::ritz::support::fixed`).
+//! - `projected`: the projected equations of motion a model with dynamics emits
+//!   ([`ProjectedEquations`], [`ProjectedLayout`], [`ProjectedVariables`]).
 //! - `compiled`: [`CompiledScene`], the table entry a scene-model build script emits
 //!   (`ritz_scenes::COMPILED`), and the lookup by model key.
 //!
@@ -17,10 +19,14 @@
 pub mod chebyshev;
 mod compiled;
 mod model;
+mod projected;
 pub mod se3;
 pub mod support;
 
 pub use compiled::{CompiledKinematics, CompiledScene};
 pub use model::{
     Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,
+};
+pub use projected::{
+    BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
 };

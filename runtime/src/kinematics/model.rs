@@ -270,6 +270,11 @@ pub trait Kinematics {
         let _ = q;
         None
     }
+    /// The projected equations of motion (`crate::ProjectedEquations`), for models
+    /// generated with dynamics whose polynomials the builder's cost model accepted.
+    fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
+        None
+    }
 }
 
 /// A reference to kinematics is kinematics (so `Box::new(&STATIC_MODEL)` boxes a
@@ -312,6 +317,9 @@ impl<T: Kinematics + ?Sized> Kinematics for &T {
     }
     fn next_term(&self, q: &[f64]) -> Option<Pose> {
         (**self).next_term(q)
+    }
+    fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
+        (**self).projected()
     }
 }
 

@@ -100,6 +100,25 @@ impl FlexibleLink {
         let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
         let hub = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+        let (forces, mut hub_row, mut energies) = self.gauss_inertia(&hub, qe, ve, ae);
+        if let HubDrive::Torque { inertia, .. } = &self.hub {
+            hub_row += inertia * acceleration;
+            energies.kinetic += 0.5 * inertia * rate * rate;
+        }
+        (forces, hub_row, energies)
+    }
+
+    /// The inertia forces of the elastic coordinates, the hub row (the moment about
+    /// `e3`) and the energies (strain included) under the base motion `hub`, by the
+    /// Gauss rule: the reference assembly.
+    pub fn gauss_inertia(
+        &self,
+        hub: &BaseMotion,
+        qe: &[f64],
+        ve: &[f64],
+        ae: &[f64],
+    ) -> (DVector<f64>, f64, Energies) {
+        let n = self.n;
         let l = self.length;
         let e3 = Vector3::z();
         let mut forces = DVector::zeros(n);
@@ -169,10 +188,6 @@ impl FlexibleLink {
         }
         let k_q = &self.stiffness * DVector::from_column_slice(qe);
         energies.strain = 0.5 * k_q.dot(&DVector::from_column_slice(qe));
-        if let HubDrive::Torque { inertia, .. } = &self.hub {
-            hub_row += inertia * acceleration;
-            energies.kinetic += 0.5 * inertia * rate * rate;
-        }
         (forces, hub_row, energies)
     }
 

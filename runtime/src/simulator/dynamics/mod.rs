@@ -48,6 +48,7 @@ mod gauss;
 mod iteration;
 mod modes;
 mod observe;
+mod projected;
 
 pub use gauss::gauss_legendre;
 
@@ -103,6 +104,29 @@ pub struct FlexibleLink {
     /// The generic recursion at order `m + 1`, for the next series term (none at the
     /// generator's highest order).
     next_term: Option<RefCell<GenericEvaluator>>,
+    /// The projected path's buffers, when the kinematics carry projected equations
+    /// covering the link's effects and the link uses them ([`Assembly::Projected`]).
+    projected: Option<RefCell<projected::ProjectedWork>>,
+}
+
+/// How the equations of motion are assembled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Assembly {
+    /// The generated projected equations (`crate::ProjectedEquations`), with the exact
+    /// tangent.
+    Projected,
+    /// Sampling the generated kinematics at the Gauss points (the reference).
+    GaussPoints,
+}
+
+impl Assembly {
+    /// `"projected"` or `"gauss_points"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Assembly::Projected => "projected",
+            Assembly::GaussPoints => "gauss_points",
+        }
+    }
 }
 
 /// Kinematics at one station: pose, Jacobian columns, `D[q̇]`, `D²[q̇, q̇]`.
@@ -224,12 +248,72 @@ impl FlexibleLink {
             next_term: GenericEvaluator::new(coordinates, m + 1)
                 .ok()
                 .map(RefCell::new),
+            projected: None,
         };
+        flexible.projected = flexible
+            .kinematics
+            .projected()
+            .and_then(|equations| projected::ProjectedWork::new(equations, &flexible))
+            .map(RefCell::new);
         if tip_rotation != 0.0 {
             flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
         }
         flexible.tip_rotation = tip_rotation;
         Ok(flexible)
+    }
+
+    /// How the equations are assembled: [`Assembly::Projected`] when the kinematics carry
+    /// projected equations with every group the link needs, else at the Gauss points.
+    pub fn assembly(&self) -> Assembly {
+        if self.projected.is_some() {
+            Assembly::Projected
+        } else {
+            Assembly::GaussPoints
+        }
+    }
+
+    /// Assembles at the Gauss points from now on (the reference assembly).
+    pub fn use_gauss_points(&mut self) {
+        self.projected = None;
+    }
+
+    /// The inertia forces of the elastic coordinates and the hub row under the base
+    /// motion `base` at `(q, q̇, q̈)` (elastic coordinates), by the link's assembly: for
+    /// comparing the assemblies under any base motion.
+    pub fn inertia_under(
+        &self,
+        base: &BaseMotion,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+    ) -> (DVector<f64>, f64, Energies) {
+        match self.assembly() {
+            Assembly::GaussPoints => self.gauss_inertia(base, q, v, a),
+            Assembly::Projected => {
+                let mut forces = DVector::zeros(self.n);
+                let mut sums = self.projected_sums(
+                    0.0,
+                    base,
+                    (q, v, a),
+                    Some(forces.as_mut_slice()),
+                    true,
+                    true,
+                );
+                sums.energies.strain = self.strain_energy(q);
+                (forces, sums.hub_row, sums.energies)
+            }
+        }
+    }
+
+    /// `U = ½ qᵀ K q` of the elastic coordinates.
+    fn strain_energy(&self, q: &[f64]) -> f64 {
+        let mut u = 0.0;
+        for i in 0..self.n {
+            for k in 0..self.n {
+                u += q[i] * self.stiffness[(i, k)] * q[k];
+            }
+        }
+        0.5 * u
     }
 
     /// Number of second-order coordinates: the elastic ones, plus the hub angle (last)
@@ -322,6 +406,30 @@ impl SecondOrderSystem for FlexibleLink {
         out: &mut DVector<f64>,
     ) {
         let n = self.n;
+        if self.projected.is_some() {
+            let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+            let base = self.hub_kinematics(angle, rate, acceleration);
+            let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+            let sums = self.projected_sums(
+                t,
+                &base,
+                (qe, ve, ae),
+                Some(&mut out.as_mut_slice()[..n]),
+                self.torque_driven(),
+                false,
+            );
+            for i in 0..n {
+                let mut elastic = 0.0;
+                for k in 0..n {
+                    elastic += self.stiffness[(i, k)] * (qe[k] + self.damping * ve[k]);
+                }
+                out[i] += elastic;
+            }
+            if let HubDrive::Torque { profile, inertia } = &self.hub {
+                out[n] = sums.hub_row + inertia * acceleration - profile.torque(t);
+            }
+            return;
+        }
         let (forces, hub_row, _) = self.inertia(t, q, v, a);
         let qe = DVector::from_column_slice(&q.as_slice()[..n]);
         let ve = DVector::from_column_slice(&v.as_slice()[..n]);
@@ -335,6 +443,7 @@ impl SecondOrderSystem for FlexibleLink {
         }
     }
 
+    /// The exact tangent of the projected path, else
     /// [`FlexibleLink::generated_iteration_matrix`].
     fn iteration_matrix(
         &mut self,
@@ -346,6 +455,10 @@ impl SecondOrderSystem for FlexibleLink {
         coefficient_v: f64,
         out: &mut DMatrix<f64>,
     ) {
-        self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        if self.projected.is_some() {
+            self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        } else {
+            self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! What a run records: energies, observables and the a-posteriori truncation estimate.
 
-use nalgebra::{DVector, Rotation3};
+use nalgebra::{DVector, Matrix3, Rotation3};
 
 use super::{Energies, FlexibleLink, Observables};
 use crate::simulator::HubDrive;
@@ -8,8 +8,23 @@ use crate::simulator::HubDrive;
 impl FlexibleLink {
     /// Energies at `(t, q, q̇)`.
     pub fn energies(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Energies {
-        let a = DVector::zeros(self.dimension());
-        self.inertia(t, q, v, &a).2
+        if self.projected.is_none() {
+            let a = DVector::zeros(self.dimension());
+            return self.inertia(t, q, v, &a).2;
+        }
+        let n = self.n;
+        let (angle, rate, _) = self.hub_state(t, q, v, v);
+        let base = self.hub_kinematics(angle, rate, 0.0);
+        // The energies do not depend on q̈: the variables' q̈ are left at v (any value).
+        let (qe, ve) = (&q.as_slice()[..n], &v.as_slice()[..n]);
+        let mut energies = self
+            .projected_sums(t, &base, (qe, ve, ve), None, false, true)
+            .energies;
+        energies.strain = self.strain_energy(&q.as_slice()[..n]);
+        if let HubDrive::Torque { inertia, .. } = &self.hub {
+            energies.kinetic += 0.5 * inertia * rate * rate;
+        }
+        energies
     }
 
     /// Recorded quantities at `(t, q, q̇, q̈)`.
@@ -22,9 +37,18 @@ impl FlexibleLink {
     ) -> Observables {
         let (angle, _, _) = self.hub_state(t, q, v, a);
         let tip = self.kinematics.tip(&q.as_slice()[..self.n]);
-        let rotation = Rotation3::from_matrix_eps(&tip.rotation, 1e-12, 100, Rotation3::identity());
+        let rotation =
+            Rotation3::from_matrix_eps(&tip.rotation, 1e-12, 100, orthonormalised(&tip.rotation));
         let hub_torque = match &self.hub {
             HubDrive::Torque { profile, .. } => profile.torque(t),
+            HubDrive::Prescribed(_) if self.projected.is_some() => {
+                let n = self.n;
+                let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+                let base = self.hub_kinematics(angle, rate, acceleration);
+                let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+                self.projected_sums(t, &base, (qe, ve, ae), None, true, false)
+                    .hub_row
+            }
             HubDrive::Prescribed(_) => self.inertia(t, q, v, a).1,
         };
         Observables {
@@ -49,4 +73,21 @@ impl FlexibleLink {
         let (rotation, displacement) = evaluator.terms().last()?;
         Some(rotation.amax().max(displacement.amax()))
     }
+}
+
+/// The rotation whose first two columns are those of `m` made orthonormal (Gram–Schmidt):
+/// for the nearly orthogonal truncated `R_ek(1)` a start from which the iteration towards
+/// the nearest rotation converges in a step or two, where the identity needs dozens at
+/// large angles (`Rotation3::identity()` when `m` is degenerate).
+fn orthonormalised(m: &Matrix3<f64>) -> Rotation3<f64> {
+    let first = m.column(0).into_owned();
+    let second = m.column(1).into_owned();
+    let Some(c0) = first.try_normalize(1e-12) else {
+        return Rotation3::identity();
+    };
+    let Some(c1) = (second - c0 * c0.dot(&second)).try_normalize(1e-12) else {
+        return Rotation3::identity();
+    };
+    let c2 = c0.cross(&c1);
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[c0, c1, c2]))
 }

@@ -1,0 +1,389 @@
+//! The projected equations of motion in exact rationals (THEORY.md, "Projected
+//! equations"): every inertia row of the link as a polynomial in the variables
+//! `z = (q, q̇, q̈, y)` of [`ritz::ProjectedVariables`], integrated over `ξ` exactly.
+//!
+//! With `p̂ = (ρ + ξ) e1 + u` (the neutral axis in units of `L`), the time derivative
+//! along the motion `𝒟 = Σ_k (q̇_k ∂/∂q_k + q̈_k ∂/∂q̇_k) + Σ_j α_j ∂/∂ω_j`, and
+//! `Â = b + α × p̂ + ω × (ω × p̂) + 2 ω × 𝒟u + 𝒟²u` (the acceleration over `L`):
+//!
+//! - translation (beam: `∫ … dξ`, payload: at `ξ = 1`): forces `u_{,i}·Â`, hub row
+//!   `(e3 × p̂)·Â`, kinetic energy `½ |ω × p̂ + 𝒟u|²`, first moment `p̂`;
+//! - rotary inertia about section axis `c`, with `ω_s = Rᵀω + vect(skew(Rᵀ 𝒟R))` and
+//!   `W_i = vect(skew(Rᵀ R_{,i}))`: forces `(𝒟W_i)_c ω_{s,c} + W_{i,c} (𝒟ω_s)_c −
+//!   (∂ω_s/∂q_i)_c ω_{s,c}` (Lagrange's form), hub row `(𝒟(Rᵀe3))_c ω_{s,c} +
+//!   (Rᵀe3)_c (𝒟ω_s)_c`, kinetic energy `½ ω_{s,c}²`;
+//! - tip loads: dead `u_{,i}(1)·f + W_i(1)·(R(1)ᵀ m)`, follower `u_{,i}(1)·(R(1) f) + W_i(1)·m`.
+//!
+//! These are the same expressions the Gauss-point assembly evaluates
+//! (`ritz::simulator::dynamics`), expanded instead of sampled.
+
+use num_traits::Zero;
+use ritz::{BaseClass, GroupKind, ProjectedVariables};
+
+use crate::qpoly::{Monomial, QMat3, QPoly, QVec3};
+use crate::rational::{Rational, int, ratio};
+use crate::series::{CoordinateSpec, expand};
+use crate::xipoly::XiPoly;
+
+/// What the equations include besides the beam's translation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Inertia {
+    /// Rotary inertia of the sections.
+    pub rotary: bool,
+    /// A rigid tip mass with its inertia.
+    pub payload: bool,
+}
+
+/// An exact polynomial in `z`: monomials with rational coefficients.
+pub type ExactPoly = Vec<(Monomial, Rational)>;
+
+/// One row of the projected equations.
+#[derive(Clone, Debug)]
+pub struct Row {
+    /// The polynomial.
+    pub value: ExactPoly,
+    /// Its derivatives by the differentiated variables (`None`: not needed, an energy row).
+    pub derivatives: Option<Vec<ExactPoly>>,
+}
+
+/// The projected equations of one model at one order.
+#[derive(Clone, Debug)]
+pub struct Projection {
+    /// The variables.
+    pub variables: ProjectedVariables,
+    /// The groups in row order, with their rows.
+    pub groups: Vec<(GroupKind, Vec<Row>)>,
+}
+
+/// The a-priori size of a projection: the monomials in `q` of its highest-degree rows,
+/// `C(n + d, d)`, with `d = 2m − 1` (translation), `4m − 2` (rotary inertia), `3m − 1`
+/// (tip loads). The builder compares it with its limit before expanding anything.
+pub fn estimated_monomials(n: usize, order: usize, inertia: Inertia) -> u128 {
+    let degree = if inertia.rotary || inertia.payload {
+        4 * order - 2
+    } else {
+        (3 * order).saturating_sub(1).max(2 * order - 1)
+    };
+    binomial(n + degree, degree)
+}
+
+fn binomial(n: usize, k: usize) -> u128 {
+    (0..k).fold(1u128, |acc, i| acc * (n - i) as u128 / (i as u128 + 1))
+}
+
+/// Expression building on `QPoly` in the variables `z`.
+struct Algebra {
+    variables: ProjectedVariables,
+    total: usize,
+}
+
+type Vec3 = QVec3;
+
+impl Algebra {
+    fn zero(&self) -> QPoly {
+        QPoly::zero(self.total)
+    }
+    fn variable(&self, index: usize) -> QPoly {
+        QPoly::linear(self.total, index, XiPoly::one())
+    }
+    fn constant(&self, c: XiPoly) -> QPoly {
+        QPoly::constant(self.total, c)
+    }
+    /// A polynomial in `q` (`n` variables) as one in `z`.
+    fn embed(&self, p: &QPoly) -> QPoly {
+        let mut out = self.zero();
+        for (m, c) in p.terms() {
+            let mut e = m.0.clone();
+            e.resize(self.total, 0);
+            out.add_term(Monomial(e), c.clone());
+        }
+        out
+    }
+    fn vector(&self, f: impl Fn(usize) -> Option<usize>) -> Vec3 {
+        std::array::from_fn(|j| f(j).map_or_else(|| self.zero(), |i| self.variable(i)))
+    }
+    /// `𝒟 p = Σ_k (q̇_k ∂p/∂q_k + q̈_k ∂p/∂q̇_k) + Σ_j α_j ∂p/∂ω_j`.
+    fn rate(&self, p: &QPoly) -> QPoly {
+        let v = &self.variables;
+        let mut out = self.zero();
+        for k in 0..v.n {
+            let dq = p.derivative(v.q(k));
+            if !dq.is_zero() {
+                out = out.add(&dq.mul(&self.variable(v.v(k))));
+            }
+            let dv = p.derivative(v.v(k));
+            if !dv.is_zero() {
+                out = out.add(&dv.mul(&self.variable(v.a(k))));
+            }
+        }
+        for j in 0..3 {
+            if let (Some(w), Some(a)) = (v.omega(j), v.alpha(j)) {
+                let dw = p.derivative(w);
+                if !dw.is_zero() {
+                    out = out.add(&dw.mul(&self.variable(a)));
+                }
+            }
+        }
+        out
+    }
+    fn rate3(&self, a: &Vec3) -> Vec3 {
+        std::array::from_fn(|j| self.rate(&a[j]))
+    }
+}
+
+fn add3(a: &Vec3, b: &Vec3) -> Vec3 {
+    std::array::from_fn(|j| a[j].add(&b[j]))
+}
+
+fn scale3(a: &Vec3, c: &Rational) -> Vec3 {
+    std::array::from_fn(|j| a[j].map(|x| x.scale(c)))
+}
+
+fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+    let term = |i: usize, j: usize| {
+        if a[i].is_zero() || b[j].is_zero() {
+            QPoly::zero(a[0].n())
+        } else {
+            a[i].mul(&b[j])
+        }
+    };
+    [
+        term(1, 2).sub(&term(2, 1)),
+        term(2, 0).sub(&term(0, 2)),
+        term(0, 1).sub(&term(1, 0)),
+    ]
+}
+
+fn dot(a: &Vec3, b: &Vec3) -> QPoly {
+    let mut sum = QPoly::zero(a[0].n());
+    for j in 0..3 {
+        if !a[j].is_zero() && !b[j].is_zero() {
+            sum = sum.add(&a[j].mul(&b[j]));
+        }
+    }
+    sum
+}
+
+fn transpose(r: &QMat3) -> QMat3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| r[j][i].clone()))
+}
+
+fn mat_vec(r: &QMat3, x: &Vec3) -> Vec3 {
+    std::array::from_fn(|i| dot(&r[i], x))
+}
+
+fn mat_mul(a: &QMat3, b: &QMat3) -> QMat3 {
+    crate::qpoly::mat_mul(a, b)
+}
+
+/// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
+fn axial(a: &QMat3) -> Vec3 {
+    let half = ratio(1, 2);
+    [
+        a[2][1].sub(&a[1][2]).map(|c| c.scale(&half)),
+        a[0][2].sub(&a[2][0]).map(|c| c.scale(&half)),
+        a[1][0].sub(&a[0][1]).map(|c| c.scale(&half)),
+    ]
+}
+
+fn derivative_mat(r: &QMat3, i: usize) -> QMat3 {
+    std::array::from_fn(|a| std::array::from_fn(|b| r[a][b].derivative(i)))
+}
+
+fn derivative3(x: &Vec3, i: usize) -> Vec3 {
+    std::array::from_fn(|j| x[j].derivative(i))
+}
+
+/// Where a row's `ξ`-dependence goes: integrated over the beam, or taken at the tip.
+#[derive(Clone, Copy)]
+enum Station {
+    Beam,
+    Tip,
+}
+
+fn reduce(p: &QPoly, station: Station) -> ExactPoly {
+    p.terms()
+        .filter_map(|(m, c)| {
+            let value = match station {
+                Station::Beam => c.integral().at_tip(),
+                Station::Tip => c.at_tip(),
+            };
+            (!value.is_zero()).then(|| (m.clone(), value))
+        })
+        .collect()
+}
+
+/// `∂p/∂z_i` of an exact polynomial.
+pub fn differentiate(p: &ExactPoly, i: usize) -> ExactPoly {
+    p.iter()
+        .filter(|(m, _)| m.0[i] > 0)
+        .map(|(m, c)| {
+            let mut lowered = m.clone();
+            lowered.0[i] -= 1;
+            (lowered, c * int(i64::from(m.0[i])))
+        })
+        .collect()
+}
+
+fn row(value: ExactPoly, differentiated: Option<usize>) -> Row {
+    let derivatives = differentiated.map(|d| (0..d).map(|i| differentiate(&value, i)).collect());
+    Row { value, derivatives }
+}
+
+/// The projected equations of the model with `coordinates` at `order`, for `base` and
+/// `inertia` (tip loads always).
+pub fn project(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    base: BaseClass,
+    inertia: Inertia,
+) -> Projection {
+    let n = coordinates.len();
+    let variables = ProjectedVariables { n, base };
+    let algebra = Algebra {
+        variables,
+        total: variables.total(),
+    };
+    let g = &algebra;
+    let d = Some(variables.differentiated());
+    let series = expand(coordinates, order);
+    let rotation: QMat3 = series
+        .total_rotation()
+        .map(|row| row.map(|p| algebra.embed(&p)));
+    let displacement: Vec3 = series.total_displacement().map(|p| algebra.embed(&p));
+
+    let omega = g.vector(|j| variables.omega(j));
+    let alpha = g.vector(|j| variables.alpha(j));
+    let b = g.vector(|j| Some(variables.b(j)));
+    let e1 = [g.constant(XiPoly::one()), g.zero(), g.zero()];
+    let e3 = [g.zero(), g.zero(), g.constant(XiPoly::one())];
+    let rho = g.variable(variables.rho());
+    // p̂ = (ρ + ξ) e1 + u.
+    let p_hat: Vec3 = [
+        displacement[0]
+            .add(&rho)
+            .add(&g.constant(XiPoly::monomial(1))),
+        displacement[1].clone(),
+        displacement[2].clone(),
+    ];
+    let u_dot = g.rate3(&displacement);
+    let u_ddot = g.rate3(&u_dot);
+    let columns: Vec<Vec3> = (0..n)
+        .map(|i| derivative3(&displacement, variables.q(i)))
+        .collect();
+    // Â = b + α × p̂ + ω × (ω × p̂) + 2 ω × u̇ + ü.
+    let accel = add3(
+        &add3(&b, &cross(&alpha, &p_hat)),
+        &add3(
+            &cross(&omega, &cross(&omega, &p_hat)),
+            &add3(&scale3(&cross(&omega, &u_dot), &int(2)), &u_ddot),
+        ),
+    );
+    let arm = cross(&e3, &p_hat);
+    let velocity = add3(&cross(&omega, &p_hat), &u_dot);
+    let translation = |station: Station| -> Vec<Row> {
+        let mut rows: Vec<Row> = columns
+            .iter()
+            .map(|c| row(reduce(&dot(c, &accel), station), d))
+            .collect();
+        rows.push(row(reduce(&dot(&arm, &accel), station), d));
+        let kinetic = dot(&velocity, &velocity).map(|c| c.scale(&ratio(1, 2)));
+        rows.push(row(reduce(&kinetic, station), None));
+        for p in &p_hat {
+            rows.push(row(reduce(p, station), None));
+        }
+        rows
+    };
+    let mut groups = vec![(GroupKind::BeamTranslation, translation(Station::Beam))];
+    if inertia.payload {
+        groups.push((GroupKind::PayloadTranslation, translation(Station::Tip)));
+    }
+
+    let rt = transpose(&rotation);
+    let w_columns: Vec<Vec3> = (0..n)
+        .map(|i| axial(&mat_mul(&rt, &derivative_mat(&rotation, variables.q(i)))))
+        .collect();
+    if inertia.rotary || inertia.payload {
+        let r_dot: QMat3 = rotation.clone().map(|row| row.map(|p| g.rate(&p)));
+        // ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ)).
+        let omega_s = add3(&mat_vec(&rt, &omega), &axial(&mat_mul(&rt, &r_dot)));
+        let omega_s_dot = g.rate3(&omega_s);
+        let axis = mat_vec(&rt, &e3);
+        let axis_dot = g.rate3(&axis);
+        let rotary = |station: Station, c: usize| -> Vec<Row> {
+            let mut rows: Vec<Row> = (0..n)
+                .map(|i| {
+                    let w = &w_columns[i][c];
+                    let force = g
+                        .rate(w)
+                        .mul(&omega_s[c])
+                        .add(&w.mul(&omega_s_dot[c]))
+                        .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
+                    row(reduce(&force, station), d)
+                })
+                .collect();
+            let hub = axis_dot[c]
+                .mul(&omega_s[c])
+                .add(&axis[c].mul(&omega_s_dot[c]));
+            rows.push(row(reduce(&hub, station), d));
+            let kinetic = omega_s[c].mul(&omega_s[c]).map(|x| x.scale(&ratio(1, 2)));
+            rows.push(row(reduce(&kinetic, station), None));
+            rows
+        };
+        for c in 0..3 {
+            if inertia.rotary {
+                groups.push((GroupKind::BeamRotary(c), rotary(Station::Beam, c)));
+            }
+        }
+        for c in 0..3 {
+            if inertia.payload {
+                groups.push((GroupKind::PayloadRotary(c), rotary(Station::Tip, c)));
+            }
+        }
+    }
+
+    // Tip loads: the tip values of u_{,i}, W_i and R.
+    let tip = |p: &QPoly| -> QPoly { p.map(|c| XiPoly::constant(c.at_tip())) };
+    let tip3 = |x: &Vec3| -> Vec3 { std::array::from_fn(|j| tip(&x[j])) };
+    let r_tip: QMat3 = rotation.clone().map(|row| row.map(|p| tip(&p)));
+    let force = g.vector(|j| Some(variables.force(j)));
+    let moment = g.vector(|j| Some(variables.moment(j)));
+    let load = |follower: bool| -> Vec<Row> {
+        let (f, m) = if follower {
+            (mat_vec(&r_tip, &force), moment.clone())
+        } else {
+            (force.clone(), mat_vec(&transpose(&r_tip), &moment))
+        };
+        (0..n)
+            .map(|i| {
+                let q = dot(&tip3(&columns[i]), &f).add(&dot(&tip3(&w_columns[i]), &m));
+                row(reduce(&q, Station::Tip), d)
+            })
+            .collect()
+    };
+    groups.push((GroupKind::DeadLoad, load(false)));
+    groups.push((GroupKind::FollowerLoad, load(true)));
+    let _ = e1;
+    Projection { variables, groups }
+}
+
+impl Projection {
+    /// Rows in all.
+    pub fn rows(&self) -> usize {
+        self.groups.iter().map(|(_, rows)| rows.len()).sum()
+    }
+
+    /// Terms in all (values and derivatives).
+    pub fn terms(&self) -> usize {
+        self.groups
+            .iter()
+            .flat_map(|(_, rows)| rows)
+            .map(|r| {
+                r.value.len()
+                    + r.derivatives
+                        .as_ref()
+                        .map_or(0, |d| d.iter().map(Vec::len).sum())
+            })
+            .sum()
+    }
+}

@@ -1,0 +1,195 @@
+//! The contract of the projected equations of motion (THEORY.md, "Projected equations"):
+//! what a model generated with dynamics emits besides its kinematics.
+//!
+//! Every inertia term of the link is a polynomial in the variables
+//! `z = (q, q̇, q̈, y)`, where `y` holds the base motion (`ω`, `α` and
+//! `b = (a₀ − g_b)/L`), the root offset `ρ = r/L` and the tip load (`f = L F`, `m = M`),
+//! with coefficients that are exact integrals over `ξ` of the trial functions. The
+//! generator expands them in exact rationals, integrates over `ξ` exactly and emits each
+//! row and each of its partial derivatives as a straight-line sum of monomials of `z`;
+//! the runtime multiplies a group's rows by the group's physical factor (`ρA L³`, …) and
+//! adds them up. Rows and their tangents are therefore exact up to the rounding of
+//! the emitted sums.
+
+/// Which components of the base motion a model's equations take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum BaseClass {
+    /// A hub turning about `e3` (every one-link scene, every link of a planar chain):
+    /// `ω₃`, `α₃` and all three components of `b`.
+    Planar,
+    /// All nine components of `ω`, `α`, `b` (links whose predecessors bend out of plane
+    /// or twist); model keys carry the suffix `_general_base`.
+    General,
+}
+
+impl BaseClass {
+    /// The number of base-motion variables: 5 (planar) or 9 (general).
+    pub const fn variables(self) -> usize {
+        match self {
+            BaseClass::Planar => 5,
+            BaseClass::General => 9,
+        }
+    }
+}
+
+/// The variables `z` of the projected equations of a model with `n` elastic
+/// coordinates: `q` (`0..n`), `q̇` (`n..2n`), `q̈` (`2n..3n`), the base motion (planar:
+/// `ω₃, α₃, b₁, b₂, b₃`; general: `ω₁..₃, α₁..₃, b₁..₃`), then `ρ`, `f₁..₃`, `m₁..₃`.
+/// Rows are differentiated with respect to the first [`ProjectedVariables::differentiated`]
+/// (`q`, `q̇`, `q̈` and the base motion).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProjectedVariables {
+    /// Number of elastic coordinates.
+    pub n: usize,
+    /// The base-motion class.
+    pub base: BaseClass,
+}
+
+impl ProjectedVariables {
+    /// `q_i`.
+    pub const fn q(&self, i: usize) -> usize {
+        i
+    }
+    /// `q̇_i`.
+    pub const fn v(&self, i: usize) -> usize {
+        self.n + i
+    }
+    /// `q̈_i`.
+    pub const fn a(&self, i: usize) -> usize {
+        2 * self.n + i
+    }
+    /// `ω_j` (`None` for a component the class does not take).
+    pub const fn omega(&self, j: usize) -> Option<usize> {
+        match self.base {
+            BaseClass::Planar if j == 2 => Some(3 * self.n),
+            BaseClass::Planar => None,
+            BaseClass::General => Some(3 * self.n + j),
+        }
+    }
+    /// `α_j` (`None` for a component the class does not take).
+    pub const fn alpha(&self, j: usize) -> Option<usize> {
+        match self.base {
+            BaseClass::Planar if j == 2 => Some(3 * self.n + 1),
+            BaseClass::Planar => None,
+            BaseClass::General => Some(3 * self.n + 3 + j),
+        }
+    }
+    /// `b_j = (a₀ − g_b)_j / L`.
+    pub const fn b(&self, j: usize) -> usize {
+        match self.base {
+            BaseClass::Planar => 3 * self.n + 2 + j,
+            BaseClass::General => 3 * self.n + 6 + j,
+        }
+    }
+    /// The variables rows are differentiated by: `q`, `q̇`, `q̈`, the base motion.
+    pub const fn differentiated(&self) -> usize {
+        3 * self.n + self.base.variables()
+    }
+    /// `ρ = r / L`.
+    pub const fn rho(&self) -> usize {
+        self.differentiated()
+    }
+    /// `f_j = L F_j` (tip force: body components for a dead load, tip-section ones for a
+    /// follower load).
+    pub const fn force(&self, j: usize) -> usize {
+        self.differentiated() + 1 + j
+    }
+    /// `m_j = M_j` (tip moment, components as [`ProjectedVariables::force`]).
+    pub const fn moment(&self, j: usize) -> usize {
+        self.differentiated() + 4 + j
+    }
+    /// All variables.
+    pub const fn total(&self) -> usize {
+        self.differentiated() + 7
+    }
+}
+
+/// What a group of rows stands for, and so which physical factor multiplies it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GroupKind {
+    /// The beam's mass, `∫ ρA … dX₁`: factor `ρA L³`. Rows: `n` forces
+    /// `∫ u_{,i}·Â dξ`, the hub row `∫ (e3 × p̂)·Â dξ`, the kinetic energy
+    /// `½ ∫ |ω × p̂ + u̇|² dξ`, and the first moment `∫ p̂ dξ` (3 rows).
+    BeamTranslation,
+    /// The payload's mass at `ξ = 1`: factor `m L²`; rows as `BeamTranslation`, at the tip.
+    PayloadTranslation,
+    /// Rotary inertia of the sections about their axis `c` (0, 1, 2): factor `L ρI_c`.
+    /// Rows: `n` forces (Lagrange's form), the hub row, the kinetic energy `½ ω_{s,c}²`.
+    BeamRotary(usize),
+    /// The payload's inertia about the tip section's axis `c`: factor `I_c`; rows as
+    /// `BeamRotary`, at the tip.
+    PayloadRotary(usize),
+    /// A tip load fixed in the body frame: `n` rows `Q_i = u_{,i}(1)·f + W_i(1)·(R(1)ᵀ m)`.
+    DeadLoad,
+    /// A tip load turning with the tip section: `n` rows `Q_i = u_{,i}(1)·(R(1) f) + W_i(1)·m`.
+    FollowerLoad,
+}
+
+impl GroupKind {
+    /// Rows of a group of this kind in a model with `n` elastic coordinates.
+    pub const fn rows(self, n: usize) -> usize {
+        match self {
+            GroupKind::BeamTranslation | GroupKind::PayloadTranslation => n + 5,
+            GroupKind::BeamRotary(_) | GroupKind::PayloadRotary(_) => n + 2,
+            GroupKind::DeadLoad | GroupKind::FollowerLoad => n,
+        }
+    }
+}
+
+/// A group and where its rows start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Group {
+    /// What it stands for.
+    pub kind: GroupKind,
+    /// Its first row in the value array.
+    pub first_row: usize,
+}
+
+/// The shape and size of a model's projected equations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProjectedLayout {
+    /// The variables.
+    pub variables: ProjectedVariables,
+    /// The groups, in row order.
+    pub groups: &'static [Group],
+    /// Rows in all (the length of the value array).
+    pub rows: usize,
+    /// Distinct monomials of `z` the tangent uses.
+    pub monomials: usize,
+    /// Operations (additions, multiplications) of `values` over all groups.
+    pub operations_values: usize,
+    /// Operations of `tangent` over all groups.
+    pub operations_tangent: usize,
+}
+
+impl ProjectedLayout {
+    /// The group of `kind`, if the model has it.
+    pub fn group(&self, kind: GroupKind) -> Option<&Group> {
+        self.groups.iter().find(|g| g.kind == kind)
+    }
+
+    /// The length of the Jacobian array: `rows × differentiated` (row-major).
+    pub const fn jacobian_len(&self) -> usize {
+        self.rows * self.variables.differentiated()
+    }
+}
+
+/// The projected equations of a model, generated (or tabulated at start-up). `group`
+/// indexes [`ProjectedLayout::groups`]; each call writes only that group's rows of the
+/// value array (`values.len() == rows`) and Jacobian (`jacobian[row · d + var]`,
+/// `d = variables.differentiated()`); `z.len() == variables.total()`.
+pub trait ProjectedEquations: Sync {
+    /// Shape and size.
+    fn layout(&self) -> &'static ProjectedLayout;
+    /// The group's force rows (`0..n`).
+    fn forces(&self, group: usize, z: &[f64], values: &mut [f64]);
+    /// The force rows and their partial derivatives. Entries that are identically zero
+    /// are never written: pass an array zeroed once.
+    fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]);
+    /// The group's hub row (none for a load group).
+    fn hub(&self, group: usize, z: &[f64], values: &mut [f64]);
+    /// The hub row and its partial derivatives.
+    fn hub_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]);
+    /// The group's energy and first-moment rows (the rows without derivatives).
+    fn energies(&self, group: usize, z: &[f64], values: &mut [f64]);
+}

@@ -1,0 +1,254 @@
+//! The equations of motion from the generated projected equations
+//! (`crate::ProjectedEquations`): each group's rows times its physical factor, the
+//! constant stiffness, and the exact tangent from the rows' partial derivatives.
+//!
+//! With the variables `z = (q, q̇, q̈, ω, α, b, ρ, f, m)` of [`ProjectedVariables`]:
+//!
+//! ```text
+//! r_i = Σ_g c_g P_{g,i}(z) + (K (q + c q̇))_i − Q_i(z),
+//! ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q = Σ_g c_g (∂P_g/∂q̈ + c_v ∂P_g/∂q̇ + c_q ∂P_g/∂q) + (c_q + c_v c) K − c_q ∂Q/∂q,
+//! ```
+//!
+//! with `c_g = ρA L³` (beam translation), `m L²` (payload), `L ρI_c` (rotary inertia),
+//! `I_c` (payload inertia). A torque-driven hub's angle enters through `ω₃ = θ̇`,
+//! `α₃ = θ̈` and gravity in body components, `∂b/∂θ = (e3 × g_b)/L`.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::{Energies, FlexibleLink};
+use crate::simulator::HubDrive;
+use crate::simulator::motion::BaseMotion;
+use crate::{GroupKind, ProjectedEquations, ProjectedVariables};
+
+/// The buffers and factors of the projected path, set up once.
+pub(super) struct ProjectedWork {
+    variables: ProjectedVariables,
+    /// Active groups: index, kind, factor `c_g`.
+    groups: Vec<(usize, GroupKind, f64)>,
+    /// First row of each active group.
+    first_rows: Vec<usize>,
+    z: Vec<f64>,
+    values: Vec<f64>,
+    jacobian: Vec<f64>,
+}
+
+impl ProjectedWork {
+    /// The projected path for `link`'s data, if `equations` carry every group it needs.
+    pub(super) fn new(
+        equations: &dyn ProjectedEquations,
+        link: &FlexibleLink,
+    ) -> Option<ProjectedWork> {
+        let layout = equations.layout();
+        let l = link.length;
+        let mut wanted = vec![(GroupKind::BeamTranslation, link.rho_a * l * l * l)];
+        if let Some(inertia) = &link.rotary {
+            for c in 0..3 {
+                wanted.push((GroupKind::BeamRotary(c), l * inertia[(c, c)]));
+            }
+        }
+        if let Some((mass, inertia)) = &link.payload {
+            wanted.push((GroupKind::PayloadTranslation, mass * l * l));
+            for c in 0..3 {
+                wanted.push((GroupKind::PayloadRotary(c), inertia[(c, c)]));
+            }
+        }
+        if let Some(load) = &link.load {
+            let kind = if load.follower {
+                GroupKind::FollowerLoad
+            } else {
+                GroupKind::DeadLoad
+            };
+            wanted.push((kind, -1.0));
+        }
+        let mut groups = Vec::new();
+        let mut first_rows = Vec::new();
+        for (kind, factor) in wanted {
+            let index = layout.groups.iter().position(|g| g.kind == kind)?;
+            groups.push((index, kind, factor));
+            first_rows.push(layout.groups[index].first_row);
+        }
+        let variables = layout.variables;
+        Some(ProjectedWork {
+            variables,
+            groups,
+            first_rows,
+            z: vec![0.0; variables.total()],
+            values: vec![0.0; layout.rows],
+            jacobian: vec![0.0; layout.jacobian_len()],
+        })
+    }
+
+    fn is_load(kind: GroupKind) -> bool {
+        matches!(kind, GroupKind::DeadLoad | GroupKind::FollowerLoad)
+    }
+}
+
+/// What a projected evaluation returns besides the forces.
+pub(super) struct ProjectedSums {
+    pub hub_row: f64,
+    pub energies: Energies,
+}
+
+impl FlexibleLink {
+    /// Fills `z` for `(q, v, a)` of the elastic coordinates, the base motion and the tip
+    /// load at `t`.
+    fn fill_variables(
+        &self,
+        work: &mut ProjectedWork,
+        t: f64,
+        base: &BaseMotion,
+        (q, v, a): (&[f64], &[f64], &[f64]),
+    ) {
+        let vars = work.variables;
+        let z = &mut work.z;
+        let n = self.n;
+        z[..n].copy_from_slice(q);
+        z[n..2 * n].copy_from_slice(v);
+        z[2 * n..3 * n].copy_from_slice(a);
+        let l = self.length;
+        for j in 0..3 {
+            if let Some(i) = vars.omega(j) {
+                z[i] = base.omega[j];
+            }
+            if let Some(i) = vars.alpha(j) {
+                z[i] = base.alpha[j];
+            }
+            z[vars.b(j)] = (base.origin_acceleration[j] - base.gravity[j]) / l;
+        }
+        z[vars.rho()] = self.radius / l;
+        let (force, moment) = match &self.load {
+            Some(load) => {
+                let factor = load.profile.factor(t);
+                (
+                    Vector3::from(load.force) * (factor * l),
+                    Vector3::from(load.moment) * factor,
+                )
+            }
+            None => (Vector3::zeros(), Vector3::zeros()),
+        };
+        for j in 0..3 {
+            z[vars.force(j)] = force[j];
+            z[vars.moment(j)] = moment[j];
+        }
+    }
+
+    /// `Σ_g c_g P_g` into `forces` (elastic rows, when given), with the hub row when
+    /// `hub` and the kinetic and potential energies when `energies`.
+    pub(super) fn projected_sums(
+        &self,
+        t: f64,
+        base: &BaseMotion,
+        (q, v, a): (&[f64], &[f64], &[f64]),
+        mut forces: Option<&mut [f64]>,
+        hub: bool,
+        energies: bool,
+    ) -> ProjectedSums {
+        let equations = self.kinematics.projected().expect("checked in new");
+        let mut work = self
+            .projected
+            .as_ref()
+            .expect("projected path")
+            .borrow_mut();
+        let work = &mut *work;
+        self.fill_variables(work, t, base, (q, v, a));
+        let n = self.n;
+        if let Some(forces) = forces.as_deref_mut() {
+            forces.iter_mut().for_each(|f| *f = 0.0);
+        }
+        let mut sums = ProjectedSums {
+            hub_row: 0.0,
+            energies: Energies::default(),
+        };
+        for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
+            if let Some(forces) = forces.as_deref_mut() {
+                equations.forces(index, &work.z, &mut work.values);
+                for (f, r) in forces.iter_mut().zip(&work.values[first..first + n]) {
+                    *f += factor * r;
+                }
+            }
+            if ProjectedWork::is_load(kind) {
+                continue;
+            }
+            if hub {
+                equations.hub(index, &work.z, &mut work.values);
+                sums.hub_row += factor * work.values[first + n];
+            }
+            if energies {
+                equations.energies(index, &work.z, &mut work.values);
+                let rows = &work.values[first..];
+                sums.energies.kinetic += factor * rows[n + 1];
+                if matches!(
+                    kind,
+                    GroupKind::BeamTranslation | GroupKind::PayloadTranslation
+                ) {
+                    let moment = Vector3::new(rows[n + 2], rows[n + 3], rows[n + 4]);
+                    sums.energies.potential -= factor / self.length * base.gravity.dot(&moment);
+                }
+            }
+        }
+        sums
+    }
+
+    /// The exact iteration matrix of the projected path into `out` (zero-filled).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn projected_iteration_matrix(
+        &self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        cq: f64,
+        cv: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        let n = self.n;
+        let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+        let base = self.hub_kinematics(angle, rate, acceleration);
+        let equations = self.kinematics.projected().expect("checked in new");
+        let mut work = self
+            .projected
+            .as_ref()
+            .expect("projected path")
+            .borrow_mut();
+        let work = &mut *work;
+        let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+        self.fill_variables(work, t, &base, (qe, ve, ae));
+        let vars = work.variables;
+        let d = vars.differentiated();
+        let hub = self.torque_driven().then_some(n);
+        let omega3 = vars.omega(2).expect("every class takes ω₃");
+        let alpha3 = vars.alpha(2).expect("every class takes α₃");
+        // ∂b/∂θ = (e3 × g_b)/L.
+        let db = Vector3::z().cross(&base.gravity) / self.length;
+        for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
+            equations.forces_tangent(index, &work.z, &mut work.values, &mut work.jacobian);
+            let load = ProjectedWork::is_load(kind);
+            let rows = if load || hub.is_none() {
+                n
+            } else {
+                equations.hub_tangent(index, &work.z, &mut work.values, &mut work.jacobian);
+                n + 1
+            };
+            for i in 0..rows {
+                let jac = &work.jacobian[(first + i) * d..(first + i + 1) * d];
+                for j in 0..n {
+                    out[(i, j)] +=
+                        factor * (jac[vars.a(j)] + cv * jac[vars.v(j)] + cq * jac[vars.q(j)]);
+                }
+                if let Some(h) = hub {
+                    let d_theta: f64 = (0..3).map(|l| jac[vars.b(l)] * db[l]).sum();
+                    out[(i, h)] += factor * (jac[alpha3] + cv * jac[omega3] + cq * d_theta);
+                }
+            }
+        }
+        let elastic = cq + cv * self.damping;
+        for i in 0..n {
+            for k in 0..n {
+                out[(i, k)] += elastic * self.stiffness[(i, k)];
+            }
+        }
+        if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub, &self.hub) {
+            out[(h, h)] += inertia;
+        }
+    }
+}

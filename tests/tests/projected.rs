@@ -1,0 +1,384 @@
+//! The generated projected equations against the Gauss-point assembly (the reference,
+//! which samples the generated kinematics), at random states with `∫|K| ≤ 1` rad and
+//! random base motions; and their exact tangent against central differences.
+//!
+//! - every shipped scene's model (planar base class), and `demo_arm` at order 2 with
+//!   rotary inertia, payload, gravity, a torque-driven hub and tip loads;
+//! - `general_base_fixture` (the general class) under random 3-D base motion.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use ritz::nalgebra::{DMatrix, DVector, Vector3};
+use ritz::scene::{self, Scene};
+use ritz::simulator::dynamics::{Assembly, FlexibleLink};
+use ritz::simulator::integrator::{SecondOrderSystem, finite_difference_iteration_matrix};
+use ritz::simulator::motion::BaseMotion;
+use ritz::simulator::{LoadProfile, TipLoad};
+use ritz::{Coordinate, Kinematics};
+
+fn scenes_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+}
+
+/// Every shipped scene with its compiled kinematics and coordinates.
+fn shipped() -> Vec<(
+    String,
+    Scene,
+    &'static (dyn Kinematics + Sync),
+    &'static [Coordinate],
+)> {
+    let mut out = Vec::new();
+    for compiled in &ritz_scenes::COMPILED {
+        for name in compiled.scenes {
+            let scene = scene::load(&scenes_dir().join(name)).expect("shipped scene loads");
+            let variant = compiled
+                .model
+                .variant(ritz::Path::Recursive, scene.model.order)
+                .expect("the scene's order is compiled");
+            out.push((
+                name.to_string(),
+                scene,
+                variant.kinematics,
+                compiled.model.coordinates,
+            ));
+        }
+    }
+    out
+}
+
+fn pair(
+    link: &ritz::simulator::Link,
+    kinematics: &'static (dyn Kinematics + Sync),
+    coordinates: &[Coordinate],
+) -> (FlexibleLink, FlexibleLink) {
+    let projected = FlexibleLink::new(link, Box::new(kinematics), coordinates).expect("builds");
+    let mut gauss = FlexibleLink::new(link, Box::new(kinematics), coordinates).expect("builds");
+    gauss.use_gauss_points();
+    (projected, gauss)
+}
+
+fn uniform(rng: &mut ChaCha8Rng, n: usize, scale: f64) -> Vec<f64> {
+    (0..n)
+        .map(|_| scale * rng.random_range(-1.0..1.0))
+        .collect()
+}
+
+/// A state with `∫|K| ≤ 1` rad, rates and accelerations of order one.
+fn random_state(rng: &mut ChaCha8Rng, coordinates: &[Coordinate]) -> [Vec<f64>; 3] {
+    let amplitude = rng.random_range(0.0..1.0);
+    let q = ritz_tests::scaled(&ritz_tests::random_direction(rng, coordinates), amplitude);
+    let n = coordinates.len();
+    [q, uniform(rng, n, 1.0), uniform(rng, n, 10.0)]
+}
+
+fn random_vector(rng: &mut ChaCha8Rng, scale: f64) -> Vector3<f64> {
+    Vector3::from_iterator(uniform(rng, 3, scale))
+}
+
+/// A base motion: about `e3` only (`planar`), or any.
+fn random_base(rng: &mut ChaCha8Rng, planar: bool) -> BaseMotion {
+    let mut omega = random_vector(rng, 3.0);
+    let mut alpha = random_vector(rng, 10.0);
+    if planar {
+        omega.x = 0.0;
+        omega.y = 0.0;
+        alpha.x = 0.0;
+        alpha.y = 0.0;
+    }
+    BaseMotion {
+        omega,
+        alpha,
+        origin_acceleration: random_vector(rng, 5.0),
+        gravity: random_vector(rng, 9.81),
+    }
+}
+
+fn norm_inf(x: &[f64]) -> f64 {
+    x.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// The largest difference of the two assemblies' inertia forces, hub rows and energies
+/// over `cases` random states and base motions, relative to the scale of the forces:
+/// the largest of the terms of the reference taken one kind at a time (accelerations,
+/// rates, base motion).
+fn worst_difference(
+    projected: &FlexibleLink,
+    gauss: &FlexibleLink,
+    coordinates: &[Coordinate],
+    planar: bool,
+    seed: u64,
+    cases: usize,
+) -> f64 {
+    let mut rng = ritz_tests::rng(seed);
+    let n = coordinates.len();
+    let zero = vec![0.0; n];
+    let rest = BaseMotion {
+        omega: Vector3::zeros(),
+        alpha: Vector3::zeros(),
+        origin_acceleration: Vector3::zeros(),
+        gravity: Vector3::zeros(),
+    };
+    let mut worst = 0.0f64;
+    for _ in 0..cases {
+        let [q, v, a] = random_state(&mut rng, coordinates);
+        let base = random_base(&mut rng, planar);
+        let (f_p, hub_p, e_p) = projected.inertia_under(&base, &q, &v, &a);
+        let (f_g, hub_g, e_g) = gauss.inertia_under(&base, &q, &v, &a);
+        let scale = [
+            gauss.inertia_under(&rest, &q, &zero, &a),
+            gauss.inertia_under(&rest, &q, &v, &zero),
+            gauss.inertia_under(&base, &q, &zero, &zero),
+        ]
+        .iter()
+        .map(|(f, hub, _)| norm_inf(f.as_slice()).max(hub.abs()))
+        .fold(0.0, f64::max);
+        let difference = norm_inf((&f_p - &f_g).as_slice()).max((hub_p - hub_g).abs());
+        worst = worst.max(difference / scale);
+        let energy_scale = e_g.kinetic.abs() + e_g.potential.abs() + e_g.strain.abs();
+        let energy_difference = (e_p.kinetic - e_g.kinetic).abs()
+            + (e_p.potential - e_g.potential).abs()
+            + (e_p.strain - e_g.strain).abs();
+        worst = worst.max(energy_difference / energy_scale);
+    }
+    worst
+}
+
+#[test]
+fn shipped_scene_models_agree_with_the_gauss_point_assembly() {
+    let mut projected_scenes = 0;
+    for (name, scene, kinematics, coordinates) in shipped() {
+        let (projected, gauss) = pair(&scene.link(), kinematics, coordinates);
+        if projected.assembly() != Assembly::Projected {
+            eprintln!("{name}: Gauss points (above the projection limit)");
+            continue;
+        }
+        projected_scenes += 1;
+        let worst = worst_difference(&projected, &gauss, coordinates, true, 11, 40);
+        eprintln!("{name}: worst relative difference {worst:.2e}");
+        assert!(worst <= 1e-14, "{name}: {worst:e}");
+    }
+    assert!(
+        projected_scenes >= 4,
+        "{projected_scenes} scenes on the projected path"
+    );
+}
+
+fn demo_arm_order_2() -> (&'static (dyn Kinematics + Sync), &'static [Coordinate]) {
+    let model = &ritz_tests::built::demo_arm::MODEL;
+    let variant = model
+        .variant(ritz::Path::Recursive, 2)
+        .expect("demo_arm has order 2");
+    (variant.kinematics, model.coordinates)
+}
+
+const DEMO: &str = r#"
+[beam]
+length = 2.0
+rho_a = 1.5
+rho_i = [2e-3, 1e-3, 1e-3]
+ei = [30.0, 40.0]
+kga = [5e3, 5e3]
+damping = 0.01
+[model]
+order = 2
+modes = 3
+effects = ["bending_z", "shear", "rotary_inertia", "payload", "gravity", "damping"]
+[payload]
+mass = 0.7
+inertia = [1e-3, 2e-3, 3e-3]
+[gravity]
+g = [1.0, -9.81, 2.0]
+[simulation]
+duration = 1.0
+step = 0.001
+"#;
+
+fn demo_link(motion: &str, load: Option<TipLoad>) -> ritz::simulator::Link {
+    let text = format!("{DEMO}\n[hub]\nradius = 0.3\nmotion = {motion}\n");
+    let scene = scene::parse(&text, std::path::Path::new("demo.toml")).expect("parses");
+    let mut link = scene.link();
+    link.load = load;
+    link
+}
+
+const LOADS: [Option<TipLoad>; 3] = [
+    None,
+    Some(TipLoad {
+        force: [3.0, -5.0, 2.0],
+        moment: [0.5, 1.5, -2.0],
+        follower: false,
+        profile: LoadProfile::Ramp { duration: 2.0 },
+    }),
+    Some(TipLoad {
+        force: [-4.0, 6.0, 1.0],
+        moment: [-1.0, 0.7, 2.5],
+        follower: true,
+        profile: LoadProfile::Step,
+    }),
+];
+
+const MOTIONS: [&str; 2] = [
+    r#"{ kind = "spin_up", rate = 4.0, ramp = 3.0 }"#,
+    r#"{ kind = "torque", inertia = 0.4, profile = { kind = "constant", amplitude = 1.5 } }"#,
+];
+
+#[test]
+fn demo_arm_with_every_effect_agrees_with_the_gauss_point_assembly() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    let (projected, gauss) = pair(&demo_link(MOTIONS[0], None), kinematics, coordinates);
+    assert_eq!(projected.assembly(), Assembly::Projected);
+    let worst = worst_difference(&projected, &gauss, coordinates, true, 5, 40);
+    eprintln!("demo_arm order 2: worst relative difference {worst:.2e}");
+    assert!(worst <= 1e-14, "{worst:e}");
+}
+
+/// A random full state (with the hub angle, when it is a coordinate).
+fn random_full_state(
+    rng: &mut ChaCha8Rng,
+    link: &FlexibleLink,
+    coordinates: &[Coordinate],
+) -> [DVector<f64>; 3] {
+    let [mut q, mut v, mut a] = random_state(rng, coordinates);
+    if link.torque_driven() {
+        q.push(rng.random_range(-3.0..3.0));
+        v.push(rng.random_range(-3.0..3.0));
+        a.push(rng.random_range(-10.0..10.0));
+    }
+    [q, v, a].map(|x| DVector::from_vec(x))
+}
+
+#[test]
+fn residuals_agree_with_the_gauss_point_assembly_with_loads_and_a_torque_driven_hub() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    let mut rng = ritz_tests::rng(21);
+    for motion in MOTIONS {
+        for load in LOADS {
+            let (mut projected, mut gauss) =
+                pair(&demo_link(motion, load), kinematics, coordinates);
+            assert_eq!(projected.assembly(), Assembly::Projected);
+            let dimension = projected.dimension();
+            let mut worst = 0.0f64;
+            for _ in 0..20 {
+                let [q, v, a] = random_full_state(&mut rng, &projected, coordinates);
+                let t = rng.random_range(0.0..3.0);
+                let (mut r_p, mut r_g) = (DVector::zeros(dimension), DVector::zeros(dimension));
+                projected.residual(t, &q, &v, &a, &mut r_p);
+                gauss.residual(t, &q, &v, &a, &mut r_g);
+                // The scale: the largest of the residual's parts, the inertia forces
+                // (Gauss reference) and the elastic and load terms at zero acceleration.
+                let zero = DVector::zeros(dimension);
+                let mut r_static = DVector::zeros(dimension);
+                gauss.residual(t, &q, &zero, &zero, &mut r_static);
+                let scale = norm_inf(r_g.as_slice()).max(norm_inf(r_static.as_slice()));
+                worst = worst.max(norm_inf((&r_p - &r_g).as_slice()) / scale);
+            }
+            eprintln!("{motion} {load:?}: worst residual difference {worst:.2e}");
+            assert!(worst <= 1e-14, "{motion}, {load:?}: {worst:e}");
+        }
+    }
+}
+
+/// `‖S_exact − S_fd‖ / ‖S_exact‖` (max norms) at random states.
+fn tangent_error(link: &mut FlexibleLink, coordinates: &[Coordinate], seed: u64) -> f64 {
+    let mut rng = ritz_tests::rng(seed);
+    let dimension = link.dimension();
+    let mut worst = 0.0f64;
+    for _ in 0..10 {
+        let [q, v, a] = random_full_state(&mut rng, link, coordinates);
+        let t = rng.random_range(0.1..3.0);
+        // Coefficients of a step of 1e-2 s: c_q ≈ β h², c_v ≈ γ h.
+        let (cq, cv) = (0.3e-4, 0.6e-2);
+        let mut exact = DMatrix::zeros(dimension, dimension);
+        link.iteration_matrix(t, &q, &v, &a, cq, cv, &mut exact);
+        let mut numeric = DMatrix::zeros(dimension, dimension);
+        finite_difference_iteration_matrix(link, t, &q, &v, &a, cq, cv, &mut numeric);
+        // Also with c_q = c_v = 1, where the q- and v-derivatives dominate.
+        let mut exact_1 = DMatrix::zeros(dimension, dimension);
+        link.iteration_matrix(t, &q, &v, &a, 1.0, 1.0, &mut exact_1);
+        let mut numeric_1 = DMatrix::zeros(dimension, dimension);
+        finite_difference_iteration_matrix(link, t, &q, &v, &a, 1.0, 1.0, &mut numeric_1);
+        for (e, f) in [(exact, numeric), (exact_1, numeric_1)] {
+            worst = worst.max((&e - &f).amax() / e.amax());
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_tangent_is_exact_against_central_differences() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    for motion in MOTIONS {
+        for load in LOADS {
+            let (mut projected, _) = pair(&demo_link(motion, load), kinematics, coordinates);
+            let error = tangent_error(&mut projected, coordinates, 3);
+            eprintln!("{motion} {load:?}: tangent vs central differences {error:.2e}");
+            assert!(error <= 2e-9, "{motion} {load:?}: {error:e}");
+        }
+    }
+    for (name, scene, kinematics, coordinates) in shipped() {
+        let (mut projected, _) = pair(&scene.link(), kinematics, coordinates);
+        if projected.assembly() == Assembly::Projected {
+            let error = tangent_error(&mut projected, coordinates, 4);
+            eprintln!("{name}: tangent vs central differences {error:.2e}");
+            assert!(error <= 2e-9, "{name}: {error:e}");
+        }
+    }
+}
+
+#[test]
+fn the_mass_matrix_agrees_with_the_gauss_point_assembly() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    let mut rng = ritz_tests::rng(8);
+    for motion in MOTIONS {
+        let (mut projected, gauss) = pair(&demo_link(motion, None), kinematics, coordinates);
+        let dimension = projected.dimension();
+        for _ in 0..10 {
+            let [q, v, a] = random_full_state(&mut rng, &projected, coordinates);
+            let mut m_p = DMatrix::zeros(dimension, dimension);
+            projected.iteration_matrix(0.5, &q, &v, &a, 0.0, 0.0, &mut m_p);
+            let m_g = gauss.mass_matrix(0.5, &q, &v);
+            let error = (&m_p - &m_g).amax() / m_g.amax();
+            assert!(error <= 1e-14, "{motion}: {error:e}");
+        }
+    }
+}
+
+#[test]
+fn the_general_base_class_agrees_under_random_3d_base_motion() {
+    let model = &ritz_tests::built::general_base_fixture::MODEL;
+    let text = r#"
+[beam]
+length = 1.5
+rho_a = 2.0
+rho_i = [3e-3, 2e-3, 1e-3]
+ei = [30.0, 40.0]
+gj = 20.0
+[model]
+order = 2
+modes = 1
+effects = ["bending_z", "bending_y", "torsion", "rotary_inertia", "payload"]
+[payload]
+mass = 0.4
+inertia = [1e-3, 2e-3, 3e-3]
+[hub]
+radius = 0.2
+motion = { kind = "fixed" }
+[simulation]
+duration = 1.0
+step = 0.001
+"#;
+    let scene = scene::parse(text, std::path::Path::new("general.toml")).expect("parses");
+    for order in [2, 3] {
+        let variant = model
+            .variant(ritz::Path::Recursive, order)
+            .expect("compiled order");
+        let kinematics = variant.kinematics;
+        let layout = kinematics.projected().expect("projected").layout();
+        assert_eq!(layout.variables.base, ritz::BaseClass::General);
+        let (projected, gauss) = pair(&scene.link(), kinematics, model.coordinates);
+        assert_eq!(projected.assembly(), Assembly::Projected);
+        let worst = worst_difference(&projected, &gauss, model.coordinates, false, 17, 40);
+        eprintln!("general base, order {order}: worst relative difference {worst:.2e}");
+        assert!(worst <= 1e-14, "order {order}: {worst:e}");
+    }
+}
