@@ -12,22 +12,29 @@ simulated for 20 s. The beam is 16 `ObjectBeamGeometricallyExact2D` elements (no
 `NodeRigidBody2D`: x, y, phi); the first node is clamped to the hub by three
 `CoordinateConstraint`s, x = 0, y = 0, phi = theta(t) (the last with an offset user
 function). ritz's model is inextensible and shear-rigid (Euler-Bernoulli), so the axial
-and shear stiffnesses here are simply made very stiff (EA, GA below). Solver: Exudyn's
-default generalized-alpha (spectral radius 0.9, the same rho_inf as the scene), step
-h = 0.01, nothing written to files; the tip position is recorded by a node sensor stored
-in memory.
+and shear stiffnesses here are simply made very stiff (EA = GA = 1e8 N). Solver:
+`exu.SolveDynamic` with Exudyn's default generalized-alpha (spectral radius 0.9, the same
+rho_inf as the scene), fixed step h = 0.01 (the scene itself uses 0.005), nothing written
+to files; the tip position is recorded by a node sensor stored in memory. One solver
+default is changed: Newton's absolute tolerance, 1e-10 -> 1e-5 (see NEWTON_ABS_TOL for
+why; with the default, Newton stalls, the adaptive step shrinks to ~1e-6 s and the run
+takes ~10 min, for about the same answer: 0.5737 m at 6.74 s with EA = GA = 1e9).
 
 Prints one JSON object on stdout: the peak of |u2|, the tip displacement perpendicular
 to the rotating beam axis (body e2), u2 = -sin(theta) X + cos(theta) Y, its time, the
 final u2, and the wall time of `exu.SolveDynamic` alone and of the whole script.
+With Exudyn 1.13.6: peak |u2| = 0.5739 m at t = 6.76 s (ritz: 0.5762 m at 6.77 s).
 
 Run:  pip install -r tools/requirements.txt && python3 tools/exudyn_spin_up.py
+Options (--elements, --step, --ea, --ga, --rho-i, --newton-abs-tol) vary the model for
+convergence checks; `--help` lists them.
 """
 
 import time
 
 T_SCRIPT = time.perf_counter()
 
+import argparse
 import json
 import math
 import sys
@@ -54,12 +61,20 @@ DURATION = 20.0  # s
 # The Exudyn model.
 ELEMENTS = 16
 STEP = 0.01  # s
-EA = 1.0e9  # N: axial stiffness, "inextensible"
-GA = 1.0e9  # N: shear stiffness, "shear-rigid"
-# Rotary inertia per length (rho I). Euler-Bernoulli ritz has none; Exudyn needs a
-# non-singular mass matrix for the nodal rotations. rho I = rho_a EI / E with the
-# benchmark's aluminium (E = 7e10 Pa): 2.4e-7 kg m, negligible against rho_a L^2.
-RHO_I = RHO_A * EI / 7.0e10
+EA = 1.0e8  # N: axial stiffness, "inextensible" (the benchmark's own EA is 2.8e7)
+GA = 1.0e8  # N: shear stiffness, "shear-rigid"
+# Rotary inertia per length, rho I. Euler-Bernoulli ritz has none, but Exudyn needs a
+# non-singular mass matrix for the nodal rotations: the benchmark's aluminium section
+# (rho = 3000 kg/m^3, I = 2e-7 m^4) gives 6e-4 kg m, i.e. (r_g / L)^2 = 5e-6: negligible.
+RHO_I = 6.0e-4
+# Newton's absolute residual tolerance (N, N m). Exudyn's default, 1e-10, lies below the
+# round-off floor of this stiff beam's residual (~EA * 1e-14: a relative 1e-16 on
+# positions of ~10 m, times EA / element length), while the hub barely moves at first
+# (theta ~ t^4), so the relative goal (1e-8 of a ~1e-4 N initial residual) cannot be
+# met either: Newton stalls and the adaptive step shrinks to ~1e-6 s, and a run takes
+# ~10 minutes instead of under a second. 1e-5 N is ~5e-9 of the ~2e3 N centrifugal
+# tension at the root; 1e-6 gives the same peak to 1e-8 m.
+NEWTON_ABS_TOL = 1.0e-5
 
 
 def theta(t):
@@ -150,7 +165,20 @@ def build():
 
 
 def main():
-    exu.SetWriteToConsole(False)  # stdout carries only the JSON
+    global ELEMENTS, STEP, EA, GA, RHO_I, NEWTON_ABS_TOL
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--elements", type=int, default=ELEMENTS, help="beam elements")
+    ap.add_argument("--step", type=float, default=STEP, help="time step h, s")
+    ap.add_argument("--ea", type=float, default=EA, help="axial stiffness EA, N")
+    ap.add_argument("--ga", type=float, default=GA, help="shear stiffness GA, N")
+    ap.add_argument("--rho-i", type=float, default=RHO_I, help="rotary inertia rho I, kg m")
+    ap.add_argument("--newton-abs-tol", type=float, default=NEWTON_ABS_TOL,
+                    help="Newton absolute tolerance; 'default' behaviour is 1e-10")
+    args = ap.parse_args()
+    ELEMENTS, STEP = args.elements, args.step
+    EA, GA, RHO_I, NEWTON_ABS_TOL = args.ea, args.ga, args.rho_i, args.newton_abs_tol
+
+    exu.config.printToConsole = False  # stdout carries only the JSON
     sc, mbs, tip, hub = build()
 
     settings = exu.SimulationSettings()
@@ -159,6 +187,7 @@ def main():
     settings.solution.file.write = False
     settings.solution.sensors.writePeriod = STEP
     settings.timeIntegration.verboseMode = 0
+    settings.timeIntegration.newton.absoluteTolerance = NEWTON_ABS_TOL
 
     t0 = time.perf_counter()
     ok = exu.SolveDynamic(mbs, settings)
@@ -185,13 +214,14 @@ def main():
                 "solve_dynamic_s": solve_s,
                 "peak_tip_u2_m": float(u2[i]),
                 "peak_abs_tip_u2_m": float(abs(u2[i])),
-                "peak_time_s": float(t[i]),
+                "peak_time_s": round(float(t[i]), 9),
                 "final_tip_u2_m": float(u2[-1]),
                 "final_tip_u1_m": float(np.cos(th[-1]) * x[-1] + np.sin(th[-1]) * y[-1] - LENGTH),
                 "hub_angle_max_error_rad": hub_err,
                 "EA": EA,
                 "GA": GA,
                 "rho_I": RHO_I,
+                "newton_abs_tol": NEWTON_ABS_TOL,
                 "script_wall_s": time.perf_counter() - T_SCRIPT,
             }
         )

@@ -71,6 +71,10 @@ pub struct Report<'a> {
     pub source: Source,
     /// The run.
     pub run: &'a Run,
+    /// Building the system before the run: the model's choice, the equations' set-up.
+    pub setup: std::time::Duration,
+    /// How the equations were assembled (`ritz::simulator::dynamics::Assembly::name`).
+    pub assembly: &'static str,
 }
 
 /// The name of coordinate `c`'s column: `q_{field}_{mode}` (`q_K3_0`, `q_phi12_1`).
@@ -185,8 +189,15 @@ pub struct Summary {
     pub samples: usize,
     /// Simulated time reached, s.
     pub simulated_time: f64,
-    /// Wall-clock time of the run, s.
+    /// Wall-clock time of the run, s: integration, observation and energies of every
+    /// sample, the truncation estimate; not writing files.
     pub wall_time_s: f64,
+    /// Wall-clock time of building the system before the run (choosing the model,
+    /// setting up its equations), s.
+    pub setup_s: f64,
+    /// How the equations were assembled: `"projected"` (the generated projected
+    /// equations) or `"gauss_points"`.
+    pub assembly: &'static str,
     /// Simulated time per wall-clock time.
     pub real_time_factor: f64,
     /// Extreme tip displacements (absent without samples).
@@ -310,6 +321,8 @@ pub fn summary(report: &Report) -> Summary {
         samples: run.samples.len(),
         simulated_time: run.simulated,
         wall_time_s: run.wall_time.as_secs_f64(),
+        setup_s: report.setup.as_secs_f64(),
+        assembly: report.assembly,
         real_time_factor: run.real_time_factor(),
         extremes: run.extremes().map(|e| ExtremesSummary {
             tip_u1: e.tip_u[0].into(),
@@ -706,6 +719,8 @@ mod tests {
                 variant: "recursive".to_string(),
             },
             run: &run,
+            setup: Duration::from_millis(3),
+            assembly: "projected",
         };
         let value: serde_json::Value = serde_json::from_str(&summary_json(&report)).unwrap();
         assert_eq!(value["scene"], "minimal");
@@ -795,6 +810,8 @@ mod tests {
             dimension: 4,
             source: Source::Generic,
             run: &run,
+            setup: Duration::ZERO,
+            assembly: "gauss_points",
         };
         let paths = write(&dir, &report).unwrap();
         assert_eq!(paths.len(), 3);

@@ -58,9 +58,11 @@ pub fn run(
         )));
     }
 
+    let setup_start = std::time::Instant::now();
     let chosen = choose(compiled, &scene)?;
     let mut link = FlexibleLink::new(&scene.link(), chosen.kinematics, &chosen.coordinates)
         .map_err(|e| Failure::Input(format!("{}: {e}", scene.file.display())))?;
+    let setup = setup_start.elapsed();
     let dimension = link.dimension();
 
     let duration = scene.simulation.duration;
@@ -78,6 +80,8 @@ pub fn run(
         dimension,
         source: chosen.source,
         run: &run,
+        setup,
+        assembly: link.assembly().name(),
     };
     for warning in output::run_warnings(&report) {
         eprintln!("warning: {warning}");
@@ -230,6 +234,15 @@ fn print_summary(out: &mut impl Write, report: &Report, dir: &Path) -> io::Resul
         Status::Diverged { .. } => writeln!(out, "  status      {}", run.status)?,
     }
     writeln!(out, "  model       {} ({path})", scene.model.key())?;
+    writeln!(
+        out,
+        "  equations   {} (set up in {:.3} s)",
+        match report.assembly {
+            "projected" => "projected, exact tangent",
+            _ => "Gauss points",
+        },
+        report.setup.as_secs_f64()
+    )?;
     writeln!(
         out,
         "  steps       {} of {} s ({} Newton iterations{})",

@@ -387,3 +387,110 @@ impl Projection {
             .sum()
     }
 }
+
+/// The names of the variables in displays: the coordinates' names for `q`, then `v_…`,
+/// `a_…`, `ω1…`, `α1…`, `b1…`, `ρ`, `f1…`, `m1…`.
+pub fn variable_names(coordinates: &[CoordinateSpec], base: BaseClass) -> Vec<String> {
+    let variables = ProjectedVariables {
+        n: coordinates.len(),
+        base,
+    };
+    let mut names = vec![String::new(); variables.total()];
+    for (i, c) in coordinates.iter().enumerate() {
+        names[variables.q(i)] = c.name();
+        names[variables.v(i)] = format!("v_{}", c.name());
+        names[variables.a(i)] = format!("a_{}", c.name());
+    }
+    for j in 0..3 {
+        if let Some(i) = variables.omega(j) {
+            names[i] = format!("ω{}", j + 1);
+        }
+        if let Some(i) = variables.alpha(j) {
+            names[i] = format!("α{}", j + 1);
+        }
+        names[variables.b(j)] = format!("b{}", j + 1);
+        names[variables.force(j)] = format!("f{}", j + 1);
+        names[variables.moment(j)] = format!("m{}", j + 1);
+    }
+    names[variables.rho()] = "ρ".to_string();
+    names
+}
+
+/// `c₁ m₁ + c₂ m₂ + …` with exact coefficients, terms in monomial order.
+fn display_poly(terms: &[(Monomial, Rational)], names: &[String]) -> String {
+    let mut sorted: Vec<&(Monomial, Rational)> = terms.iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    let parts: Vec<String> = sorted
+        .iter()
+        .map(|(m, c)| {
+            let c = crate::rational::to_exact_string(c);
+            if m.degree() == 0 {
+                c
+            } else {
+                format!("{c} {}", m.display(names))
+            }
+        })
+        .collect();
+    if parts.is_empty() {
+        "0".to_string()
+    } else {
+        parts.join(" + ").replace("+ -", "- ")
+    }
+}
+
+impl Projection {
+    /// The beam's mass matrix `M_ik(q)` (the coefficient of `a_k` in force row `i`,
+    /// upper triangle) and its centrifugal rows (the coefficients of `ω3²` and `ρ ω3²`),
+    /// exact: the review surface of the projected equations.
+    pub fn display_mass_and_centrifugal(&self, coordinates: &[CoordinateSpec]) -> String {
+        let v = self.variables;
+        let names = variable_names(coordinates, v.base);
+        let (_, rows) = &self.groups[0];
+        let coefficient = |row: &Row, y: &Monomial| -> Vec<(Monomial, Rational)> {
+            row.value
+                .iter()
+                .filter(|(m, _)| m.0[v.n..] == y.0[v.n..])
+                .map(|(m, c)| {
+                    let mut q = m.clone();
+                    q.0[v.n..].iter_mut().for_each(|e| *e = 0);
+                    (q, c.clone())
+                })
+                .collect()
+        };
+        let mut out = String::from("M(q) / (ρA L³), upper triangle:\n");
+        for i in 0..v.n {
+            for k in i..v.n {
+                let y = Monomial::variable(v.total(), v.a(k));
+                let _ = std::fmt::Write::write_fmt(
+                    &mut out,
+                    format_args!(
+                        "M[{}, {}] = {}\n",
+                        names[i],
+                        names[k],
+                        display_poly(&coefficient(&rows[i], &y), &names)
+                    ),
+                );
+            }
+        }
+        if let Some(w) = v.omega(2) {
+            out.push_str("\ncentrifugal rows / (ρA L³): coefficients of ω3² and ρ ω3²:\n");
+            let mut w2 = Monomial::one(v.total());
+            w2.0[w] = 2;
+            let mut rho_w2 = w2.clone();
+            rho_w2.0[v.rho()] = 1;
+            for i in 0..v.n {
+                for (label, y) in [("ω3²", &w2), ("ρ ω3²", &rho_w2)] {
+                    let _ = std::fmt::Write::write_fmt(
+                        &mut out,
+                        format_args!(
+                            "row {} [{label}] = {}\n",
+                            names[i],
+                            display_poly(&coefficient(&rows[i], y), &names)
+                        ),
+                    );
+                }
+            }
+        }
+        out
+    }
+}

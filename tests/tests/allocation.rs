@@ -4,25 +4,24 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ritz::nalgebra::{Matrix3, Vector3};
 use ritz::reference::generic::GenericEvaluator;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
     /// Whether this thread's allocations are counted (const-initialised: reading it
     /// never allocates).
     static COUNTED: Cell<bool> = const { Cell::new(false) };
+    /// This thread's counted allocations (per thread: tests run side by side).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTED.try_with(Cell::get).unwrap_or(false) {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
         }
         unsafe { System.alloc(layout) }
     }
@@ -44,7 +43,7 @@ fn generic_evaluator_is_allocation_free_after_setup() {
     for order in [1, 6, 64] {
         let mut generic = GenericEvaluator::new(model.coordinates, order).expect("in range");
         COUNTED.with(|c| c.set(true));
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = ALLOCATIONS.with(Cell::get);
         let mut sum = 0.0;
         for k in 0..10 {
             let xi = k as f64 / 9.0;
@@ -53,7 +52,7 @@ fn generic_evaluator_is_allocation_free_after_setup() {
                 .pose_with_jacobian(xi, &q, &mut d_rotation, &mut d_displacement)
                 .rotation[(0, 1)];
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = ALLOCATIONS.with(Cell::get);
         COUNTED.with(|c| c.set(false));
         assert!(sum.is_finite());
         assert_eq!(
@@ -63,4 +62,73 @@ fn generic_evaluator_is_allocation_free_after_setup() {
             after - before
         );
     }
+}
+
+/// Allocations on this thread while `f` runs.
+fn allocations_in<T>(f: impl FnOnce() -> T) -> (usize, T) {
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCATIONS.with(Cell::get);
+    let value = f();
+    let after = ALLOCATIONS.with(Cell::get);
+    COUNTED.with(|c| c.set(false));
+    (after - before, value)
+}
+
+/// On the projected path a step, its observation and its energies allocate nothing after
+/// set-up; and a run allocates only its samples' buffers, reserved before the first step
+/// (so a run twice as long allocates exactly one buffer more per extra sample).
+#[test]
+fn a_projected_step_allocates_nothing() {
+    use ritz::simulator::driver;
+    use ritz::simulator::dynamics::{Assembly, FlexibleLink};
+    use ritz::simulator::integrator::{GeneralizedAlpha, State};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    let mut checked = 0;
+    for compiled in &ritz_scenes::COMPILED {
+        for name in compiled.scenes {
+            let scene = ritz::scene::load(&root.join(name)).expect("shipped scene loads");
+            let variant = compiled
+                .model
+                .variant(ritz::Path::Recursive, scene.model.order)
+                .expect("compiled order");
+            let build = || {
+                FlexibleLink::new(
+                    &scene.link(),
+                    Box::new(variant.kinematics),
+                    compiled.model.coordinates,
+                )
+                .expect("builds")
+            };
+            let mut link = build();
+            if link.assembly() != Assembly::Projected {
+                continue;
+            }
+            checked += 1;
+            let integration = scene.integration();
+            let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
+            let (q0, v0) = link.initial_state();
+            let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
+            let (count, _) = allocations_in(|| {
+                for _ in 0..50 {
+                    method
+                        .step(&mut link, &mut state, integration.step, &integration.newton)
+                        .expect("step");
+                    let o = link.observe(state.t, &state.q, &state.v, &state.a);
+                    let e = link.energies(state.t, &state.q, &state.v);
+                    assert!(o.hub_torque.is_finite() && e.total().is_finite());
+                }
+            });
+            assert_eq!(count, 0, "{name}: {count} allocations in 50 steps");
+            let steps = 200;
+            let duration = |k: usize| k as f64 * integration.step;
+            let (short, _) = allocations_in(|| {
+                driver::simulate(&mut build(), &integration, duration(steps), |_| {})
+            });
+            let (long, _) = allocations_in(|| {
+                driver::simulate(&mut build(), &integration, duration(2 * steps), |_| {})
+            });
+            assert_eq!(long - short, steps, "{name}: {short} vs {long} allocations");
+        }
+    }
+    assert!(checked >= 4, "{checked} scenes on the projected path");
 }

@@ -382,3 +382,112 @@ step = 0.001
         assert!(worst <= 1e-14, "order {order}: {worst:e}");
     }
 }
+
+/// A system that records the residual norm of every evaluation.
+struct Logged<'a> {
+    link: &'a mut FlexibleLink,
+    norms: Vec<f64>,
+}
+
+impl SecondOrderSystem for Logged<'_> {
+    fn dimension(&self) -> usize {
+        self.link.dimension()
+    }
+    fn residual(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) {
+        self.link.residual(t, q, v, a, out);
+        self.norms.push(norm_inf(out.as_slice()));
+    }
+    fn iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        cq: f64,
+        cv: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        self.link.iteration_matrix(t, q, v, a, cq, cv, out);
+    }
+    fn refined_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        cq: f64,
+        cv: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        // Not logged: its residual evaluations are not Newton iterates.
+        self.link.refined_iteration_matrix(t, q, v, a, cq, cv, out);
+    }
+}
+
+/// The Newton residual sequences (relative to the first, the predictor's) of the steps
+/// of `spin_up.toml` at `h = 0.05` (ten times the shipped step) from `t = 5 s`.
+fn newton_sequences(link: &mut FlexibleLink, steps: usize) -> Vec<Vec<f64>> {
+    use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
+    let method = GeneralizedAlpha::new(0.9).expect("valid");
+    let (q0, v0) = link.initial_state();
+    let mut state = State::new(0.0, q0, v0, link).expect("initial state");
+    let newton = Newton {
+        tolerance: 1e-15,
+        max_iterations: 8,
+    };
+    let h = 0.05;
+    while state.t < 5.0 {
+        let _ = method.step(link, &mut state, h, &Newton::default());
+    }
+    let mut sequences = Vec::new();
+    for _ in 0..steps {
+        let mut logged = Logged {
+            link: &mut *link,
+            norms: Vec::new(),
+        };
+        // The step fails at this tolerance once round-off is reached: the sequence is
+        // what it shows.
+        let mut trial = state.clone();
+        let _ = method.step(&mut logged, &mut trial, h, &newton);
+        let first = logged.norms[0];
+        sequences.push(logged.norms[1..].iter().map(|r| r / first).collect());
+        method
+            .step(link, &mut state, h, &Newton::default())
+            .expect("step converges");
+    }
+    sequences
+}
+
+#[test]
+fn newton_converges_quadratically_on_the_exact_tangent() {
+    let (name, scene, kinematics, coordinates) = shipped()
+        .into_iter()
+        .find(|(name, ..)| name == "spin_up.toml")
+        .expect("spin_up is shipped");
+    let (mut projected, mut gauss) = pair(&scene.link(), kinematics, coordinates);
+    let exact = newton_sequences(&mut projected, 3);
+    let approximate = newton_sequences(&mut gauss, 3);
+    for (e, g) in exact.iter().zip(&approximate) {
+        let show = |s: &[f64]| {
+            s.iter()
+                .map(|r| format!("{r:.1e}"))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        };
+        eprintln!("{name}, h = 0.05: exact tangent {}", show(e));
+        eprintln!("{name}, h = 0.05: Gauss-point tangent {}", show(g));
+        // Quadratic: each residual is at most (10 × the previous)², down to round-off.
+        for pair in e.windows(2) {
+            assert!(pair[1] <= (10.0 * pair[0]).powi(2).max(1e-13), "{e:?}");
+        }
+        // It reaches round-off in at most three corrections.
+        assert!(e.iter().take(4).any(|&r| r < 1e-13), "{e:?}");
+    }
+}

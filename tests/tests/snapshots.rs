@@ -62,3 +62,20 @@ fn emitted_rust_of_the_chebyshev_recursion() {
     assert!(model.single_file().contains("fn coefficients("));
     insta::assert_snapshot!(model.single_file());
 }
+
+/// The exact projected equations of the spin-up model (`scenes/spin_up.toml`: `K3` on four
+/// Legendre modes, order 2): the mass matrix and the centrifugal rows, as rationals.
+#[test]
+fn projected_equations_of_the_spin_up_model() {
+    let c = coordinates(&fields(&[Field::K3], 4));
+    let projection = ritz_codegen::projection::project(
+        &c,
+        2,
+        ritz_codegen::BaseClass::Planar,
+        ritz_codegen::projection::Inertia {
+            rotary: false,
+            payload: false,
+        },
+    );
+    insta::assert_snapshot!(projection.display_mass_and_centrifugal(&c));
+}

@@ -265,7 +265,8 @@ pub(super) fn emit_projection(
     for (g, (kind, group_rows)) in projection.groups.iter().enumerate() {
         let kind_tokens = group_tokens(*kind, rt);
         let first = Literal::usize_unsuffixed(row);
-        groups.extend(quote!(#rt::Group { kind: #kind_tokens, first_row: #first },));
+        let zero = group_rows.iter().all(|r| r.value.is_empty());
+        groups.extend(quote!(#rt::Group { kind: #kind_tokens, first_row: #first, zero: #zero },));
         // Rows 0..n are forces; a differentiated row after them is the hub row.
         let (mut forces, mut forces_tangent, mut hub, mut hub_tangent, mut values) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());

@@ -297,6 +297,9 @@ impl Plan {
                 }
             }
         });
+        let projected_counts = projection
+            .as_ref()
+            .map(|p| (p.operations.0, p.operations.1, p.monomials));
         let (projected_impl, projected_fn) = match projection {
             Some(p) => {
                 items.extend(p.items);
@@ -351,8 +354,11 @@ impl Plan {
 
             #projected_impl
         };
+        let projected_text = projected_counts.map_or_else(String::new, |(values, tangent, monomials)| {
+            format!("\n// Projected equations: {values} operations for every row group's values, {tangent} for the force tangents ({monomials} monomials).")
+        });
         let header = format!(
-            "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.\n\n",
+            "// @generated {}: do not edit by hand.\n// Model `{}`, order {order}, {}: {} operations emitted; per call: tip {}, at {}, tip_jacobian {}, jacobian_at {}.{projected_text}\n\n",
             self.header,
             self.name,
             match segments {

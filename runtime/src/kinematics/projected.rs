@@ -143,6 +143,9 @@ pub struct Group {
     pub kind: GroupKind,
     /// Its first row in the value array.
     pub first_row: usize,
+    /// Every row is identically zero (rotary inertia about `e1` and `e2` of in-plane
+    /// bending, say): callers may skip the group.
+    pub zero: bool,
 }
 
 /// The shape and size of a model's projected equations.

@@ -288,11 +288,16 @@ fn drive<S: Recorded>(
     let n = step_count(settings.duration, settings.step);
     let stride = n.div_ceil(MAX_SAMPLES).max(1);
     let mut samples = Vec::with_capacity(n / stride + 2);
+    // Every sample's coordinates in a buffer reserved here: a step allocates nothing.
+    let dimension = state.q.len();
+    let mut pool: Vec<Vec<f64>> = (0..n / stride + 2)
+        .map(|_| Vec::with_capacity(dimension))
+        .collect();
     let mut steps = 0;
     let mut newton_iterations = 0;
     let mut refined_steps = 0;
 
-    let mut status = record(system, &state, settings.length, &mut samples);
+    let mut status = record(system, &state, settings.length, &mut samples, &mut pool);
     if status == Status::Completed {
         for i in 1..=n {
             let target = if i == n {
@@ -328,7 +333,14 @@ fn drive<S: Recorded>(
             let observables = system.observe_at(state.t, &state.q, &state.v, &state.a);
             let blown = check_observables(&observables, settings.length).is_some();
             if blown || i % stride == 0 || i == n {
-                status = record_with(system, &state, observables, settings.length, &mut samples);
+                status = record_with(
+                    system,
+                    &state,
+                    observables,
+                    settings.length,
+                    &mut samples,
+                    &mut pool,
+                );
                 if status != Status::Completed {
                     break;
                 }
@@ -361,9 +373,10 @@ fn record<S: Recorded>(
     state: &State,
     length: f64,
     samples: &mut Vec<Sample>,
+    pool: &mut Vec<Vec<f64>>,
 ) -> Status {
     let observables = system.observe_at(state.t, &state.q, &state.v, &state.a);
-    record_with(system, state, observables, length, samples)
+    record_with(system, state, observables, length, samples, pool)
 }
 
 /// Records the sample of `state` with its `observables`, and says whether the run goes
@@ -375,14 +388,17 @@ fn record_with<S: Recorded>(
     observables: Observables,
     length: f64,
     samples: &mut Vec<Sample>,
+    pool: &mut Vec<Vec<f64>>,
 ) -> Status {
     let t = state.t;
     let energies = system.energies_at(t, &state.q, &state.v);
+    let mut q = pool.pop().unwrap_or_default();
+    q.extend_from_slice(state.q.as_slice());
     let sample = Sample {
         t,
         observables,
         energies,
-        q: state.q.as_slice().to_vec(),
+        q,
     };
     let problem = check_observables(&observables, length).or_else(|| check_finite(&sample));
     match problem {

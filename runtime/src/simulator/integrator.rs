@@ -85,6 +85,26 @@ pub trait SecondOrderSystem {
         finite_difference_iteration_matrix(self, t, q, v, a, coefficient_q, coefficient_v, out);
     }
 
+    /// [`SecondOrderSystem::residual`] and [`SecondOrderSystem::iteration_matrix`] at the
+    /// same point, for systems that compute both more cheaply at once (the default calls
+    /// the two). [`GeneralizedAlpha::step`] asks for both at a step's first iterate, which
+    /// rarely satisfies the tolerance already.
+    #[allow(clippy::too_many_arguments)]
+    fn residual_and_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        residual: &mut DVector<f64>,
+        matrix: &mut DMatrix<f64>,
+    ) {
+        self.residual(t, q, v, a, residual);
+        self.iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, matrix);
+    }
+
     /// The iteration matrix [`GeneralizedAlpha::step`] falls back to when Newton does not
     /// contract on [`SecondOrderSystem::iteration_matrix`] (an approximate tangent): by
     /// default [`finite_difference_iteration_matrix`], accurate to about `1e-10` relative.
@@ -376,7 +396,16 @@ impl GeneralizedAlpha {
                 w.q[i] = w.q_base[i] + cq * w.a[i];
                 w.v[i] = w.v_base[i] + cv * w.a[i];
             }
-            system.residual(t1, &w.q, &w.v, &w.a, &mut w.r);
+            // At the first iterate, the iteration matrix with the residual.
+            let have_matrix = iterations == 0;
+            if have_matrix {
+                w.s.fill(0.0);
+                system.residual_and_iteration_matrix(
+                    t1, &w.q, &w.v, &w.a, cq, cv, &mut w.r, &mut w.s,
+                );
+            } else {
+                system.residual(t1, &w.q, &w.v, &w.a, &mut w.r);
+            }
             if !(all_finite(&w.r) && all_finite(&w.q) && all_finite(&w.v)) {
                 return Err(IntegratorError::NonFinite { t: t1 });
             }
@@ -402,13 +431,14 @@ impl GeneralizedAlpha {
             // not good enough here; use the refined one for the rest of the step.
             refined |= iterations > 0 && norm > CONTRACTION * previous;
             previous = norm;
-            w.s.fill(0.0);
             if refined {
+                w.s.fill(0.0);
                 system.refined_iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
-            } else {
+            } else if !have_matrix {
+                w.s.fill(0.0);
                 system.iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
             }
-            Factors::new(&w.s, t1)?.solve(&w.r, &mut w.delta)?;
+            w.factors.factor(&w.s, t1)?.solve(&w.r, &mut w.delta)?;
             w.a += &w.delta;
             iterations += 1;
         }
@@ -433,7 +463,7 @@ impl GeneralizedAlpha {
 
 /// The integrator's state at time `t`: coordinates, velocities, the acceleration (which
 /// satisfies `r(t, q, v, a) = 0`) and the algorithmic acceleration `ā`, with the work
-/// buffers of a step (so stepping allocates only the LU factors).
+/// buffers of a step, the LU factors' included (so a step allocates nothing).
 ///
 /// Changing `q`, `v` or `a` by hand leaves `ā` as it was; to restart from a new state,
 /// build a new one with [`State::new`].
@@ -464,6 +494,7 @@ struct Work {
     r_hat: DVector<f64>,
     delta: DVector<f64>,
     s: DMatrix<f64>,
+    factors: Factors,
 }
 
 impl Work {
@@ -481,6 +512,7 @@ impl Work {
             r_hat: z(),
             delta: z(),
             s: DMatrix::zeros(n, n),
+            factors: Factors::with_dimension(n),
         }
     }
 }
@@ -522,7 +554,8 @@ impl State {
             return Err(IntegratorError::NonFinite { t: t0 });
         }
         system.iteration_matrix(t0, &q0, &v0, &a, 0.0, 0.0, &mut work.s);
-        let factors = Factors::new(&work.s, t0)?;
+        let mut factors = Factors::with_dimension(n);
+        factors.factor(&work.s, t0)?;
         work.r.copy_from(&work.r_hat);
         let (mut norm, mut scale) = (norm_inf(&work.r), norm_inf(&work.r_hat));
         for _ in 0..=INITIAL_REFINEMENTS {
@@ -592,39 +625,90 @@ fn norm_1(x: &DVector<f64>) -> f64 {
     x.iter().map(|x| x.abs()).sum()
 }
 
-/// An LU factorisation (nalgebra, partial pivoting) of an iteration matrix `S`, with
-/// `‖S‖₁`. `S` counts as singular when it is not finite, has an exactly zero pivot, or a
-/// solve shows a condition number `κ₁(S) ≥ ‖S‖₁ ‖δ‖₁ / ‖r‖₁` beyond `1/ε_mach`.
+/// An LU factorisation with partial pivoting of an iteration matrix `S`, in place in
+/// buffers reserved once (a step allocates nothing), with `‖S‖₁`. `S` counts as
+/// singular when it is not finite, has an exactly zero pivot, or a solve shows a
+/// condition number `κ₁(S) ≥ ‖S‖₁ ‖δ‖₁ / ‖r‖₁` beyond `1/ε_mach`.
+#[derive(Clone, Debug)]
 struct Factors {
-    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    /// `L` (unit lower, below the diagonal) and `U`, row-permuted.
+    lu: DMatrix<f64>,
+    /// Row `i` of the factors is row `pivots[i]` of `S`.
+    pivots: Vec<usize>,
     norm: f64,
     t: f64,
 }
 
 impl Factors {
-    fn new(s: &DMatrix<f64>, t: f64) -> Result<Self, IntegratorError> {
+    fn with_dimension(n: usize) -> Self {
+        Factors {
+            lu: DMatrix::zeros(n, n),
+            pivots: (0..n).collect(),
+            norm: 0.0,
+            t: 0.0,
+        }
+    }
+
+    /// Factors `s` (Doolittle, partial pivoting by rows).
+    fn factor(&mut self, s: &DMatrix<f64>, t: f64) -> Result<&Self, IntegratorError> {
+        self.t = t;
         if !s.iter().all(|x| x.is_finite()) {
             return Err(IntegratorError::SingularMatrix { t });
         }
-        let norm = s
+        self.norm = s
             .column_iter()
             .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
             .fold(0.0, f64::max);
-        Ok(Factors {
-            lu: s.clone().lu(),
-            norm,
-            t,
-        })
+        let n = s.nrows();
+        self.lu.copy_from(s);
+        for (i, p) in self.pivots.iter_mut().enumerate() {
+            *p = i;
+        }
+        let lu = &mut self.lu;
+        for k in 0..n {
+            let (pivot_row, pivot) = (k..n)
+                .map(|i| (i, lu[(i, k)].abs()))
+                .fold((k, -1.0), |best, c| if c.1 > best.1 { c } else { best });
+            if pivot == 0.0 {
+                return Err(IntegratorError::SingularMatrix { t });
+            }
+            if pivot_row != k {
+                lu.swap_rows(k, pivot_row);
+                self.pivots.swap(k, pivot_row);
+            }
+            let diagonal = lu[(k, k)];
+            for i in k + 1..n {
+                let factor = lu[(i, k)] / diagonal;
+                lu[(i, k)] = factor;
+                if factor != 0.0 {
+                    for j in k + 1..n {
+                        lu[(i, j)] -= factor * lu[(k, j)];
+                    }
+                }
+            }
+        }
+        Ok(self)
     }
 
     /// `delta = −S⁻¹ r`.
     fn solve(&self, r: &DVector<f64>, delta: &mut DVector<f64>) -> Result<(), IntegratorError> {
-        delta.copy_from(r);
-        delta.neg_mut();
-        if !self.lu.solve_mut(delta)
-            || !all_finite(delta)
-            || self.norm * norm_1(delta) * f64::EPSILON > norm_1(r)
-        {
+        let n = r.len();
+        let lu = &self.lu;
+        for i in 0..n {
+            let mut x = -r[self.pivots[i]];
+            for j in 0..i {
+                x -= lu[(i, j)] * delta[j];
+            }
+            delta[i] = x;
+        }
+        for i in (0..n).rev() {
+            let mut x = delta[i];
+            for j in i + 1..n {
+                x -= lu[(i, j)] * delta[j];
+            }
+            delta[i] = x / lu[(i, i)];
+        }
+        if !all_finite(delta) || self.norm * norm_1(delta) * f64::EPSILON > norm_1(r) {
             return Err(IntegratorError::SingularMatrix { t: self.t });
         }
         Ok(())

@@ -14,7 +14,9 @@
 //!   iterations (the scene's `newton_tolerance` and `newton_iterations`).
 //!
 //! Benchmark ids are `key/path/function`, `key` the model key (`o2_legendre_m4_bending_z`)
-//! and `path` `compiled` or `generic`. The inputs are a ring of states of the scene's own
+//! and `path` `projected` (the compiled model's projected equations, where it has them),
+//! `gauss_points` (the compiled kinematics at the Gauss points) or `generic` (the generic
+//! evaluator at the Gauss points). The inputs are a ring of states of the scene's own
 //! trajectory (its first `TRAJECTORY_STEPS` steps, integrated once on the compiled
 //! model), one per iteration. Times and filters as in `benches/kinematics.rs`:
 //!
@@ -33,7 +35,7 @@ use ritz::CompiledScene;
 use ritz::nalgebra::{DMatrix, DVector};
 use ritz::reference::generic::GenericKinematics;
 use ritz::scene::Scene;
-use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::dynamics::{Assembly, FlexibleLink};
 use ritz::simulator::integrator::{self, GeneralizedAlpha, Newton, SecondOrderSystem, State};
 
 #[allow(
@@ -188,6 +190,26 @@ fn bench_link(
     });
 }
 
+/// The compiled model's link on each of its assemblies: `projected` (when the model
+/// carries projected equations) and `gauss_points`.
+fn bench_assemblies(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    mut fast: FlexibleLink,
+    build: impl Fn() -> FlexibleLink,
+    scene: &Scene,
+    method: &GeneralizedAlpha,
+    states: &[State],
+) {
+    if fast.assembly() == Assembly::Projected {
+        bench_link(group, "projected", &mut fast, scene, method, states);
+        let mut gauss = build();
+        gauss.use_gauss_points();
+        bench_link(group, "gauss_points", &mut gauss, scene, method, states);
+    } else {
+        bench_link(group, "gauss_points", &mut fast, scene, method, states);
+    }
+}
+
 fn dynamics(c: &mut Criterion) {
     for compiled in ritz_scenes::COMPILED.as_slice() {
         let scene = scene_of(compiled);
@@ -205,7 +227,14 @@ fn dynamics(c: &mut Criterion) {
                 .clamp(1, TRAJECTORY_STEPS),
         );
         let mut group = c.benchmark_group(compiled.key);
-        bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
+        bench_assemblies(
+            &mut group,
+            fast,
+            || link(&scene, compiled, false),
+            &scene,
+            &method,
+            &states,
+        );
         let mut slow = link(&scene, compiled, true);
         bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
         group.finish();
@@ -285,7 +314,15 @@ fn built_dynamics(c: &mut Criterion) {
                 fast.dimension()
             );
             let mut group = c.benchmark_group(&name);
-            bench_link(&mut group, "compiled", &mut fast, &scene, &method, &states);
+            let build = || {
+                FlexibleLink::new(
+                    &scene.link(),
+                    Box::new(variant.kinematics),
+                    model.coordinates,
+                )
+                .unwrap_or_else(|e| panic!("{e}"))
+            };
+            bench_assemblies(&mut group, fast, build, &scene, &method, &states);
             let generic = GenericKinematics::new(model.coordinates, variant.order)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let mut slow = FlexibleLink::new(&scene.link(), Box::new(generic), model.coordinates)

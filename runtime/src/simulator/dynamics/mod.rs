@@ -107,6 +107,9 @@ pub struct FlexibleLink {
     /// The projected path's buffers, when the kinematics carry projected equations
     /// covering the link's effects and the link uses them ([`Assembly::Projected`]).
     projected: Option<RefCell<projected::ProjectedWork>>,
+    /// The prescribed hub's state at the last time asked for (a step evaluates the
+    /// equations several times at one `t`).
+    hub_cache: std::cell::Cell<Option<(f64, (f64, f64, f64))>>,
 }
 
 /// How the equations of motion are assembled.
@@ -249,6 +252,7 @@ impl FlexibleLink {
                 .ok()
                 .map(RefCell::new),
             projected: None,
+            hub_cache: std::cell::Cell::new(None),
         };
         flexible.projected = flexible
             .kinematics
@@ -363,10 +367,15 @@ impl FlexibleLink {
         a: &DVector<f64>,
     ) -> (f64, f64, f64) {
         match &self.hub {
-            HubDrive::Prescribed(p) => {
-                let s = p.state(t);
-                (s.angle, s.rate, s.acceleration)
-            }
+            HubDrive::Prescribed(p) => match self.hub_cache.get() {
+                Some((cached, state)) if cached.to_bits() == t.to_bits() => state,
+                _ => {
+                    let s = p.state(t);
+                    let state = (s.angle, s.rate, s.acceleration);
+                    self.hub_cache.set(Some((t, state)));
+                    state
+                }
+            },
             HubDrive::Torque { .. } => (q[self.n], v[self.n], a[self.n]),
         }
     }
@@ -418,16 +427,10 @@ impl SecondOrderSystem for FlexibleLink {
                 self.torque_driven(),
                 false,
             );
-            for i in 0..n {
-                let mut elastic = 0.0;
-                for k in 0..n {
-                    elastic += self.stiffness[(i, k)] * (qe[k] + self.damping * ve[k]);
-                }
-                out[i] += elastic;
+            if self.torque_driven() {
+                out[n] = sums.hub_row;
             }
-            if let HubDrive::Torque { profile, inertia } = &self.hub {
-                out[n] = sums.hub_row + inertia * acceleration - profile.torque(t);
-            }
+            self.add_elastic_and_hub(t, qe, ve, acceleration, out);
             return;
         }
         let (forces, hub_row, _) = self.inertia(t, q, v, a);
@@ -456,9 +459,38 @@ impl SecondOrderSystem for FlexibleLink {
         out: &mut DMatrix<f64>,
     ) {
         if self.projected.is_some() {
-            self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+            self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        }
+    }
+
+    /// On the projected path both from one evaluation of the rows and their derivatives.
+    fn residual_and_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        residual: &mut DVector<f64>,
+        matrix: &mut DMatrix<f64>,
+    ) {
+        if self.projected.is_some() {
+            self.projected_iteration_matrix(
+                t,
+                q,
+                v,
+                a,
+                coefficient_q,
+                coefficient_v,
+                matrix,
+                Some(residual),
+            );
+        } else {
+            self.residual(t, q, v, a, residual);
+            self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, matrix);
         }
     }
 }

@@ -64,6 +64,9 @@ impl ProjectedWork {
         let mut first_rows = Vec::new();
         for (kind, factor) in wanted {
             let index = layout.groups.iter().position(|g| g.kind == kind)?;
+            if layout.groups[index].zero {
+                continue;
+            }
             groups.push((index, kind, factor));
             first_rows.push(layout.groups[index].first_row);
         }
@@ -189,7 +192,31 @@ impl FlexibleLink {
         sums
     }
 
-    /// The exact iteration matrix of the projected path into `out` (zero-filled).
+    /// Adds `K (q + c q̇)` to the elastic rows and, with a torque-driven hub, completes
+    /// its row, `Σ_g c_g P_{g,hub} + I_h θ̈ − τ(t)` (its sum already in `r[n]`).
+    pub(super) fn add_elastic_and_hub(
+        &self,
+        t: f64,
+        qe: &[f64],
+        ve: &[f64],
+        acceleration: f64,
+        r: &mut DVector<f64>,
+    ) {
+        let n = self.n;
+        for i in 0..n {
+            let mut elastic = 0.0;
+            for k in 0..n {
+                elastic += self.stiffness[(i, k)] * (qe[k] + self.damping * ve[k]);
+            }
+            r[i] += elastic;
+        }
+        if let HubDrive::Torque { profile, inertia } = &self.hub {
+            r[n] += inertia * acceleration - profile.torque(t);
+        }
+    }
+
+    /// The exact iteration matrix of the projected path into `out` (zero-filled), and
+    /// the residual into `residual` when given (from the same evaluation).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn projected_iteration_matrix(
         &self,
@@ -200,6 +227,7 @@ impl FlexibleLink {
         cq: f64,
         cv: f64,
         out: &mut DMatrix<f64>,
+        mut residual: Option<&mut DVector<f64>>,
     ) {
         let n = self.n;
         let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
@@ -220,6 +248,9 @@ impl FlexibleLink {
         let alpha3 = vars.alpha(2).expect("every class takes α₃");
         // ∂b/∂θ = (e3 × g_b)/L.
         let db = Vector3::z().cross(&base.gravity) / self.length;
+        if let Some(r) = residual.as_deref_mut() {
+            r.fill(0.0);
+        }
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
             equations.forces_tangent(index, &work.z, &mut work.values, &mut work.jacobian);
             let load = ProjectedWork::is_load(kind);
@@ -229,6 +260,11 @@ impl FlexibleLink {
                 equations.hub_tangent(index, &work.z, &mut work.values, &mut work.jacobian);
                 n + 1
             };
+            if let Some(r) = residual.as_deref_mut() {
+                for i in 0..rows {
+                    r[i] += factor * work.values[first + i];
+                }
+            }
             for i in 0..rows {
                 let jac = &work.jacobian[(first + i) * d..(first + i + 1) * d];
                 for j in 0..n {
@@ -249,6 +285,9 @@ impl FlexibleLink {
         }
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub, &self.hub) {
             out[(h, h)] += inertia;
+        }
+        if let Some(r) = residual {
+            self.add_elastic_and_hub(t, qe, ve, acceleration, r);
         }
     }
 }
