@@ -244,7 +244,7 @@ fn random_full_state(
         v.push(rng.random_range(-3.0..3.0));
         a.push(rng.random_range(-10.0..10.0));
     }
-    [q, v, a].map(|x| DVector::from_vec(x))
+    [q, v, a].map(DVector::from_vec)
 }
 
 #[test]

@@ -163,7 +163,7 @@ impl FlexibleLink {
         };
         for &(xi, w) in &self.gauss {
             let s = self.station(xi, qe, ve);
-            let (p, velocity, accel) = self.point(&s, xi, &hub, ae);
+            let (p, velocity, accel) = self.point(&s, xi, hub, ae);
             let mass = self.rho_a * l * w;
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
@@ -177,7 +177,7 @@ impl FlexibleLink {
         }
         if let Some((mass, inertia)) = &self.payload {
             let s = self.station(1.0, qe, ve);
-            let (p, velocity, accel) = self.point(&s, 1.0, &hub, ae);
+            let (p, velocity, accel) = self.point(&s, 1.0, hub, ae);
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
             }

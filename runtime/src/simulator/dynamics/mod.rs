@@ -109,8 +109,11 @@ pub struct FlexibleLink {
     projected: Option<RefCell<projected::ProjectedWork>>,
     /// The prescribed hub's state at the last time asked for (a step evaluates the
     /// equations several times at one `t`).
-    hub_cache: std::cell::Cell<Option<(f64, (f64, f64, f64))>>,
+    hub_cache: std::cell::Cell<Option<(f64, HubAngles)>>,
 }
+
+/// A hub's angle, rate and acceleration.
+type HubAngles = (f64, f64, f64);
 
 /// How the equations of motion are assembled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
