@@ -245,13 +245,16 @@ impl Error for IntegratorError {}
 /// Iterate `k` (from `a⁰ = a_n`) is accepted when
 ///
 /// ```text
-/// ‖r(aᵏ)‖∞ ≤ tolerance · s,   s = max(‖r̂‖∞, ‖r(a⁰) − r̂‖∞),   r̂ = r(t_{n+1}, q̂, v̂, 0),
+/// ‖r(aᵏ)‖∞ ≤ tolerance · s,   s = max(‖r̂‖∞, ‖r(a⁰) − r̂‖∞),   r̂ = r(a⁰) − S(a⁰) a⁰,
 /// ```
 ///
-/// where `(q̂, v̂)` is the state the step reaches with `a_{n+1} = 0`: `r̂` is minus the force
-/// there. For a linear system `s = max(‖S a_{n+1}‖∞, ‖S a_n‖∞)`: the size of the terms the
-/// residual balances, stiff ones included, so a tolerance near round-off (`1e-10`) is
-/// reachable. `s` costs one residual evaluation per step. Each correction re-evaluates the
+/// `r̂` the residual extrapolated linearly from the first iterate to `a_{n+1} = 0` with the
+/// iteration matrix there: minus the force at the state the step reaches with
+/// `a_{n+1} = 0`, exactly so for a linear system, where `s = max(‖S a_{n+1}‖∞, ‖S a_n‖∞)`:
+/// the size of the terms the residual balances, stiff ones included, so a tolerance near
+/// round-off (`1e-10`) is reachable. `s` costs one matrix–vector product (the iteration
+/// matrix at the first iterate is evaluated with its residual,
+/// `SecondOrderSystem::residual_and_iteration_matrix`). Each correction re-evaluates the
 /// iteration matrix (full Newton); a linear system converges after one.
 ///
 /// The residual must be computable to better than `tolerance · s`: in coordinates where
@@ -380,12 +383,6 @@ impl GeneralizedAlpha {
             w.q_base[i] = q0[i] + h * v0[i] + h * h * ((0.5 - beta) * abar0[i] + beta * abar);
             w.v_base[i] = v0[i] + h * ((1.0 - gamma) * abar0[i] + gamma * abar);
         }
-        w.a.fill(0.0);
-        system.residual(t1, &w.q_base, &w.v_base, &w.a, &mut w.r_hat);
-        if !all_finite(&w.r_hat) {
-            return Err(IntegratorError::NonFinite { t: t1 });
-        }
-
         w.a.copy_from(a0);
         let mut scale = 0.0;
         let mut iterations = 0;
@@ -411,6 +408,17 @@ impl GeneralizedAlpha {
             }
             let norm = norm_inf(&w.r);
             if iterations == 0 {
+                // r̂ by linear extrapolation from the first iterate: r(a⁰) − S(a⁰) a⁰.
+                for i in 0..n {
+                    let mut s_a = 0.0;
+                    for j in 0..n {
+                        s_a += w.s[(i, j)] * w.a[j];
+                    }
+                    w.r_hat[i] = w.r[i] - s_a;
+                }
+                if !all_finite(&w.r_hat) {
+                    return Err(IntegratorError::NonFinite { t: t1 });
+                }
                 let change =
                     w.r.iter()
                         .zip(w.r_hat.iter())
