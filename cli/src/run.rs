@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use ritz::scene::Scene;
+use ritz::scene::{Effect, Scene};
 use ritz::simulator::driver::{self, Run, Status};
 use ritz::simulator::dynamics::FlexibleLink;
 use ritz::{CompiledScene, Coordinate, Kinematics};
@@ -144,8 +144,29 @@ fn generic(scene: &Scene, _key: &str) -> Result<Chosen, Failure> {
     let kinematics =
         ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)
             .map_err(|e| Failure::Input(format!("{}: model.order: {e}", scene.file.display())))?;
+    // The projected equations, by the builder's cost model: expanded and integrated
+    // exactly here, interpreted as tables; otherwise the Gauss-point assembly.
+    let inertia = ritz_codegen::projection::Inertia {
+        rotary: scene.model.has(Effect::RotaryInertia),
+        payload: scene.model.has(Effect::Payload),
+    };
+    let order = scene.model.order;
+    let exact = ritz_codegen::series::coordinates(&fields);
+    let kinematics: Box<dyn ritz::Kinematics> =
+        if ritz_codegen::projection::estimated_monomials(exact.len(), order, inertia)
+            <= ritz_codegen::builder::DEFAULT_PROJECTION_LIMIT
+        {
+            let projection =
+                ritz_codegen::projection::project(&exact, order, ritz::BaseClass::Planar, inertia);
+            Box::new(ritz::WithProjection {
+                kinematics,
+                equations: ritz_codegen::builder::tabulate(&projection),
+            })
+        } else {
+            Box::new(kinematics)
+        };
     Ok(Chosen {
-        kinematics: Box::new(kinematics),
+        kinematics,
         coordinates: Cow::Owned(coordinates),
         source: Source::Generic,
     })

@@ -102,26 +102,29 @@ impl Algebra {
     fn vector(&self, f: impl Fn(usize) -> Option<usize>) -> Vec3 {
         std::array::from_fn(|j| f(j).map_or_else(|| self.zero(), |i| self.variable(i)))
     }
-    /// `𝒟 p = Σ_k (q̇_k ∂p/∂q_k + q̈_k ∂p/∂q̇_k) + Σ_j α_j ∂p/∂ω_j`.
+    /// `𝒟 p = Σ_k (q̇_k ∂p/∂q_k + q̈_k ∂p/∂q̇_k) + Σ_j α_j ∂p/∂ω_j`, term by term.
     fn rate(&self, p: &QPoly) -> QPoly {
         let v = &self.variables;
-        let mut out = self.zero();
-        for k in 0..v.n {
-            let dq = p.derivative(v.q(k));
-            if !dq.is_zero() {
-                out = out.add(&dq.mul(&self.variable(v.v(k))));
-            }
-            let dv = p.derivative(v.v(k));
-            if !dv.is_zero() {
-                out = out.add(&dv.mul(&self.variable(v.a(k))));
-            }
-        }
+        // (from, to): each lowers one exponent and raises another.
+        let mut pairs: Vec<(usize, usize)> = (0..v.n)
+            .flat_map(|k| [(v.q(k), v.v(k)), (v.v(k), v.a(k))])
+            .collect();
         for j in 0..3 {
             if let (Some(w), Some(a)) = (v.omega(j), v.alpha(j)) {
-                let dw = p.derivative(w);
-                if !dw.is_zero() {
-                    out = out.add(&dw.mul(&self.variable(a)));
+                pairs.push((w, a));
+            }
+        }
+        let mut out = self.zero();
+        for (m, c) in p.terms() {
+            for &(from, to) in &pairs {
+                let e = m.0[from];
+                if e == 0 {
+                    continue;
                 }
+                let mut shifted = m.clone();
+                shifted.0[from] -= 1;
+                shifted.0[to] += 1;
+                out.add_term(shifted, c.scale(&int(i64::from(e))));
             }
         }
         out
@@ -140,26 +143,19 @@ fn scale3(a: &Vec3, c: &Rational) -> Vec3 {
 }
 
 fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
-    let term = |i: usize, j: usize| {
-        if a[i].is_zero() || b[j].is_zero() {
-            QPoly::zero(a[0].n())
-        } else {
-            a[i].mul(&b[j])
-        }
+    let component = |i: usize, j: usize| {
+        let mut out = QPoly::zero(a[0].n());
+        out.add_product(&a[i], &b[j]);
+        out.add_product(&a[j].neg(), &b[i]);
+        out
     };
-    [
-        term(1, 2).sub(&term(2, 1)),
-        term(2, 0).sub(&term(0, 2)),
-        term(0, 1).sub(&term(1, 0)),
-    ]
+    [component(1, 2), component(2, 0), component(0, 1)]
 }
 
 fn dot(a: &Vec3, b: &Vec3) -> QPoly {
     let mut sum = QPoly::zero(a[0].n());
     for j in 0..3 {
-        if !a[j].is_zero() && !b[j].is_zero() {
-            sum = sum.add(&a[j].mul(&b[j]));
-        }
+        sum.add_product(&a[j], &b[j]);
     }
     sum
 }

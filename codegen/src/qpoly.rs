@@ -151,6 +151,22 @@ impl QPoly {
         sum
     }
 
+    /// `self += other`, in place.
+    pub fn add_assign(&mut self, other: &QPoly) {
+        for (m, c) in &other.terms {
+            self.add_term(m.clone(), c.clone());
+        }
+    }
+
+    /// `self += a · b`, in place (no intermediate product).
+    pub fn add_product(&mut self, a: &QPoly, b: &QPoly) {
+        for (ma, ca) in &a.terms {
+            for (mb, cb) in &b.terms {
+                self.add_term(ma.times(mb), ca * cb);
+            }
+        }
+    }
+
     /// `self − other`.
     pub fn sub(&self, other: &QPoly) -> QPoly {
         self.add(&other.neg())
@@ -263,9 +279,7 @@ pub fn mat_mul(a: &QMat3, b: &QMat3) -> QMat3 {
         std::array::from_fn(|c| {
             let mut sum = QPoly::zero(n);
             for k in 0..3 {
-                if !a[r][k].is_zero() && !b[k][c].is_zero() {
-                    sum = sum.add(&a[r][k].mul(&b[k][c]));
-                }
+                sum.add_product(&a[r][k], &b[k][c]);
             }
             sum
         })

@@ -33,6 +33,7 @@ pub mod simulator;
 
 pub use kinematics::{
     BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
+    TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
 };
 pub use kinematics::{
     Basis, CompiledKinematics, CompiledScene, Coordinate, Field, FieldSpec, Kinematics, ModelInfo,

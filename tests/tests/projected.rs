@@ -491,3 +491,74 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
         assert!(e.iter().take(4).any(|&r| r < 1e-13), "{e:?}");
     }
 }
+
+/// The spin-up scene's link on the generic evaluator with projected equations tabulated
+/// at start-up (the uncompiled path), at `order`.
+fn tabulated_link(scene: &Scene, order: usize) -> (FlexibleLink, Vec<Coordinate>) {
+    let fields = [ritz::FieldSpec {
+        field: ritz::Field::K3,
+        basis: ritz::Basis::Legendre,
+        modes: scene.model.modes,
+    }];
+    let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
+    let exact = ritz_codegen::series::coordinates(&fields);
+    let projection = ritz_codegen::projection::project(
+        &exact,
+        order,
+        ritz::BaseClass::Planar,
+        ritz_codegen::projection::Inertia {
+            rotary: false,
+            payload: false,
+        },
+    );
+    let kinematics = ritz::WithProjection {
+        kinematics: ritz::reference::generic::GenericKinematics::new(&coordinates, order)
+            .expect("order in range"),
+        equations: ritz_codegen::builder::tabulate(&projection),
+    };
+    let link =
+        FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("builds");
+    (link, coordinates)
+}
+
+#[test]
+fn the_uncompiled_path_tabulates_the_same_equations() {
+    let (_, scene, kinematics, coordinates) = shipped()
+        .into_iter()
+        .find(|(name, ..)| name == "spin_up.toml")
+        .expect("spin_up is shipped");
+    // Order 2: the tables against the generated code, residual and tangent.
+    let (mut tabulated, _) = tabulated_link(&scene, 2);
+    assert_eq!(tabulated.assembly(), Assembly::Projected);
+    let (mut compiled, _) = pair(&scene.link(), kinematics, coordinates);
+    let mut rng = ritz_tests::rng(31);
+    let n = compiled.dimension();
+    for _ in 0..20 {
+        let [q, v, a] = random_full_state(&mut rng, &compiled, coordinates);
+        let t = rng.random_range(0.0..20.0);
+        let (mut r_t, mut r_c) = (DVector::zeros(n), DVector::zeros(n));
+        tabulated.residual(t, &q, &v, &a, &mut r_t);
+        compiled.residual(t, &q, &v, &a, &mut r_c);
+        assert!(norm_inf((&r_t - &r_c).as_slice()) <= 1e-14 * norm_inf(r_c.as_slice()));
+        let (mut s_t, mut s_c) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        tabulated.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_t);
+        compiled.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_c);
+        assert!((&s_t - &s_c).amax() <= 1e-14 * s_c.amax());
+    }
+    // Order 3 (no compiled model): the tables against the Gauss points on the generic
+    // evaluator.
+    let (tabulated, coordinates) = tabulated_link(&scene, 3);
+    let mut gauss = FlexibleLink::new(
+        &scene.link(),
+        Box::new(
+            ritz::reference::generic::GenericKinematics::new(&coordinates, 3)
+                .expect("order in range"),
+        ),
+        &coordinates,
+    )
+    .expect("builds");
+    gauss.use_gauss_points();
+    let worst = worst_difference(&tabulated, &gauss, &coordinates, true, 41, 20);
+    eprintln!("uncompiled order 3: worst relative difference {worst:.2e}");
+    assert!(worst <= 1e-14, "{worst:e}");
+}

@@ -31,6 +31,7 @@ mod error;
 mod files;
 mod jobs;
 mod projected;
+pub use projected::tabulate;
 mod report;
 mod settings;
 mod variant;

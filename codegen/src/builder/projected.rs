@@ -38,52 +38,248 @@ struct Body {
 /// A polynomial in `q` alone, normalised so that its first coefficient is `+1`.
 type QPart = Vec<(Monomial, Rational)>;
 
-/// The monomial `z^e` as a product chain: each monomial of degree ≥ 2 is a lower one
-/// times one variable; returns the names in order of definition.
-struct MonomialTable {
-    names: BTreeMap<Monomial, String>,
-    text: String,
-    operations: usize,
-    prefix: char,
+/// Where an output goes: the value array or the Jacobian array, at an index.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Target {
+    Value(usize),
+    Jacobian(usize),
 }
 
-impl MonomialTable {
-    fn new(prefix: char) -> MonomialTable {
-        MonomialTable {
-            names: BTreeMap::new(),
-            text: String::new(),
-            operations: 0,
-            prefix,
+/// A function's outputs factored by the variables after `q`: each output
+/// `P(z) = Σ_β y^β C_β(q)` (`y` = everything but `q`), every distinct `C_β` (up to its
+/// scale) once — so `M_ik = M_ki` and the `q̇`/`q̈` derivatives, which reuse the
+/// coefficients of the values, cost nothing extra.
+pub(crate) struct Factored {
+    /// The variables read.
+    variables: BTreeSet<usize>,
+    /// Monomials of degree ≥ 2 in `q`, then in `y`, each after the one it extends: (the
+    /// monomial, its parent, the variable that extends it).
+    q_monomials: Vec<(Monomial, Monomial, usize)>,
+    y_monomials: Vec<(Monomial, Monomial, usize)>,
+    /// The distinct coefficient polynomials.
+    parts: Vec<QPart>,
+    /// Per output: its target and terms `(y^β, scale, part)`.
+    outputs: Vec<(Target, Vec<(Monomial, Rational, usize)>)>,
+}
+
+/// The monomials of degree ≥ 2 needed to build `used`, each after its parent (the
+/// monomial with its last variable's exponent lowered), with that variable.
+fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, usize)> {
+    let mut needed: BTreeSet<Monomial> = BTreeSet::new();
+    for mut m in used {
+        while m.degree() > 1 && needed.insert(m.clone()) {
+            let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
+            m.0[last] -= 1;
         }
     }
-
-    /// Defines every monomial of `used` and the lower ones it is built from.
-    fn define(&mut self, used: impl IntoIterator<Item = Monomial>) {
-        let mut needed: BTreeSet<Monomial> = BTreeSet::new();
-        for mut m in used {
-            while m.degree() > 1 && needed.insert(m.clone()) {
-                let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
-                m.0[last] -= 1;
-            }
-        }
-        // BTreeSet order is by degree first: parents come before children.
-        for m in &needed {
+    // BTreeSet order is by degree first: parents come before children.
+    needed
+        .into_iter()
+        .map(|m| {
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             let mut parent = m.clone();
             parent.0[last] -= 1;
-            let name = format!("{}{}", self.prefix, self.names.len());
-            let _ = writeln!(self.text, "let {name} = {} * z{last};", self.name(&parent));
-            self.operations += 1;
-            self.names.insert(m.clone(), name);
+            (m, parent, last)
+        })
+        .collect()
+}
+
+pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
+    let split = |m: &Monomial| -> (Monomial, Monomial) {
+        let mut q = m.clone();
+        let mut y = m.clone();
+        q.0[n..].iter_mut().for_each(|e| *e = 0);
+        y.0[..n].iter_mut().for_each(|e| *e = 0);
+        (q, y)
+    };
+    let mut parts: Vec<QPart> = Vec::new();
+    let mut index: BTreeMap<QPart, usize> = BTreeMap::new();
+    let mut factored = Vec::new();
+    let mut variables = BTreeSet::new();
+    for (target, poly) in outputs {
+        let mut by_y: BTreeMap<Monomial, QPart> = BTreeMap::new();
+        for (m, c) in poly.iter() {
+            variables.extend(
+                m.0.iter()
+                    .enumerate()
+                    .filter(|(_, e)| **e > 0)
+                    .map(|(i, _)| i),
+            );
+            let (q, y) = split(m);
+            by_y.entry(y).or_default().push((q, c.clone()));
+        }
+        let mut terms = Vec::new();
+        for (y, mut part) in by_y {
+            part.sort_by(|a, b| a.0.cmp(&b.0));
+            let lead = part[0].1.clone();
+            for term in &mut part {
+                term.1 = &term.1 / &lead;
+            }
+            let k = match index.get(&part) {
+                Some(&k) => k,
+                None => {
+                    index.insert(part.clone(), parts.len());
+                    parts.push(part);
+                    parts.len() - 1
+                }
+            };
+            terms.push((y, lead, k));
+        }
+        factored.push((*target, terms));
+    }
+    let q_monomials = chains(parts.iter().flatten().map(|(m, _)| m.clone()));
+    let y_monomials = chains(
+        factored
+            .iter()
+            .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
+    );
+    Factored {
+        variables,
+        q_monomials,
+        y_monomials,
+        parts,
+        outputs: factored,
+    }
+}
+
+impl Factored {
+    /// A part that is the constant 1 needs no name.
+    fn constant_part(&self, k: usize) -> bool {
+        self.parts[k].len() == 1 && self.parts[k][0].0.degree() == 0
+    }
+
+    /// The straight-line Rust statements.
+    fn body(&self) -> Body {
+        let mut text = String::new();
+        let mut operations = 0;
+        for i in &self.variables {
+            let _ = writeln!(text, "let z{i} = z[{i}];");
+        }
+        let mut names: BTreeMap<Monomial, String> = BTreeMap::new();
+        let name = |m: &Monomial, names: &BTreeMap<Monomial, String>| -> String {
+            match m.degree() {
+                0 => String::new(),
+                1 => format!("z{}", m.0.iter().position(|&e| e > 0).expect("degree 1")),
+                _ => names[m].clone(),
+            }
+        };
+        for (prefix, table) in [('m', &self.q_monomials), ('y', &self.y_monomials)] {
+            for (k, (m, parent, var)) in table.iter().enumerate() {
+                let own = format!("{prefix}{k}");
+                let _ = writeln!(text, "let {own} = {} * z{var};", name(parent, &names));
+                operations += 1;
+                names.insert(m.clone(), own);
+            }
+        }
+        for (k, part) in self.parts.iter().enumerate() {
+            if self.constant_part(k) {
+                continue;
+            }
+            let mut sum = String::new();
+            for (m, c) in part {
+                push_term(
+                    &mut sum,
+                    rational::to_f64(c),
+                    &name(m, &names),
+                    &mut operations,
+                );
+            }
+            let _ = writeln!(text, "let c{k} = {sum};");
+        }
+        for (target, terms) in &self.outputs {
+            let mut sum = String::new();
+            for (y, lead, k) in terms {
+                let y_name = name(y, &names);
+                let factor = match (y_name.is_empty(), self.constant_part(*k)) {
+                    (true, true) => String::new(),
+                    (true, false) => format!("c{k}"),
+                    (false, true) => y_name,
+                    (false, false) => {
+                        operations += 1;
+                        format!("{y_name} * c{k}")
+                    }
+                };
+                push_term(&mut sum, rational::to_f64(lead), &factor, &mut operations);
+            }
+            let target = match target {
+                Target::Value(i) => format!("values[{i}]"),
+                Target::Jacobian(i) => format!("jacobian[{i}]"),
+            };
+            let _ = writeln!(text, "{target} = {sum};");
+        }
+        Body {
+            text,
+            operations,
+            monomials: self.q_monomials.len() + self.y_monomials.len() + self.variables.len(),
         }
     }
 
-    /// The name of a monomial (`""` for 1, `z7` for a variable).
-    fn name(&self, m: &Monomial) -> String {
-        match m.degree() {
-            0 => String::new(),
-            1 => format!("z{}", m.0.iter().position(|&e| e > 0).expect("degree 1")),
-            _ => self.names[m].clone(),
+    /// The same program as a table for `ritz::TabulatedFunction` (slot 0 holds 1), in
+    /// `total` variables.
+    pub(crate) fn tabulate(&self, total: usize) -> ritz::TabulatedFunction {
+        let mut slot_of: BTreeMap<Monomial, usize> = BTreeMap::new();
+        let mut slots = 1;
+        let mut inputs = Vec::new();
+        for &i in &self.variables {
+            let mut m = Monomial::one(total);
+            m.0[i] = 1;
+            slot_of.insert(m, slots);
+            inputs.push(i);
+            slots += 1;
+        }
+        let mut products = Vec::new();
+        for (m, parent, var) in self.q_monomials.iter().chain(&self.y_monomials) {
+            let parent_slot = if parent.degree() == 0 {
+                0
+            } else {
+                slot_of[parent]
+            };
+            let mut v = Monomial::one(total);
+            v.0[*var] = 1;
+            products.push((parent_slot, slot_of[&v]));
+            slot_of.insert(m.clone(), slots);
+            slots += 1;
+        }
+        let slot = |m: &Monomial| if m.degree() == 0 { 0 } else { slot_of[m] };
+        let mut sums = Vec::new();
+        let mut part_slot = Vec::new();
+        for (k, part) in self.parts.iter().enumerate() {
+            if self.constant_part(k) {
+                part_slot.push(0);
+                continue;
+            }
+            sums.push(
+                part.iter()
+                    .map(|(m, c)| (rational::to_f64(c), slot(m)))
+                    .collect(),
+            );
+            part_slot.push(slots);
+            slots += 1;
+        }
+        let outputs = self
+            .outputs
+            .iter()
+            .map(|(target, terms)| {
+                let (jacobian, index) = match *target {
+                    Target::Value(i) => (false, i),
+                    Target::Jacobian(i) => (true, i),
+                };
+                ritz::TabulatedOutput {
+                    jacobian,
+                    index,
+                    terms: terms
+                        .iter()
+                        .map(|(y, lead, k)| (rational::to_f64(lead), slot(y), part_slot[*k]))
+                        .collect(),
+                }
+            })
+            .collect();
+        ritz::TabulatedFunction {
+            inputs,
+            products,
+            sums,
+            outputs,
+            slots,
         }
     }
 }
@@ -112,109 +308,85 @@ fn push_term(sum: &mut String, value: f64, factor: &str, operations: &mut usize)
     }
 }
 
-/// The body that writes `outputs`, factored by the variables after `q`: each output
-/// `P(z) = Σ_β y^β C_β(q)` (`y` = everything but `q`), every distinct `C_β` (up to its
-/// scale) computed once — so `M_ik = M_ki` and the `q̇`/`q̈` derivatives, which reuse
-/// the coefficients of the values, cost nothing extra.
-fn body(outputs: &[(String, &ExactPoly)], n: usize) -> Body {
-    let split = |m: &Monomial| -> (Monomial, Monomial) {
-        let mut q = m.clone();
-        let mut y = m.clone();
-        q.0[n..].iter_mut().for_each(|e| *e = 0);
-        y.0[..n].iter_mut().for_each(|e| *e = 0);
-        (q, y)
-    };
-    // Interned coefficient polynomials and, per output, its terms (y^β, scale, index).
-    let mut parts: Vec<QPart> = Vec::new();
-    let mut index: BTreeMap<Vec<(Vec<u8>, String)>, usize> = BTreeMap::new();
-    let mut factored: Vec<Vec<(Monomial, Rational, usize)>> = Vec::new();
-    for (_, poly) in outputs {
-        let mut by_y: BTreeMap<Monomial, QPart> = BTreeMap::new();
-        for (m, c) in poly.iter() {
-            let (q, y) = split(m);
-            by_y.entry(y).or_default().push((q, c.clone()));
+fn body(outputs: &[(Target, &ExactPoly)], n: usize) -> Body {
+    factor(outputs, n).body()
+}
+
+/// A group's rows (the first at `first_row`) sorted into the outputs of its five
+/// functions: forces, forces with tangent, hub row, hub row with tangent, energies.
+/// Rows `0..n` are forces; a differentiated row after them is the hub row.
+fn functions(
+    rows: &[crate::projection::Row],
+    first_row: usize,
+    n: usize,
+    d: usize,
+) -> [Vec<(Target, &ExactPoly)>; 5] {
+    let [
+        mut forces,
+        mut forces_tangent,
+        mut hub,
+        mut hub_tangent,
+        mut values,
+    ] = std::array::from_fn(|_| Vec::new());
+    for (i, r) in rows.iter().enumerate() {
+        let row = first_row + i;
+        let (value_list, tangent_list) = match (&r.derivatives, i < n) {
+            (None, _) => (&mut values, None),
+            (Some(_), true) => (&mut forces, Some(&mut forces_tangent)),
+            (Some(_), false) => (&mut hub, Some(&mut hub_tangent)),
+        };
+        if !r.value.is_empty() {
+            value_list.push((Target::Value(row), &r.value));
         }
-        let mut terms = Vec::new();
-        for (y, mut part) in by_y {
-            part.sort_by(|a, b| a.0.cmp(&b.0));
-            let lead = part[0].1.clone();
-            for term in &mut part {
-                term.1 = &term.1 / &lead;
+        if let Some(list) = tangent_list {
+            if !r.value.is_empty() {
+                list.push((Target::Value(row), &r.value));
             }
-            let key: Vec<(Vec<u8>, String)> = part
-                .iter()
-                .map(|(m, c)| (m.0.clone(), rational::to_exact_string(c)))
-                .collect();
-            let k = *index.entry(key).or_insert_with(|| {
-                parts.push(part);
-                parts.len() - 1
-            });
-            terms.push((y, lead, k));
-        }
-        factored.push(terms);
-    }
-    let mut operations = 0;
-    let mut variables: BTreeSet<usize> = BTreeSet::new();
-    for (_, poly) in outputs {
-        for (m, _) in poly.iter() {
-            variables.extend(
-                m.0.iter()
-                    .enumerate()
-                    .filter(|(_, e)| **e > 0)
-                    .map(|(i, _)| i),
-            );
-        }
-    }
-    let mut text = String::new();
-    for i in &variables {
-        let _ = writeln!(text, "let z{i} = z[{i}];");
-    }
-    let mut q_table = MonomialTable::new('m');
-    q_table.define(parts.iter().flatten().map(|(m, _)| m.clone()));
-    let mut y_table = MonomialTable::new('y');
-    y_table.define(factored.iter().flatten().map(|(y, _, _)| y.clone()));
-    text.push_str(&q_table.text);
-    text.push_str(&y_table.text);
-    operations += q_table.operations + y_table.operations;
-    // A coefficient that is a single constant (`1`) needs no name.
-    let constant_part = |k: usize| parts[k].len() == 1 && parts[k][0].0.degree() == 0;
-    for (k, part) in parts.iter().enumerate() {
-        if constant_part(k) {
-            continue;
-        }
-        let mut sum = String::new();
-        for (m, c) in part {
-            push_term(
-                &mut sum,
-                rational::to_f64(c),
-                &q_table.name(m),
-                &mut operations,
-            );
-        }
-        let _ = writeln!(text, "let c{k} = {sum};");
-    }
-    for ((target, _), terms) in outputs.iter().zip(&factored) {
-        let mut sum = String::new();
-        for (y, lead, k) in terms {
-            let y_name = y_table.name(y);
-            let factor = match (y_name.is_empty(), constant_part(*k)) {
-                (true, true) => String::new(),
-                (true, false) => format!("c{k}"),
-                (false, true) => y_name,
-                (false, false) => {
-                    operations += 1;
-                    format!("{y_name} * c{k}")
+            for (var, poly) in r.derivatives.iter().flatten().enumerate() {
+                if !poly.is_empty() {
+                    list.push((Target::Jacobian(row * d + var), poly));
                 }
-            };
-            push_term(&mut sum, rational::to_f64(lead), &factor, &mut operations);
+            }
         }
-        let _ = writeln!(text, "{target} = {sum};");
     }
-    Body {
-        text,
-        operations,
-        monomials: q_table.names.len() + y_table.names.len() + variables.len(),
+    [forces, forces_tangent, hub, hub_tangent, values]
+}
+
+/// The projected equations as tables the runtime interprets
+/// (`ritz::TabulatedProjection`): the uncompiled path's form of the same factored
+/// program the generator emits, coefficients rounded once.
+pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
+    let variables = projection.variables;
+    let d = variables.differentiated();
+    let total = variables.total();
+    let mut row = 0;
+    let mut groups = Vec::new();
+    let mut programs = Vec::new();
+    let (mut operations_values, mut operations_tangent, mut monomials) = (0, 0, 0);
+    for (kind, rows) in &projection.groups {
+        groups.push(ritz::Group {
+            kind: *kind,
+            first_row: row,
+            zero: rows.iter().all(|r| r.value.is_empty()),
+        });
+        let lists = functions(rows, row, variables.n, d);
+        row += rows.len();
+        let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
+        let counts: Vec<Body> = factored.iter().map(Factored::body).collect();
+        operations_values += counts[0].operations + counts[4].operations;
+        operations_tangent += counts[1].operations;
+        monomials = monomials.max(counts[1].monomials);
+        programs.push(std::array::from_fn(|k| factored[k].tabulate(total)));
     }
+    let layout = ritz::ProjectedLayout {
+        variables,
+        groups: Box::leak(groups.into_boxed_slice()),
+        rows: row,
+        monomials,
+        operations_values,
+        operations_tangent,
+    };
+    ritz::TabulatedProjection::new(layout, programs)
 }
 
 fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {
@@ -267,30 +439,9 @@ pub(super) fn emit_projection(
         let first = Literal::usize_unsuffixed(row);
         let zero = group_rows.iter().all(|r| r.value.is_empty());
         groups.extend(quote!(#rt::Group { kind: #kind_tokens, first_row: #first, zero: #zero },));
-        // Rows 0..n are forces; a differentiated row after them is the hub row.
-        let (mut forces, mut forces_tangent, mut hub, mut hub_tangent, mut values) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (i, r) in group_rows.iter().enumerate() {
-            let (value_list, tangent_list) = match (&r.derivatives, i < variables.n) {
-                (None, _) => (&mut values, None),
-                (Some(_), true) => (&mut forces, Some(&mut forces_tangent)),
-                (Some(_), false) => (&mut hub, Some(&mut hub_tangent)),
-            };
-            if !r.value.is_empty() {
-                value_list.push((format!("values[{row}]"), &r.value));
-            }
-            if let Some(list) = tangent_list {
-                if !r.value.is_empty() {
-                    list.push((format!("values[{row}]"), &r.value));
-                }
-                for (var, poly) in r.derivatives.iter().flatten().enumerate() {
-                    if !poly.is_empty() {
-                        list.push((format!("jacobian[{}]", row * d + var), poly));
-                    }
-                }
-            }
-            row += 1;
-        }
+        let [forces, forces_tangent, hub, hub_tangent, values] =
+            functions(group_rows, row, variables.n, d);
+        row += group_rows.len();
         let g_lit = Literal::usize_unsuffixed(g);
         for (stem, outputs, arms) in [
             ("forces", &forces, &mut forces_arms),

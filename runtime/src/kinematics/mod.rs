@@ -29,4 +29,5 @@ pub use model::{
 };
 pub use projected::{
     BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
+    TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
 };

@@ -196,3 +196,175 @@ pub trait ProjectedEquations: Sync {
     /// The group's energy and first-moment rows (the rows without derivatives).
     fn energies(&self, group: usize, z: &[f64], values: &mut [f64]);
 }
+
+/// One output of a [`TabulatedFunction`]: `Σ c · slot[a] · slot[b]` into the value or
+/// the Jacobian array.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TabulatedOutput {
+    /// `true`: the Jacobian array; `false`: the value array.
+    pub jacobian: bool,
+    /// The index in that array.
+    pub index: usize,
+    /// `(c, a, b)`: coefficient and two slots.
+    pub terms: Vec<(f64, usize, usize)>,
+}
+
+/// A projected-equations function as a table, the form the uncompiled path interprets:
+/// the same factored program the generator emits as straight-line code. Slots: `0` holds
+/// 1; then one per input variable, one per product (`slot[a] · slot[b]`: the monomials),
+/// one per sum (`Σ c · slot[k]`: the coefficient polynomials); the outputs read them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TabulatedFunction {
+    /// The variables of `z` read into slots `1, 2, …`.
+    pub inputs: Vec<usize>,
+    /// Products, in order.
+    pub products: Vec<(usize, usize)>,
+    /// Sums, in order.
+    pub sums: Vec<Vec<(f64, usize)>>,
+    /// The outputs.
+    pub outputs: Vec<TabulatedOutput>,
+    /// Slots in all.
+    pub slots: usize,
+}
+
+impl TabulatedFunction {
+    fn run(&self, z: &[f64], slots: &mut [f64], values: &mut [f64], jacobian: &mut [f64]) {
+        slots[0] = 1.0;
+        let mut next = 1;
+        for &i in &self.inputs {
+            slots[next] = z[i];
+            next += 1;
+        }
+        for &(a, b) in &self.products {
+            slots[next] = slots[a] * slots[b];
+            next += 1;
+        }
+        for sum in &self.sums {
+            slots[next] = sum.iter().map(|&(c, k)| c * slots[k]).sum();
+            next += 1;
+        }
+        for output in &self.outputs {
+            let value: f64 = output
+                .terms
+                .iter()
+                .map(|&(c, a, b)| c * slots[a] * slots[b])
+                .sum();
+            if output.jacobian {
+                jacobian[output.index] = value;
+            } else {
+                values[output.index] = value;
+            }
+        }
+    }
+}
+
+/// Projected equations as tables, built at start-up for a model that is not compiled
+/// (`ritz_codegen::builder::tabulate`): exact in the same way as the generated code
+/// (coefficients integrated exactly, rounded once), interpreted instead of compiled.
+#[derive(Debug)]
+pub struct TabulatedProjection {
+    layout: &'static ProjectedLayout,
+    /// Per group: forces, forces with tangent, hub, hub with tangent, energies.
+    functions: Vec<[TabulatedFunction; 5]>,
+    scratch: std::sync::Mutex<Vec<f64>>,
+}
+
+impl TabulatedProjection {
+    /// The tables of `layout` (leaked: one per model and run), five functions per group.
+    pub fn new(layout: ProjectedLayout, functions: Vec<[TabulatedFunction; 5]>) -> Self {
+        let slots = functions
+            .iter()
+            .flatten()
+            .map(|f| f.slots)
+            .max()
+            .unwrap_or(0);
+        TabulatedProjection {
+            layout: Box::leak(Box::new(layout)),
+            functions,
+            scratch: std::sync::Mutex::new(vec![0.0; slots]),
+        }
+    }
+
+    fn run(&self, group: usize, kind: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
+        let mut slots = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        self.functions[group][kind].run(z, &mut slots, values, jacobian);
+    }
+}
+
+impl ProjectedEquations for TabulatedProjection {
+    fn layout(&self) -> &'static ProjectedLayout {
+        self.layout
+    }
+    fn forces(&self, group: usize, z: &[f64], values: &mut [f64]) {
+        self.run(group, 0, z, values, &mut []);
+    }
+    fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
+        self.run(group, 1, z, values, jacobian);
+    }
+    fn hub(&self, group: usize, z: &[f64], values: &mut [f64]) {
+        self.run(group, 2, z, values, &mut []);
+    }
+    fn hub_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
+        self.run(group, 3, z, values, jacobian);
+    }
+    fn energies(&self, group: usize, z: &[f64], values: &mut [f64]) {
+        self.run(group, 4, z, values, &mut []);
+    }
+}
+
+/// Kinematics with projected equations attached: the generic evaluator with tables built
+/// at start-up, so an uncompiled model takes the projected path too.
+pub struct WithProjection<K> {
+    /// The kinematics.
+    pub kinematics: K,
+    /// Their projected equations.
+    pub equations: TabulatedProjection,
+}
+
+impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
+    fn order(&self) -> usize {
+        self.kinematics.order()
+    }
+    fn path(&self) -> crate::Path {
+        self.kinematics.path()
+    }
+    fn n_coordinates(&self) -> usize {
+        self.kinematics.n_coordinates()
+    }
+    fn tip(&self, q: &[f64]) -> crate::Pose {
+        self.kinematics.tip(q)
+    }
+    fn at(&self, xi: f64, q: &[f64]) -> crate::Pose {
+        self.kinematics.at(xi, q)
+    }
+    fn tip_jacobian(
+        &self,
+        q: &[f64],
+        d_rotation: &mut [nalgebra::Matrix3<f64>],
+        d_displacement: &mut [nalgebra::Vector3<f64>],
+    ) -> crate::Pose {
+        self.kinematics.tip_jacobian(q, d_rotation, d_displacement)
+    }
+    fn jacobian_at(
+        &self,
+        xi: f64,
+        q: &[f64],
+        d_rotation: &mut [nalgebra::Matrix3<f64>],
+        d_displacement: &mut [nalgebra::Vector3<f64>],
+    ) -> crate::Pose {
+        self.kinematics
+            .jacobian_at(xi, q, d_rotation, d_displacement)
+    }
+    fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[crate::Pose; 3]> {
+        self.kinematics.directional_at(xi, q, v)
+    }
+    fn next_term(&self, q: &[f64]) -> Option<crate::Pose> {
+        self.kinematics.next_term(q)
+    }
+    fn projected(&self) -> Option<&dyn ProjectedEquations> {
+        Some(&self.equations)
+    }
+}
