@@ -62,7 +62,7 @@ fn newton(scene: &Scene) -> Newton {
 
 /// The shipped scenes, `scenes/` at the workspace root.
 fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
 }
 
 /// The first scene file that uses `compiled`'s model.
