@@ -37,8 +37,7 @@ impl FlexibleLink {
     ) -> Observables {
         let (angle, _, _) = self.hub_state(t, q, v, a);
         let tip = self.kinematics.tip(&q.as_slice()[..self.n]);
-        let rotation =
-            Rotation3::from_matrix_eps(&tip.rotation, 1e-12, 100, orthonormalised(&tip.rotation));
+        let rotation = nearest_rotation(&tip.rotation);
         let hub_torque = match &self.hub {
             HubDrive::Torque { profile, .. } => profile.torque(t),
             HubDrive::Prescribed(_) if self.projected.is_some() => {
@@ -75,6 +74,13 @@ impl FlexibleLink {
     }
 }
 
+/// The rotation nearest to `m` (in the Frobenius norm): nalgebra's iteration
+/// (`Rotation3::from_matrix_eps`) to round-off, from [`orthonormalised`]. (Before, the
+/// iteration stopped at `1e-12` from the identity: errors up to `1.3e-12`, the test below.)
+pub fn nearest_rotation(m: &Matrix3<f64>) -> Rotation3<f64> {
+    Rotation3::from_matrix_eps(m, f64::EPSILON, 100, orthonormalised(m))
+}
+
 /// The rotation whose first two columns are those of `m` made orthonormal (Gram–Schmidt):
 /// for the nearly orthogonal truncated `R_ek(1)` a start from which the iteration towards
 /// the nearest rotation converges in a step or two, where the identity needs dozens at
@@ -90,4 +96,30 @@ fn orthonormalised(m: &Matrix3<f64>) -> Rotation3<f64> {
     };
     let c2 = c0.cross(&c1);
     Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[c0, c1, c2]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Against the polar factor by SVD (`U Vᵀ`), independently: a rotation plus a small
+    /// perturbation (as the truncated series gives), at angles up to 3 rad. The old
+    /// stopping rule (`1e-12` from the identity) is off by up to 1.3e-12 on these.
+    #[test]
+    fn the_nearest_rotation_is_the_polar_factor_to_round_off() {
+        let mut worst = 0.0f64;
+        for k in 0..200 {
+            let x = k as f64;
+            let axis =
+                nalgebra::Vector3::new((0.7 * x).sin(), (1.3 * x).cos(), 0.5 + (0.3 * x).sin());
+            let angle = 3.0 * ((0.37 * x).sin()).abs();
+            let r = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+            let perturbation = Matrix3::from_fn(|i, j| 1e-3 * ((i * 3 + j) as f64 + x).sin());
+            let m = r.matrix() + perturbation;
+            let svd = m.svd(true, true);
+            let polar = svd.u.expect("u") * svd.v_t.expect("v_t");
+            worst = worst.max((nearest_rotation(&m).matrix() - polar).amax());
+        }
+        assert!(worst < 1e-14, "{worst:e}");
+    }
 }
