@@ -124,7 +124,12 @@ impl Algebra {
                 let mut shifted = m.clone();
                 shifted.0[from] -= 1;
                 shifted.0[to] += 1;
-                out.add_term(shifted, c.scale(&int(i64::from(e))));
+                let c = if e == 1 {
+                    c.clone()
+                } else {
+                    c.scale(&int(i64::from(e)))
+                };
+                out.add_term(shifted, c);
             }
         }
         out
@@ -209,6 +214,94 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
         .collect()
 }
 
+/// A `ξ`-polynomial as integer numerators over one denominator.
+struct IntegerPoly {
+    numerators: Vec<num_bigint::BigInt>,
+    denominator: num_bigint::BigInt,
+}
+
+impl IntegerPoly {
+    fn new(p: &XiPoly) -> IntegerPoly {
+        use num_integer::Integer;
+        let denominator = p
+            .coeffs()
+            .iter()
+            .fold(num_bigint::BigInt::from(1), |d, c| d.lcm(c.denom()));
+        let numerators = p
+            .coeffs()
+            .iter()
+            .map(|c| c.numer() * (&denominator / c.denom()))
+            .collect();
+        IntegerPoly {
+            numerators,
+            denominator,
+        }
+    }
+}
+
+/// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
+/// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials — each
+/// pair of terms an integer sum `Σ_jk A_j B_k L/(j+k+1)` over `D_a D_b L`, one rational.
+fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
+    use num_bigint::BigInt;
+    let forms = |x: &QPoly| -> Vec<(Monomial, IntegerPoly)> {
+        x.terms()
+            .map(|(m, c)| (m.clone(), IntegerPoly::new(c)))
+            .collect()
+    };
+    let mut sums: std::collections::BTreeMap<Monomial, Rational> =
+        std::collections::BTreeMap::new();
+    for c in 0..3 {
+        if a[c].is_zero() || b[c].is_zero() {
+            continue;
+        }
+        let (fa, fb) = (forms(&a[c]), forms(&b[c]));
+        let degree = fa
+            .iter()
+            .map(|(_, p)| p.numerators.len())
+            .max()
+            .unwrap_or(0)
+            + fb.iter()
+                .map(|(_, p)| p.numerators.len())
+                .max()
+                .unwrap_or(0);
+        // L = lcm(1, …, degree) and the weights L/(s+1).
+        let l = (1..=degree.max(1) as i64).fold(BigInt::from(1), |acc, k| {
+            num_integer::Integer::lcm(&acc, &BigInt::from(k))
+        });
+        let weights: Vec<BigInt> = (0..degree.max(1))
+            .map(|s| &l / BigInt::from(s as i64 + 1))
+            .collect();
+        for (ma, pa) in &fa {
+            for (mb, pb) in &fb {
+                let mut total = BigInt::from(0);
+                for (j, x) in pa.numerators.iter().enumerate() {
+                    if x.is_zero() {
+                        continue;
+                    }
+                    for (k, y) in pb.numerators.iter().enumerate() {
+                        match station {
+                            Station::Beam => total += x * y * &weights[j + k],
+                            Station::Tip => total += x * y,
+                        }
+                    }
+                }
+                if total.is_zero() {
+                    continue;
+                }
+                let denominator = match station {
+                    Station::Beam => &pa.denominator * &pb.denominator * &l,
+                    Station::Tip => &pa.denominator * &pb.denominator,
+                };
+                let value = Rational::new(total, denominator);
+                let entry = sums.entry(ma.times(mb)).or_insert_with(Rational::zero);
+                *entry += value;
+            }
+        }
+    }
+    sums.into_iter().filter(|(_, c)| !c.is_zero()).collect()
+}
+
 /// `∂p/∂z_i` of an exact polynomial.
 pub fn differentiate(p: &ExactPoly, i: usize) -> ExactPoly {
     p.iter()
@@ -216,7 +309,15 @@ pub fn differentiate(p: &ExactPoly, i: usize) -> ExactPoly {
         .map(|(m, c)| {
             let mut lowered = m.clone();
             lowered.0[i] -= 1;
-            (lowered, c * int(i64::from(m.0[i])))
+            let e = m.0[i];
+            (
+                lowered,
+                if e == 1 {
+                    c.clone()
+                } else {
+                    c * int(i64::from(e))
+                },
+            )
         })
         .collect()
 }
@@ -280,11 +381,14 @@ pub fn project(
     let translation = |station: Station| -> Vec<Row> {
         let mut rows: Vec<Row> = columns
             .iter()
-            .map(|c| row(reduce(&dot(c, &accel), station), d))
+            .map(|c| row(reduced_dot(c, &accel, station), d))
             .collect();
-        rows.push(row(reduce(&dot(&arm, &accel), station), d));
-        let kinetic = dot(&velocity, &velocity).map(|c| c.scale(&ratio(1, 2)));
-        rows.push(row(reduce(&kinetic, station), None));
+        rows.push(row(reduced_dot(&arm, &accel, station), d));
+        let kinetic: ExactPoly = reduced_dot(&velocity, &velocity, station)
+            .into_iter()
+            .map(|(m, c)| (m, c * ratio(1, 2)))
+            .collect();
+        rows.push(row(kinetic, None));
         for p in &p_hat {
             rows.push(row(reduce(p, station), None));
         }

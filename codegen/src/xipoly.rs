@@ -67,6 +67,20 @@ impl XiPoly {
         self.coeffs.len().saturating_sub(1)
     }
 
+    /// `(N, D)` with `p = N / D`: integer numerators over the least common denominator.
+    fn integer_form(&self) -> (Vec<BigInt>, BigInt) {
+        let denominator = self
+            .coeffs
+            .iter()
+            .fold(BigInt::one(), |d, c| d.lcm(c.denom()));
+        let numerators = self
+            .coeffs
+            .iter()
+            .map(|c| c.numer() * (&denominator / c.denom()))
+            .collect();
+        (numerators, denominator)
+    }
+
     /// `c · p`.
     pub fn scale(&self, c: &Rational) -> XiPoly {
         if c.is_zero() {
@@ -204,16 +218,26 @@ impl Mul for &XiPoly {
         if self.is_zero() || other.is_zero() {
             return XiPoly::zero();
         }
-        let mut coeffs = vec![Rational::zero(); self.coeffs.len() + other.coeffs.len() - 1];
-        for (i, a) in self.coeffs.iter().enumerate() {
-            if a.is_zero() {
+        // Over common denominators: an integer convolution, one reduction per
+        // coefficient instead of two per product (exact either way).
+        let (a, da) = self.integer_form();
+        let (b, db) = other.integer_form();
+        let mut numerators = vec![BigInt::zero(); a.len() + b.len() - 1];
+        for (i, x) in a.iter().enumerate() {
+            if x.is_zero() {
                 continue;
             }
-            for (j, b) in other.coeffs.iter().enumerate() {
-                coeffs[i + j] += a * b;
+            for (j, y) in b.iter().enumerate() {
+                numerators[i + j] += x * y;
             }
         }
-        XiPoly::from_coeffs(coeffs)
+        let denominator = da * db;
+        XiPoly::from_coeffs(
+            numerators
+                .into_iter()
+                .map(|n| Rational::new(n, denominator.clone()))
+                .collect(),
+        )
     }
 }
 

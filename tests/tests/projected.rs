@@ -383,10 +383,13 @@ step = 0.001
     }
 }
 
-/// A system that records the residual norm of every evaluation.
+/// A system that records the residual norm of every evaluation, and the scale of the
+/// first: `max(‖f‖∞, ‖r − f‖∞)` with `f = r(q, q̇, 0)` there (the forces the residual
+/// balances).
 struct Logged<'a> {
     link: &'a mut FlexibleLink,
     norms: Vec<f64>,
+    scale: Option<f64>,
 }
 
 impl SecondOrderSystem for Logged<'_> {
@@ -403,6 +406,13 @@ impl SecondOrderSystem for Logged<'_> {
     ) {
         self.link.residual(t, q, v, a, out);
         self.norms.push(norm_inf(out.as_slice()));
+        if self.scale.is_none() {
+            let mut forces = DVector::zeros(out.len());
+            self.link
+                .residual(t, q, v, &DVector::zeros(a.len()), &mut forces);
+            self.scale =
+                Some(norm_inf(forces.as_slice()).max(norm_inf((&*out - &forces).as_slice())));
+        }
     }
     fn iteration_matrix(
         &mut self,
@@ -431,8 +441,9 @@ impl SecondOrderSystem for Logged<'_> {
     }
 }
 
-/// The Newton residual sequences (relative to the first, the predictor's) of the steps
-/// of `spin_up.toml` at `h = 0.05` (ten times the shipped step) from `t = 5 s`.
+/// The Newton residual sequences (relative to the scale of [`Logged`]) of the steps of
+/// `spin_up.toml` at `h = 0.05` (ten times the shipped step) from `t = 5 s`: the first
+/// iterate's, then each correction's.
 fn newton_sequences(link: &mut FlexibleLink, steps: usize) -> Vec<Vec<f64>> {
     use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
     let method = GeneralizedAlpha::new(0.9).expect("valid");
@@ -451,13 +462,14 @@ fn newton_sequences(link: &mut FlexibleLink, steps: usize) -> Vec<Vec<f64>> {
         let mut logged = Logged {
             link: &mut *link,
             norms: Vec::new(),
+            scale: None,
         };
         // The step fails at this tolerance once round-off is reached: the sequence is
         // what it shows.
         let mut trial = state.clone();
         let _ = method.step(&mut logged, &mut trial, h, &newton);
-        let first = logged.norms[0];
-        sequences.push(logged.norms[1..].iter().map(|r| r / first).collect());
+        let scale = logged.scale.expect("a residual was evaluated");
+        sequences.push(logged.norms.iter().map(|r| r / scale).collect());
         method
             .step(link, &mut state, h, &Newton::default())
             .expect("step converges");

@@ -38,6 +38,9 @@ struct Body {
 /// A polynomial in `q` alone, normalised so that its first coefficient is `+1`.
 type QPart = Vec<(Monomial, Rational)>;
 
+/// A term `scale · y^β · C_part` of a factored output: `(y^β, scale, part)`.
+type FactoredTerm = (Monomial, Rational, usize);
+
 /// Where an output goes: the value array or the Jacobian array, at an index.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Target {
@@ -59,7 +62,7 @@ pub(crate) struct Factored {
     /// The distinct coefficient polynomials.
     parts: Vec<QPart>,
     /// Per output: its target and terms `(y^β, scale, part)`.
-    outputs: Vec<(Target, Vec<(Monomial, Rational, usize)>)>,
+    outputs: Vec<(Target, Vec<FactoredTerm>)>,
 }
 
 /// The monomials of degree ≥ 2 needed to build `used`, each after its parent (the
@@ -214,6 +217,32 @@ impl Factored {
         }
     }
 
+    /// The operations [`Factored::body`] counts, without writing it.
+    fn operations(&self) -> usize {
+        let term = |c: &Rational, factor: bool, first: bool| -> usize {
+            let value = rational::to_f64(c);
+            let multiply = usize::from(factor && value.abs() != 1.0);
+            let combine = if first { usize::from(value < 0.0) } else { 1 };
+            multiply + combine
+        };
+        let mut operations = self.q_monomials.len() + self.y_monomials.len();
+        for (k, part) in self.parts.iter().enumerate() {
+            if !self.constant_part(k) {
+                for (i, (m, c)) in part.iter().enumerate() {
+                    operations += term(c, m.degree() > 0, i == 0);
+                }
+            }
+        }
+        for (_, terms) in &self.outputs {
+            for (i, (y, lead, k)) in terms.iter().enumerate() {
+                let (has_y, has_part) = (y.degree() > 0, !self.constant_part(*k));
+                operations += usize::from(has_y && has_part);
+                operations += term(lead, has_y || has_part, i == 0);
+            }
+        }
+        operations
+    }
+
     /// The same program as a table for `ritz::TabulatedFunction` (slot 0 holds 1), in
     /// `total` variables.
     pub(crate) fn tabulate(&self, total: usize) -> ritz::TabulatedFunction {
@@ -309,7 +338,10 @@ fn push_term(sum: &mut String, value: f64, factor: &str, operations: &mut usize)
 }
 
 fn body(outputs: &[(Target, &ExactPoly)], n: usize) -> Body {
-    factor(outputs, n).body()
+    let factored = factor(outputs, n);
+    let body = factored.body();
+    debug_assert_eq!(body.operations, factored.operations());
+    body
 }
 
 /// A group's rows (the first at `first_row`) sorted into the outputs of its five
@@ -372,10 +404,11 @@ pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
         let lists = functions(rows, row, variables.n, d);
         row += rows.len();
         let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
-        let counts: Vec<Body> = factored.iter().map(Factored::body).collect();
-        operations_values += counts[0].operations + counts[4].operations;
-        operations_tangent += counts[1].operations;
-        monomials = monomials.max(counts[1].monomials);
+        operations_values += factored[0].operations() + factored[4].operations();
+        operations_tangent += factored[1].operations();
+        let tangent = &factored[1];
+        monomials = monomials
+            .max(tangent.q_monomials.len() + tangent.y_monomials.len() + tangent.variables.len());
         programs.push(std::array::from_fn(|k| factored[k].tabulate(total)));
     }
     let layout = ritz::ProjectedLayout {
