@@ -574,3 +574,96 @@ fn the_uncompiled_path_tabulates_the_same_equations() {
     eprintln!("uncompiled order 3: worst relative difference {worst:.2e}");
     assert!(worst <= 1e-14, "{worst:e}");
 }
+
+/// Roll-up (one `K3` mode, constant curvature `q`: the tip turns by `q`) at 2π and 4π on the
+/// uncompiled order-32 path. The tabulated monomial form against the exact value of the
+/// same polynomials (rational arithmetic at the rational value of `z`): within the
+/// first-order rounding bound `ε Σ |c_α z^α|` (measured: 0.04 and 0.06 of it; the
+/// terms' sum exceeds the value 52× at 2π, 2.7e4× at 4π); and against the Gauss points
+/// on the generic evaluator (the reference assembly, with its own rounding: 4.4e-14 and
+/// 2.4e-9 relative — at 4π the monomial form is the more accurate of the two).
+#[test]
+fn rolled_up_states_stay_within_the_monomial_rounding_bound() {
+    use ritz_codegen::rational::{Rational, to_f64};
+    let text = std::fs::read_to_string(scenes_dir().join("spin_up.toml"))
+        .expect("reads")
+        .replace("modes = 4", "modes = 1");
+    let scene = scene::parse(&text, std::path::Path::new("rollup.toml")).expect("parses");
+    let order = 32;
+    let (tabulated, coordinates) = tabulated_link(&scene, order);
+    let mut gauss = FlexibleLink::new(
+        &scene.link(),
+        Box::new(
+            ritz::reference::generic::GenericKinematics::new(&coordinates, order)
+                .expect("order in range"),
+        ),
+        &coordinates,
+    )
+    .expect("builds");
+    gauss.use_gauss_points();
+    let fields = [ritz::FieldSpec {
+        field: ritz::Field::K3,
+        basis: ritz::Basis::Legendre,
+        modes: 1,
+    }];
+    let exact = ritz_codegen::series::coordinates(&fields);
+    let projection = ritz_codegen::projection::project(
+        &exact,
+        order,
+        ritz::BaseClass::Planar,
+        ritz_codegen::projection::Inertia {
+            rotary: false,
+            payload: false,
+        },
+    );
+    let vars = projection.variables;
+    let factor = scene.beam.rho_a * scene.beam.length.powi(3);
+    for (angle, gauss_tolerance) in [
+        (std::f64::consts::TAU, 4e-13),
+        (2.0 * std::f64::consts::TAU, 2e-8),
+    ] {
+        let (q, v, a, w, alpha) = (angle, 0.7, 2.0, 3.0, 5.0);
+        let base = BaseMotion {
+            omega: Vector3::new(0.0, 0.0, w),
+            alpha: Vector3::new(0.0, 0.0, alpha),
+            origin_acceleration: Vector3::zeros(),
+            gravity: Vector3::zeros(),
+        };
+        let (f_t, _, _) = tabulated.inertia_under(&base, &[q], &[v], &[a]);
+        let (f_g, _, _) = gauss.inertia_under(&base, &[q], &[v], &[a]);
+        // z at the state (ρ = 0: spin_up has no hub radius), exactly.
+        let mut z = vec![0.0; vars.total()];
+        z[vars.q(0)] = q;
+        z[vars.v(0)] = v;
+        z[vars.a(0)] = a;
+        z[vars.omega(2).expect("planar")] = w;
+        z[vars.alpha(2).expect("planar")] = alpha;
+        let z_exact: Vec<Rational> = z.iter().map(|&x| ritz_tests::rational(x)).collect();
+        let (_, rows) = &projection.groups[0];
+        let (mut value, mut absolute) = (Rational::from_integer(0.into()), 0.0);
+        for (m, c) in &rows[0].value {
+            let mut term = c.clone();
+            for (i, &e) in m.0.iter().enumerate() {
+                for _ in 0..e {
+                    term *= &z_exact[i];
+                }
+            }
+            absolute += to_f64(&term).abs();
+            value += term;
+        }
+        let bound = f64::EPSILON * absolute * factor;
+        let error = (f_t[0] - factor * to_f64(&value)).abs();
+        let relative_to_gauss = (f_t[0] - f_g[0]).abs() / f_g[0].abs();
+        eprintln!(
+            "roll-up {angle:.2} rad, order {order}: force {:.4e}; monomial form vs exact {error:.2e} \
+             (bound ε Σ|terms| {bound:.2e}, Σ|terms| / |value| = {:.1e}); vs Gauss points {relative_to_gauss:.1e} relative",
+            f_g[0],
+            absolute / to_f64(&value).abs()
+        );
+        assert!(error <= bound, "{error:e} > {bound:e}");
+        assert!(
+            relative_to_gauss <= gauss_tolerance,
+            "{relative_to_gauss:e}"
+        );
+    }
+}

@@ -56,35 +56,6 @@ impl FlexibleLink {
         (p, velocity, accel)
     }
 
-    /// `D²R[e_i, v]` for every coordinate, by polarisation of `D²R[w, w]`.
-    fn mixed_rotation(&self, xi: f64, q: &[f64], v: &[f64]) -> Vec<Matrix3<f64>> {
-        let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if speed == 0.0 {
-            return vec![Matrix3::zeros(); self.n];
-        }
-        (0..self.n)
-            .map(|i| {
-                let direction = |sign: f64| -> Vec<f64> {
-                    let mut w: Vec<f64> = v.iter().map(|x| sign * x / speed).collect();
-                    w[i] += 1.0;
-                    w
-                };
-                let plus = self
-                    .kinematics
-                    .directional_at(xi, q, &direction(1.0))
-                    .expect("checked in new")[2]
-                    .rotation;
-                let minus = self
-                    .kinematics
-                    .directional_at(xi, q, &direction(-1.0))
-                    .expect("checked in new")[2]
-                    .rotation;
-                // D²R[e_i + v̂] − D²R[e_i − v̂] = 4 D²R[e_i, v̂], and D²R[e_i, v] = |v| D²R[e_i, v̂].
-                (plus - minus) * (0.25 * speed)
-            })
-            .collect()
-    }
-
     /// The left-hand side of the equations without the elastic and applied terms:
     /// the inertia forces of every coordinate (elastic first, then the hub row, which is
     /// always computed: for a prescribed hub it is the driving torque's reaction), and
@@ -127,7 +98,6 @@ impl FlexibleLink {
         // The rotary contribution (Lagrange form) of inertia `inertia` (per length × L dξ
         // weight, or a point inertia) at a station.
         let rotary = |s: &Station,
-                      xi: f64,
                       inertia: &Matrix3<f64>,
                       weight: f64,
                       forces: &mut DVector<f64>,
@@ -135,7 +105,6 @@ impl FlexibleLink {
          -> f64 {
             let r = &s.pose.rotation;
             let r_dot = &s.rate.rotation;
-            let mixed = self.mixed_rotation(xi, qe, ve);
             let mut r_ddot = s.convective.rotation;
             for (column, &ak) in s.d_rotation.iter().zip(ae) {
                 r_ddot += column * ak;
@@ -149,11 +118,11 @@ impl FlexibleLink {
             for i in 0..n {
                 let r_i = &s.d_rotation[i];
                 let w_i = axial(&(r.transpose() * r_i));
-                let w_i_dot = axial(&(r_dot.transpose() * r_i + r.transpose() * mixed[i]));
-                let d_omega = r_i.transpose() * hub.omega
-                    + axial(&(r_i.transpose() * r_dot + r.transpose() * mixed[i]));
-                forces[i] += weight
-                    * (w_i_dot.dot(&momentum) + w_i.dot(&momentum_rate) - d_omega.dot(&momentum));
+                // Ẇ_i − ∂ω_s/∂q_i: the mixed derivative's `vect(skew(Rᵀ Ṙ_i))`, in both,
+                // cancels, leaving `vect(skew(Ṙᵀ R_i − R_iᵀ Ṙ)) − R_iᵀ ω = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`.
+                let coupling =
+                    2.0 * axial(&(r_dot.transpose() * r_i)) - r_i.transpose() * hub.omega;
+                forces[i] += weight * (coupling.dot(&momentum) + w_i.dot(&momentum_rate));
             }
             // Hub row: ∂ω_s/∂θ̇ = Rᵀ e3, its rate Ṙᵀ e3 (T does not depend on θ).
             *hub_row += weight
@@ -172,7 +141,7 @@ impl FlexibleLink {
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
             if let Some(inertia) = &self.rotary {
-                energies.kinetic += rotary(&s, xi, inertia, l * w, &mut forces, &mut hub_row);
+                energies.kinetic += rotary(&s, inertia, l * w, &mut forces, &mut hub_row);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
@@ -184,7 +153,7 @@ impl FlexibleLink {
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
-            energies.kinetic += rotary(&s, 1.0, inertia, 1.0, &mut forces, &mut hub_row);
+            energies.kinetic += rotary(&s, inertia, 1.0, &mut forces, &mut hub_row);
         }
         let k_q = &self.stiffness * DVector::from_column_slice(qe);
         energies.strain = 0.5 * k_q.dot(&DVector::from_column_slice(qe));

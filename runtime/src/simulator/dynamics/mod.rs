@@ -16,9 +16,10 @@
 //! Rotary inertia follows Lagrange's equations for `T_r = ½ ∫ ω_sᵀ J_ρ ω_s dX1` with the
 //! section rate of the truncated kinematics, `ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ))` (THEORY.md):
 //! for each elastic coordinate `d/dt ∂T_r/∂q̇_i − ∂T_r/∂q_i = ∫ (Ẇ_iᵀ J_ρ ω_s + W_iᵀ J_ρ ω̇_s
-//! − (∂ω_s/∂q_i)ᵀ J_ρ ω_s) dX1` with `W_i = vect(skew(Rᵀ R_i))`. The mixed derivatives
-//! `Ṙ_i = D²R[e_i, q̇]` come from the generated second directional derivatives by
-//! polarisation, `D²R[a, b] = ¼ (D²R[a + b] − D²R[a − b])`, exact for the polynomial `R`.
+//! − (∂ω_s/∂q_i)ᵀ J_ρ ω_s) dX1` with `W_i = vect(skew(Rᵀ R_i))`. The mixed derivative
+//! `Ṙ_i = D²R[e_i, q̇]` enters `Ẇ_i` and `∂ω_s/∂q_i` as the same `vect(skew(Rᵀ Ṙ_i))` and
+//! cancels: `Ẇ_i − ∂ω_s/∂q_i = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`, so no kinematics beyond the
+//! station's pose, Jacobian and directional derivatives are needed.
 //! A payload is the same at `ξ = 1` with a point mass and its inertia in the tip section.
 //!
 //! Spatial integrals use a Gauss–Legendre rule exact for the integrands: with trial
