@@ -9,6 +9,31 @@ use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
 
 impl FlexibleLink {
+    /// The stations of the Gauss rule, then the tip when there is a payload, at `(q, v)`:
+    /// kept from the last call at the same `(q, v)` (Newton evaluates the residual and
+    /// then the iteration matrix at the same state).
+    pub(super) fn stations(&self, q: &[f64], v: &[f64]) -> std::cell::Ref<'_, Vec<Station>> {
+        {
+            let cache = self.station_cache.borrow();
+            if cache.0 == q && cache.1 == v && !cache.2.is_empty() {
+                return std::cell::Ref::map(cache, |c| &c.2);
+            }
+        }
+        {
+            let mut cache = self.station_cache.borrow_mut();
+            let mut stations: Vec<Station> = self
+                .gauss
+                .iter()
+                .map(|&(xi, _)| self.station(xi, q, v))
+                .collect();
+            if self.payload.is_some() {
+                stations.push(self.station(1.0, q, v));
+            }
+            *cache = (q.to_vec(), v.to_vec(), stations);
+        }
+        std::cell::Ref::map(self.station_cache.borrow(), |c| &c.2)
+    }
+
     pub(super) fn station(&self, xi: f64, q: &[f64], v: &[f64]) -> Station {
         let mut d_rotation = vec![Matrix3::zeros(); self.n];
         let mut d_displacement = vec![Vector3::zeros(); self.n];
@@ -130,9 +155,9 @@ impl FlexibleLink {
                     + (r.transpose() * e3).dot(&momentum_rate));
             0.5 * weight * omega_s.dot(&momentum)
         };
-        for &(xi, w) in &self.gauss {
-            let s = self.station(xi, qe, ve);
-            let (p, velocity, accel) = self.point(&s, xi, hub, ae);
+        let stations = self.stations(qe, ve);
+        for (s, &(xi, w)) in stations.iter().zip(&self.gauss) {
+            let (p, velocity, accel) = self.point(s, xi, hub, ae);
             let mass = self.rho_a * l * w;
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
@@ -141,19 +166,19 @@ impl FlexibleLink {
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
             if let Some(inertia) = &self.rotary {
-                energies.kinetic += rotary(&s, inertia, l * w, &mut forces, &mut hub_row);
+                energies.kinetic += rotary(s, inertia, l * w, &mut forces, &mut hub_row);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
-            let s = self.station(1.0, qe, ve);
-            let (p, velocity, accel) = self.point(&s, 1.0, hub, ae);
+            let s = &stations[self.gauss.len()];
+            let (p, velocity, accel) = self.point(s, 1.0, hub, ae);
             for i in 0..n {
                 forces[i] += mass * l * s.d_displacement[i].dot(&accel);
             }
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
-            energies.kinetic += rotary(&s, inertia, 1.0, &mut forces, &mut hub_row);
+            energies.kinetic += rotary(s, inertia, 1.0, &mut forces, &mut hub_row);
         }
         let k_q = &self.stiffness * DVector::from_column_slice(qe);
         energies.strain = 0.5 * k_q.dot(&DVector::from_column_slice(qe));

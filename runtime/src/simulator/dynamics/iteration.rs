@@ -99,17 +99,17 @@ impl FlexibleLink {
                 out[(h, h)] += weight * axis.dot(&j_axis);
             }
         };
-        for &(xi, w) in &self.gauss {
-            let s = self.station(xi, qe, ve);
-            translational(&s, xi, self.rho_a * l * w, out);
+        let stations = self.stations(qe, ve);
+        for (s, &(xi, w)) in stations.iter().zip(&self.gauss) {
+            translational(s, xi, self.rho_a * l * w, out);
             if let Some(inertia) = &self.rotary {
-                rotary(&s, inertia, l * w, out);
+                rotary(s, inertia, l * w, out);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
-            let s = self.station(1.0, qe, ve);
-            translational(&s, 1.0, *mass, out);
-            rotary(&s, inertia, 1.0, out);
+            let s = &stations[self.gauss.len()];
+            translational(s, 1.0, *mass, out);
+            rotary(s, inertia, 1.0, out);
         }
         let elastic = cq + cv * self.damping;
         for i in 0..n {

@@ -111,7 +111,12 @@ pub struct FlexibleLink {
     /// The prescribed hub's state at the last time asked for (a step evaluates the
     /// equations several times at one `t`).
     hub_cache: std::cell::Cell<Option<(f64, HubAngles)>>,
+    /// The Gauss-point path's stations at the last `(q, v)` (`stations`).
+    station_cache: RefCell<StationCache>,
 }
+
+/// `(q, v, stations)` of the last station evaluation.
+type StationCache = (Vec<f64>, Vec<f64>, Vec<Station>);
 
 /// A hub's angle, rate and acceleration.
 type HubAngles = (f64, f64, f64);
@@ -257,6 +262,7 @@ impl FlexibleLink {
                 .map(RefCell::new),
             projected: None,
             hub_cache: std::cell::Cell::new(None),
+            station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
         };
         flexible.projected = flexible
             .kinematics
