@@ -53,7 +53,7 @@ impl FlexibleLink {
         Observables {
             hub_angle: angle,
             tip_displacement: self.length * tip.displacement,
-            tip_rotation: rotation.scaled_axis(),
+            tip_rotation: rotation_vector(&rotation),
             hub_torque,
         }
     }
@@ -72,6 +72,13 @@ impl FlexibleLink {
         let (rotation, displacement) = evaluator.terms().last()?;
         Some(rotation.amax().max(displacement.amax()))
     }
+}
+
+/// The rotation vector (axis × angle, angle in `[0, π]`) of `r`, through its unit
+/// quaternion: `2 atan2(|v|, w)` keeps full relative precision at small angles, where the
+/// trace's `acos` loses `ε/θ` (2e-10 absolute at θ = 1e-6).
+pub fn rotation_vector(r: &Rotation3<f64>) -> nalgebra::Vector3<f64> {
+    nalgebra::UnitQuaternion::from_rotation_matrix(r).scaled_axis()
 }
 
 /// The rotation nearest to `m` (in the Frobenius norm): nalgebra's iteration
@@ -121,5 +128,29 @@ mod tests {
             worst = worst.max((nearest_rotation(&m).matrix() - polar).amax());
         }
         assert!(worst < 1e-14, "{worst:e}");
+    }
+}
+#[cfg(test)]
+mod small_angles {
+    use super::*;
+
+    /// A planar truncated rotation `I + K̃ + c K̃²` is `a I + b J` in the plane, whose
+    /// nearest rotation turns by `atan2(b, a)` exactly: the rotation vector keeps full
+    /// relative precision down to 1e-6 rad (the trace's `acos` lost 2e-10 absolute there;
+    /// measured now: 2e-16 relative).
+    #[test]
+    fn the_rotation_vector_is_exact_at_small_angles() {
+        for theta in [1.0202e-6f64, 4.6e-6, 1e-5, 0.02, 0.5] {
+            for c in [0.5, 0.3] {
+                let k = Matrix3::new(0.0, -theta, 0.0, theta, 0.0, 0.0, 0.0, 0.0, 0.0);
+                let m = Matrix3::identity() + k + k * k * c;
+                let exact = m[(1, 0)].atan2(m[(0, 0)]);
+                let angle = rotation_vector(&nearest_rotation(&m)).z;
+                assert!(
+                    (angle - exact).abs() <= 1e-15 * exact.abs(),
+                    "θ = {theta}, c = {c}: {angle:e} vs {exact:e}"
+                );
+            }
+        }
     }
 }
