@@ -399,11 +399,16 @@ pub fn project(
         groups.push((GroupKind::PayloadTranslation, translation(Station::Tip)));
     }
 
+    // W_i = vect(skew(Rᵀ R_{,i})) of a rotation (as functions of ξ, or at the tip).
+    let w_columns_of = |rotation: &QMat3| -> Vec<Vec3> {
+        let rt = transpose(rotation);
+        (0..n)
+            .map(|i| axial(&mat_mul(&rt, &derivative_mat(rotation, variables.q(i)))))
+            .collect()
+    };
     let rt = transpose(&rotation);
-    let w_columns: Vec<Vec3> = (0..n)
-        .map(|i| axial(&mat_mul(&rt, &derivative_mat(&rotation, variables.q(i)))))
-        .collect();
     if inertia.rotary || inertia.payload {
+        let w_columns = w_columns_of(&rotation);
         let r_dot: QMat3 = rotation.clone().map(|row| row.map(|p| g.rate(&p)));
         // ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ)).
         let omega_s = add3(&mat_vec(&rt, &omega), &axial(&mat_mul(&rt, &r_dot)));
@@ -446,6 +451,8 @@ pub fn project(
     let tip = |p: &QPoly| -> QPoly { p.map(|c| XiPoly::constant(c.at_tip())) };
     let tip3 = |x: &Vec3| -> Vec3 { std::array::from_fn(|j| tip(&x[j])) };
     let r_tip: QMat3 = rotation.clone().map(|row| row.map(|p| tip(&p)));
+    // Evaluating at the tip commutes with products and q-derivatives: W_i(1) from R(1).
+    let w_tip = w_columns_of(&r_tip);
     let force = g.vector(|j| Some(variables.force(j)));
     let moment = g.vector(|j| Some(variables.moment(j)));
     let load = |follower: bool| -> Vec<Row> {
@@ -456,7 +463,7 @@ pub fn project(
         };
         (0..n)
             .map(|i| {
-                let q = dot(&tip3(&columns[i]), &f).add(&dot(&tip3(&w_columns[i]), &m));
+                let q = dot(&tip3(&columns[i]), &f).add(&dot(&w_tip[i], &m));
                 row(reduce(&q, Station::Tip), d)
             })
             .collect()
