@@ -62,7 +62,8 @@ pub fn estimated_monomials(n: usize, order: usize, inertia: Inertia) -> u128 {
     let degree = if inertia.rotary || inertia.payload {
         4 * order - 2
     } else {
-        (3 * order).saturating_sub(1).max(2 * order - 1)
+        // The dead moment's rows, 3m − 1, are the highest (translation: 2m − 1).
+        3 * order - 1
     };
     binomial(n + degree, degree)
 }
@@ -214,39 +215,15 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
         .collect()
 }
 
-/// A `ξ`-polynomial as integer numerators over one denominator.
-struct IntegerPoly {
-    numerators: Vec<num_bigint::BigInt>,
-    denominator: num_bigint::BigInt,
-}
-
-impl IntegerPoly {
-    fn new(p: &XiPoly) -> IntegerPoly {
-        use num_integer::Integer;
-        let denominator = p
-            .coeffs()
-            .iter()
-            .fold(num_bigint::BigInt::from(1), |d, c| d.lcm(c.denom()));
-        let numerators = p
-            .coeffs()
-            .iter()
-            .map(|c| c.numer() * (&denominator / c.denom()))
-            .collect();
-        IntegerPoly {
-            numerators,
-            denominator,
-        }
-    }
-}
-
 /// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
 /// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials — each
 /// pair of terms an integer sum `Σ_jk A_j B_k L/(j+k+1)` over `D_a D_b L`, one rational.
 fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
     use num_bigint::BigInt;
-    let forms = |x: &QPoly| -> Vec<(Monomial, IntegerPoly)> {
+    // Each coefficient as (numerators, denominator): `XiPoly::integer_form`.
+    let forms = |x: &QPoly| -> Vec<(Monomial, (Vec<BigInt>, BigInt))> {
         x.terms()
-            .map(|(m, c)| (m.clone(), IntegerPoly::new(c)))
+            .map(|(m, c)| (m.clone(), c.integer_form()))
             .collect()
     };
     let mut sums: std::collections::BTreeMap<Monomial, Rational> =
@@ -256,15 +233,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             continue;
         }
         let (fa, fb) = (forms(&a[c]), forms(&b[c]));
-        let degree = fa
-            .iter()
-            .map(|(_, p)| p.numerators.len())
-            .max()
-            .unwrap_or(0)
-            + fb.iter()
-                .map(|(_, p)| p.numerators.len())
-                .max()
-                .unwrap_or(0);
+        let degree = fa.iter().map(|(_, p)| p.0.len()).max().unwrap_or(0)
+            + fb.iter().map(|(_, p)| p.0.len()).max().unwrap_or(0);
         // L = lcm(1, …, degree) and the weights L/(s+1).
         let l = (1..=degree.max(1) as i64).fold(BigInt::from(1), |acc, k| {
             num_integer::Integer::lcm(&acc, &BigInt::from(k))
@@ -275,11 +245,11 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
         for (ma, pa) in &fa {
             for (mb, pb) in &fb {
                 let mut total = BigInt::from(0);
-                for (j, x) in pa.numerators.iter().enumerate() {
+                for (j, x) in pa.0.iter().enumerate() {
                     if x.is_zero() {
                         continue;
                     }
-                    for (k, y) in pb.numerators.iter().enumerate() {
+                    for (k, y) in pb.0.iter().enumerate() {
                         match station {
                             Station::Beam => total += x * y * &weights[j + k],
                             Station::Tip => total += x * y,
@@ -290,8 +260,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
                     continue;
                 }
                 let denominator = match station {
-                    Station::Beam => &pa.denominator * &pb.denominator * &l,
-                    Station::Tip => &pa.denominator * &pb.denominator,
+                    Station::Beam => &pa.1 * &pb.1 * &l,
+                    Station::Tip => &pa.1 * &pb.1,
                 };
                 let value = Rational::new(total, denominator);
                 let entry = sums.entry(ma.times(mb)).or_insert_with(Rational::zero);
@@ -352,7 +322,6 @@ pub fn project(
     let omega = g.vector(|j| variables.omega(j));
     let alpha = g.vector(|j| variables.alpha(j));
     let b = g.vector(|j| Some(variables.b(j)));
-    let e1 = [g.constant(XiPoly::one()), g.zero(), g.zero()];
     let e3 = [g.zero(), g.zero(), g.constant(XiPoly::one())];
     let rho = g.variable(variables.rho());
     // p̂ = (ρ + ξ) e1 + u.
@@ -470,7 +439,6 @@ pub fn project(
     };
     groups.push((GroupKind::DeadLoad, load(false)));
     groups.push((GroupKind::FollowerLoad, load(true)));
-    let _ = e1;
     Projection { variables, groups }
 }
 

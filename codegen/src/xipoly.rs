@@ -68,7 +68,7 @@ impl XiPoly {
     }
 
     /// `(N, D)` with `p = N / D`: integer numerators over the least common denominator.
-    fn integer_form(&self) -> (Vec<BigInt>, BigInt) {
+    pub fn integer_form(&self) -> (Vec<BigInt>, BigInt) {
         let denominator = self
             .coeffs
             .iter()

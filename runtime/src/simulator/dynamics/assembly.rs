@@ -180,8 +180,7 @@ impl FlexibleLink {
             energies.potential -= mass * hub.gravity.dot(&p);
             energies.kinetic += rotary(s, inertia, 1.0, &mut forces, &mut hub_row);
         }
-        let k_q = &self.stiffness * DVector::from_column_slice(qe);
-        energies.strain = 0.5 * k_q.dot(&DVector::from_column_slice(qe));
+        energies.strain = self.strain_energy(qe);
         (forces, hub_row, energies)
     }
 

@@ -320,7 +320,7 @@ impl FlexibleLink {
     }
 
     /// `U = ½ qᵀ K q` of the elastic coordinates.
-    fn strain_energy(&self, q: &[f64]) -> f64 {
+    pub(super) fn strain_energy(&self, q: &[f64]) -> f64 {
         let mut u = 0.0;
         for i in 0..self.n {
             for k in 0..self.n {
