@@ -439,6 +439,10 @@ pub fn project(
     };
     groups.push((GroupKind::DeadLoad, load(false)));
     groups.push((GroupKind::FollowerLoad, load(true)));
+    debug_assert!(
+        groups.iter().all(|(kind, rows)| rows.len() == kind.rows(n)),
+        "every group has the rows ritz::GroupKind::rows promises"
+    );
     Projection { variables, groups }
 }
 
@@ -446,20 +450,6 @@ impl Projection {
     /// Rows in all.
     pub fn rows(&self) -> usize {
         self.groups.iter().map(|(_, rows)| rows.len()).sum()
-    }
-
-    /// Terms in all (values and derivatives).
-    pub fn terms(&self) -> usize {
-        self.groups
-            .iter()
-            .flat_map(|(_, rows)| rows)
-            .map(|r| {
-                r.value.len()
-                    + r.derivatives
-                        .as_ref()
-                        .map_or(0, |d| d.iter().map(Vec::len).sum())
-            })
-            .sum()
     }
 }
 

@@ -166,11 +166,6 @@ pub struct ProjectedLayout {
 }
 
 impl ProjectedLayout {
-    /// The group of `kind`, if the model has it.
-    pub fn group(&self, kind: GroupKind) -> Option<&Group> {
-        self.groups.iter().find(|g| g.kind == kind)
-    }
-
     /// The length of the Jacobian array: `rows × differentiated` (row-major).
     pub const fn jacobian_len(&self) -> usize {
         self.rows * self.variables.differentiated()
