@@ -75,6 +75,8 @@ pub struct Report<'a> {
     pub setup: std::time::Duration,
     /// How the equations were assembled (`ritz::simulator::dynamics::Assembly::name`).
     pub assembly: &'static str,
+    /// Whether Newton iterated on the exact tangent (`FlexibleLink::exact_tangent`).
+    pub exact_tangent: bool,
 }
 
 /// The name of coordinate `c`'s column: `q_{field}_{mode}` (`q_K3_0`, `q_phi12_1`).
@@ -198,6 +200,8 @@ pub struct Summary {
     /// How the equations were assembled: `"projected"` (the generated projected
     /// equations) or `"gauss_points"`.
     pub assembly: &'static str,
+    /// `"exact"` or `"approximate"`: the tangent Newton iterated on.
+    pub tangent: &'static str,
     /// Simulated time per wall-clock time.
     pub real_time_factor: f64,
     /// Extreme tip displacements (absent without samples).
@@ -323,6 +327,11 @@ pub fn summary(report: &Report) -> Summary {
         wall_time_s: run.wall_time.as_secs_f64(),
         setup_s: report.setup.as_secs_f64(),
         assembly: report.assembly,
+        tangent: if report.exact_tangent {
+            "exact"
+        } else {
+            "approximate"
+        },
         real_time_factor: run.real_time_factor(),
         extremes: run.extremes().map(|e| ExtremesSummary {
             tip_u1: e.tip_u[0].into(),
@@ -721,6 +730,7 @@ mod tests {
             run: &run,
             setup: Duration::from_millis(3),
             assembly: "projected",
+            exact_tangent: true,
         };
         let value: serde_json::Value = serde_json::from_str(&summary_json(&report)).unwrap();
         assert_eq!(value["scene"], "minimal");
@@ -812,6 +822,7 @@ mod tests {
             run: &run,
             setup: Duration::ZERO,
             assembly: "gauss_points",
+            exact_tangent: false,
         };
         let paths = write(&dir, &report).unwrap();
         assert_eq!(paths.len(), 3);

@@ -82,6 +82,7 @@ pub fn run(
         run: &run,
         setup,
         assembly: link.assembly().name(),
+        exact_tangent: link.exact_tangent(),
     };
     for warning in output::run_warnings(&report) {
         eprintln!("warning: {warning}");
@@ -257,10 +258,15 @@ fn print_summary(out: &mut impl Write, report: &Report, dir: &Path) -> io::Resul
     writeln!(out, "  model       {} ({path})", scene.model.key())?;
     writeln!(
         out,
-        "  equations   {} (set up in {:.3} s)",
+        "  equations   {}, {} tangent (set up in {:.3} s)",
         match report.assembly {
-            "projected" => "projected, exact tangent",
+            "projected" => "projected",
             _ => "Gauss points",
+        },
+        if report.exact_tangent {
+            "exact"
+        } else {
+            "approximate"
         },
         report.setup.as_secs_f64()
     )?;

@@ -325,6 +325,122 @@ fn the_tangent_is_exact_against_central_differences() {
     }
 }
 
+/// `‖S_projected − S_gauss‖ / ‖S_gauss‖` (max norms) at random states, the second the
+/// exact tangent of the Gauss-point assembly (`FlexibleLink::exact_gauss_iteration_matrix`),
+/// at step coefficients and at `c_q = c_v = 1`.
+fn tangent_difference(
+    projected: &mut FlexibleLink,
+    gauss: &FlexibleLink,
+    coordinates: &[Coordinate],
+    seed: u64,
+) -> f64 {
+    let mut rng = ritz_tests::rng(seed);
+    let dimension = projected.dimension();
+    let mut worst = 0.0f64;
+    for _ in 0..10 {
+        let [q, v, a] = random_full_state(&mut rng, projected, coordinates);
+        let t = rng.random_range(0.1..3.0);
+        for (cq, cv) in [(0.3e-4, 0.6e-2), (1.0, 1.0)] {
+            let mut s_p = DMatrix::zeros(dimension, dimension);
+            projected.iteration_matrix(t, &q, &v, &a, cq, cv, &mut s_p);
+            let mut s_g = DMatrix::zeros(dimension, dimension);
+            gauss.exact_gauss_iteration_matrix(t, &q, &v, &a, cq, cv, &mut s_g);
+            worst = worst.max((&s_p - &s_g).amax() / s_g.amax());
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    for motion in MOTIONS {
+        for load in LOADS {
+            let (mut projected, gauss) = pair(&demo_link(motion, load), kinematics, coordinates);
+            let error = tangent_difference(&mut projected, &gauss, coordinates, 5);
+            eprintln!("{motion} {load:?}: tangent vs the Gauss points' exact tangent {error:.2e}");
+            assert!(error <= 2e-14, "{motion} {load:?}: {error:e}");
+        }
+    }
+    // Spatial, with rotary inertia and payload: orders 2 (tabulated second derivatives)
+    // and 3 (polarised at each state).
+    let model = &ritz_tests::built::general_base_fixture::MODEL;
+    for order in [2, 3] {
+        let kinematics = model
+            .variant(ritz::Path::Recursive, order)
+            .expect("compiled order")
+            .kinematics;
+        for motion in MOTIONS {
+            let link = scene::parse(
+                &format!("{GENERAL}\n[hub]\nradius = 0.2\nmotion = {motion}\n"),
+                std::path::Path::new("general.toml"),
+            )
+            .expect("parses")
+            .link();
+            let (mut projected, gauss) = pair(&link, kinematics, model.coordinates);
+            assert_eq!(projected.assembly(), Assembly::Projected);
+            let error = tangent_difference(&mut projected, &gauss, model.coordinates, 7);
+            eprintln!("general_base_fixture order {order}, {motion}: tangent vs the Gauss points' exact tangent {error:.2e}");
+            assert!(error <= 2e-14, "order {order}, {motion}: {error:e}");
+        }
+    }
+    for (name, scene, kinematics, coordinates) in shipped() {
+        let (mut projected, gauss) = pair(&scene.link(), kinematics, coordinates);
+        if projected.assembly() == Assembly::Projected {
+            let error = tangent_difference(&mut projected, &gauss, coordinates, 6);
+            eprintln!("{name}: tangent vs the Gauss points' exact tangent {error:.2e}");
+            assert!(error <= 2e-14, "{name}: {error:e}");
+        }
+    }
+}
+
+/// The Gauss-point assembly's exact tangent against central differences of its residual,
+/// where no projection exists to compare with: the arm scene (order 2, tabulated second
+/// derivatives) and `demo_arm` at order 3 (polarised at each state, with the third
+/// derivatives by an exact central difference) under every hub and load.
+#[test]
+fn the_gauss_point_exact_tangent_matches_central_differences() {
+    let mut links = Vec::new();
+    for (name, scene, kinematics, coordinates) in shipped() {
+        let (projected, gauss) = pair(&scene.link(), kinematics, coordinates);
+        if projected.assembly() == Assembly::GaussPoints {
+            links.push((name, gauss, coordinates));
+        }
+    }
+    assert!(!links.is_empty(), "a shipped scene on the Gauss points");
+    let model = &ritz_tests::built::demo_arm::MODEL;
+    let order3 = model
+        .variant(ritz::Path::Recursive, 3)
+        .expect("demo_arm has order 3")
+        .kinematics;
+    for motion in MOTIONS {
+        for load in LOADS {
+            let mut link = demo_link(motion, load);
+            link.name = "demo_arm order 3".into();
+            let (_, gauss) = pair(&link, order3, model.coordinates);
+            links.push((format!("demo_arm order 3, {motion}, {load:?}"), gauss, model.coordinates));
+        }
+    }
+    for (name, mut link, coordinates) in links {
+        let mut rng = ritz_tests::rng(9);
+        let dimension = link.dimension();
+        let mut worst = 0.0f64;
+        for _ in 0..4 {
+            let [q, v, a] = random_full_state(&mut rng, &link, coordinates);
+            let t = rng.random_range(0.1..3.0);
+            for (cq, cv) in [(0.3e-4, 0.6e-2), (1.0, 1.0)] {
+                let mut exact = DMatrix::zeros(dimension, dimension);
+                link.exact_gauss_iteration_matrix(t, &q, &v, &a, cq, cv, &mut exact);
+                let mut numeric = DMatrix::zeros(dimension, dimension);
+                finite_difference_iteration_matrix(&mut link, t, &q, &v, &a, cq, cv, &mut numeric);
+                worst = worst.max((&exact - &numeric).amax() / exact.amax());
+            }
+        }
+        eprintln!("{name}: Gauss-point exact tangent vs central differences {worst:.2e}");
+        assert!(worst <= 1e-10, "{name}: {worst:e}");
+    }
+}
+
 #[test]
 fn the_mass_matrix_agrees_with_the_gauss_point_assembly() {
     let (kinematics, coordinates) = demo_arm_order_2();
@@ -343,10 +459,7 @@ fn the_mass_matrix_agrees_with_the_gauss_point_assembly() {
     }
 }
 
-#[test]
-fn the_general_base_class_agrees_under_random_3d_base_motion() {
-    let model = &ritz_tests::built::general_base_fixture::MODEL;
-    let text = r#"
+const GENERAL: &str = r#"
 [beam]
 length = 1.5
 rho_a = 2.0
@@ -360,13 +473,15 @@ effects = ["bending_z", "bending_y", "torsion", "rotary_inertia", "payload"]
 [payload]
 mass = 0.4
 inertia = [1e-3, 2e-3, 3e-3]
-[hub]
-radius = 0.2
-motion = { kind = "fixed" }
 [simulation]
 duration = 1.0
 step = 0.001
 "#;
+
+#[test]
+fn the_general_base_class_agrees_under_random_3d_base_motion() {
+    let model = &ritz_tests::built::general_base_fixture::MODEL;
+    let text = &format!("{GENERAL}\n[hub]\nradius = 0.2\nmotion = {{ kind = \"fixed\" }}\n");
     let scene = scene::parse(text, std::path::Path::new("general.toml")).expect("parses");
     for order in [2, 3] {
         let variant = model
@@ -484,23 +599,32 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
         .find(|(name, ..)| name == "spin_up.toml")
         .expect("spin_up is shipped");
     let (mut projected, mut gauss) = pair(&scene.link(), kinematics, coordinates);
+    let (_, mut approximate_link) = pair(&scene.link(), kinematics, coordinates);
+    approximate_link.use_approximate_tangent();
     let exact = newton_sequences(&mut projected, 3);
-    let approximate = newton_sequences(&mut gauss, 3);
-    for (e, g) in exact.iter().zip(&approximate) {
+    let gauss_exact = newton_sequences(&mut gauss, 3);
+    let approximate = newton_sequences(&mut approximate_link, 3);
+    for ((e, ge), g) in exact.iter().zip(&gauss_exact).zip(&approximate) {
         let show = |s: &[f64]| {
             s.iter()
                 .map(|r| format!("{r:.1e}"))
                 .collect::<Vec<_>>()
                 .join(" → ")
         };
-        eprintln!("{name}, h = 0.05: exact tangent {}", show(e));
-        eprintln!("{name}, h = 0.05: Gauss-point tangent {}", show(g));
-        // Quadratic: each residual is at most (10 × the previous)², down to round-off.
-        for pair in e.windows(2) {
-            assert!(pair[1] <= (10.0 * pair[0]).powi(2).max(1e-13), "{e:?}");
+        eprintln!("{name}, h = 0.05: projected, exact tangent {}", show(e));
+        eprintln!("{name}, h = 0.05: Gauss points, exact tangent {}", show(ge));
+        eprintln!("{name}, h = 0.05: Gauss points, approximate tangent {}", show(g));
+        for e in [e, ge] {
+            // Quadratic: each residual is at most (10 × the previous)², down to round-off.
+            for pair in e.windows(2) {
+                assert!(pair[1] <= (10.0 * pair[0]).powi(2).max(1e-13), "{e:?}");
+            }
+            // It reaches round-off in at most three corrections.
+            assert!(e.iter().take(4).any(|&r| r < 1e-13), "{e:?}");
         }
-        // It reaches round-off in at most three corrections.
-        assert!(e.iter().take(4).any(|&r| r < 1e-13), "{e:?}");
+        // The approximate tangent converges linearly: its second correction is not yet at
+        // round-off.
+        assert!(g[2] > 1e-12, "{g:?}");
     }
 }
 

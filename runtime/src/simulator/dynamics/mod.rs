@@ -50,6 +50,7 @@ mod iteration;
 mod modes;
 mod observe;
 mod projected;
+mod tangent;
 
 pub use gauss::gauss_legendre;
 
@@ -113,6 +114,9 @@ pub struct FlexibleLink {
     hub_cache: std::cell::Cell<Option<(f64, HubAngles)>>,
     /// The Gauss-point path's stations at the last `(q, v)` (`stations`).
     station_cache: RefCell<StationCache>,
+    /// The second derivatives of the kinematics at the stations of the exact tangent,
+    /// tabulated at order ≤ 2, where they are constant (`tangent.rs`).
+    second_derivatives: Option<Vec<tangent::SecondDerivatives>>,
 }
 
 /// `(q, v, stations)` of the last station evaluation.
@@ -263,7 +267,9 @@ impl FlexibleLink {
             projected: None,
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
+            second_derivatives: None,
         };
+        flexible.second_derivatives = flexible.second_derivative_table();
         flexible.projected = flexible
             .kinematics
             .projected()
@@ -289,6 +295,19 @@ impl FlexibleLink {
     /// Assembles at the Gauss points from now on (the reference assembly).
     pub fn use_gauss_points(&mut self) {
         self.projected = None;
+    }
+
+    /// On the Gauss-point path, iterates on the approximate tangent
+    /// ([`FlexibleLink::generated_iteration_matrix`]) from now on, also at order ≤ 2
+    /// (for comparison).
+    pub fn use_approximate_tangent(&mut self) {
+        self.second_derivatives = None;
+    }
+
+    /// `true` when Newton iterates on an exact tangent: the projected path, or the
+    /// Gauss-point path at order ≤ 2 (tabulated second derivatives).
+    pub fn exact_tangent(&self) -> bool {
+        self.projected.is_some() || self.tabulated_second_derivatives()
     }
 
     /// The inertia forces of the elastic coordinates and the hub row under the base
@@ -470,6 +489,8 @@ impl SecondOrderSystem for FlexibleLink {
     ) {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
+        } else if self.tabulated_second_derivatives() {
+            self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         }
@@ -500,7 +521,7 @@ impl SecondOrderSystem for FlexibleLink {
             );
         } else {
             self.residual(t, q, v, a, residual);
-            self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, matrix);
+            self.iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, matrix);
         }
     }
 }

@@ -1,0 +1,501 @@
+//! The exact tangent of the Gauss-point assembly: the derivatives of every term of the
+//! residual by `q`, `q̇`, `q̈` (and the hub angle), from the stations' kinematics and their
+//! second derivatives.
+//!
+//! With `P_j = Σ_k X_{,jk} q̇_k`, `T_j = Σ_k X_{,jk} q̈_k` and `C_j = D³X[e_j, q̇, q̇]` of
+//! `X = R, u` (the derivatives of `Ẋ`, `Σ_k X_{,k} q̈_k` and `D²X[q̇, q̇]` by `q_j`):
+//!
+//! - translation, `F_i = m L u_{,i}·A`: `∂A/∂q_j = α × L u_{,j} + ω × (ω × L u_{,j})
+//!   + 2 ω × L P_j + L (T_j + C_j)`, `∂A/∂q̇_j = 2 ω × L u_{,j} + 2 L P_j`,
+//!   `∂A/∂q̈_j = L u_{,j}`, and `∂F_i/∂q_j = m L (u_{,ij}·A + u_{,i}·∂A/∂q_j)`;
+//! - rotary inertia, `F_i = c_i·J ω_s + W_i·J ω̇_s` with `c_i = 2 vect(skew(Ṙᵀ R_{,i})) −
+//!   R_{,i}ᵀ ω`: by `q_j`, `δR = R_{,j}`, `δR_{,i} = R_{,ij}`, `δṘ = P_j`, `δR̈ = T_j + C_j`;
+//!   by `q̇_j`, `δṘ = R_{,j}`, `δR̈ = 2 P_j`; by `q̈_j`, `δR̈ = R_{,j}`; each carried through
+//!   `ω_s`, `ω̇_s`, `c_i` and `W_i` by the product rule;
+//! - tip loads: `∂Q_i/∂q_j = L u_{,ij}·F_b + L u_{,i}·∂F_b/∂q_j + ∂W_i/∂q_j·M_s + W_i·∂M_s/∂q_j`
+//!   with `∂W_i/∂q_j = vect(skew(R_{,j}ᵀ R_{,i} + Rᵀ R_{,ij}))` (follower: `F_b = R f`;
+//!   dead: `M_s = Rᵀ m`).
+//!
+//! The second derivatives come from the directional stage by polarisation,
+//! `X_{,ij} = ½ (D²X[e_i + e_j] − D²X[e_i] − D²X[e_j])` (exact for the truncated series,
+//! which is a polynomial in `q`), and `C_j` by a central difference of `D²X[q̇, q̇]` along
+//! `e_j` exact for its degree `m − 2` in `q`. At order `m ≤ 2` the second derivatives are
+//! constant and `C_j = 0`: they are tabulated once at set-up, and the exact tangent costs
+//! about as much as the approximate one ([`FlexibleLink::generated_iteration_matrix`]).
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use super::{FlexibleLink, Station, axial};
+use crate::simulator::HubDrive;
+use crate::simulator::motion::BaseMotion;
+
+/// The second derivatives of the kinematics at one station.
+#[derive(Clone, Debug)]
+pub(super) struct SecondDerivatives {
+    n: usize,
+    /// `R_{,ij}`, `i ≤ j`, packed by [`SecondDerivatives::index`].
+    rotation: Vec<Matrix3<f64>>,
+    /// `u_{,ij}`, packed likewise.
+    displacement: Vec<Vector3<f64>>,
+    /// `D³R[e_j, q̇, q̇]` (zero at order ≤ 2).
+    rotation3: Vec<Matrix3<f64>>,
+    /// `D³u[e_j, q̇, q̇]`.
+    displacement3: Vec<Vector3<f64>>,
+}
+
+impl SecondDerivatives {
+    fn zeros(n: usize) -> SecondDerivatives {
+        let pairs = n * (n + 1) / 2;
+        SecondDerivatives {
+            n,
+            rotation: vec![Matrix3::zeros(); pairs],
+            displacement: vec![Vector3::zeros(); pairs],
+            rotation3: vec![Matrix3::zeros(); n],
+            displacement3: vec![Vector3::zeros(); n],
+        }
+    }
+
+    fn index(&self, i: usize, j: usize) -> usize {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        i * self.n - i * (i + 1) / 2 + j
+    }
+
+    fn rotation(&self, i: usize, j: usize) -> &Matrix3<f64> {
+        &self.rotation[self.index(i, j)]
+    }
+
+    fn displacement(&self, i: usize, j: usize) -> &Vector3<f64> {
+        &self.displacement[self.index(i, j)]
+    }
+}
+
+/// `(vect(skew(Aᵀ B)))`: the axial vector of a product, without forming it.
+fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
+    // (Aᵀ B)_{kl} = a_k · b_l with a_k, b_l the columns.
+    let p = |k: usize, l: usize| a.column(k).dot(&b.column(l));
+    0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
+}
+
+/// The weights of the central difference `f'(0) ≈ Σ_{k=1}^{K} w_k (f(k s) − f(−k s)) / s`,
+/// exact for polynomials of degree `2K`: `w_k = (−1)^{k+1} (K!)² / (k (K − k)! (K + k)!)`.
+fn central_weights(half_width: usize) -> Vec<f64> {
+    let factorial = |n: usize| (1..=n).map(|x| x as f64).product::<f64>();
+    let k2 = factorial(half_width).powi(2);
+    (1..=half_width)
+        .map(|k| {
+            let sign = if k % 2 == 1 { 1.0 } else { -1.0 };
+            sign * k2 / (k as f64 * factorial(half_width - k) * factorial(half_width + k))
+        })
+        .collect()
+}
+
+impl FlexibleLink {
+    /// The stations of the exact tangent: the Gauss points, then the tip.
+    fn tangent_stations(&self) -> impl Iterator<Item = f64> + '_ {
+        self.gauss.iter().map(|&(xi, _)| xi).chain([1.0])
+    }
+
+    /// `true` when the second derivatives are constant (order ≤ 2) and tabulated, so the
+    /// exact tangent is cheap and the Gauss-point path uses it.
+    pub(super) fn tabulated_second_derivatives(&self) -> bool {
+        self.second_derivatives.is_some()
+    }
+
+    /// The second derivatives of every station ([`FlexibleLink::tangent_stations`]) at
+    /// order ≤ 2, where they do not depend on `q`: for [`FlexibleLink::new`].
+    pub(super) fn second_derivative_table(&self) -> Option<Vec<SecondDerivatives>> {
+        if self.kinematics.order() > 2 {
+            return None;
+        }
+        let zero = vec![0.0; self.n];
+        Some(
+            self.tangent_stations()
+                .map(|xi| self.second_derivatives_at(xi, &zero, &zero))
+                .collect(),
+        )
+    }
+
+    /// The second derivatives at `ξ` and `(q, q̇)`, by polarising the directional stage
+    /// (module docs).
+    fn second_derivatives_at(&self, xi: f64, q: &[f64], v: &[f64]) -> SecondDerivatives {
+        let n = self.n;
+        let mut out = SecondDerivatives::zeros(n);
+        let second = |direction: &[f64]| {
+            let [_, _, d2] = self
+                .kinematics
+                .directional_at(xi, q, direction)
+                .expect("checked in new");
+            (d2.rotation, d2.displacement)
+        };
+        let mut direction = vec![0.0; n];
+        let mut diagonal = Vec::with_capacity(n);
+        for i in 0..n {
+            direction[i] = 1.0;
+            diagonal.push(second(&direction));
+            direction[i] = 0.0;
+        }
+        for i in 0..n {
+            let index = out.index(i, i);
+            (out.rotation[index], out.displacement[index]) = diagonal[i];
+            for j in i + 1..n {
+                direction[i] = 1.0;
+                direction[j] = 1.0;
+                let (r, u) = second(&direction);
+                direction[i] = 0.0;
+                direction[j] = 0.0;
+                // D²X[e_i + e_j] = X_{,ii} + 2 X_{,ij} + X_{,jj}.
+                let index = out.index(i, j);
+                out.rotation[index] = 0.5 * (r - diagonal[i].0 - diagonal[j].0);
+                out.displacement[index] = 0.5 * (u - diagonal[i].1 - diagonal[j].1);
+            }
+        }
+        let m = self.kinematics.order();
+        if m > 2 {
+            // D²X[v, v] at q + s e_j is a polynomial of degree m − 2 in s.
+            let half_width = (m - 1) / 2;
+            let weights = central_weights(half_width);
+            let s = 0.5 / half_width as f64;
+            let mut shifted = q.to_vec();
+            for j in 0..n {
+                let (mut r3, mut u3) = (Matrix3::zeros(), Vector3::zeros());
+                for (k, w) in weights.iter().enumerate() {
+                    let offset = (k + 1) as f64 * s;
+                    let mut at = |x: f64| {
+                        shifted[j] = q[j] + x;
+                        let [_, _, d2] = self
+                            .kinematics
+                            .directional_at(xi, &shifted, v)
+                            .expect("checked in new");
+                        (d2.rotation, d2.displacement)
+                    };
+                    let (rp, up) = at(offset);
+                    let (rm, um) = at(-offset);
+                    r3 += (w / s) * (rp - rm);
+                    u3 += (w / s) * (up - um);
+                }
+                shifted[j] = q[j];
+                out.rotation3[j] = r3;
+                out.displacement3[j] = u3;
+            }
+        }
+        out
+    }
+
+    /// The exact iteration matrix `S = ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q` of the Gauss-point
+    /// assembly (module docs) into `out`: with the tabulated second derivatives at order
+    /// ≤ 2, else by polarising the directional stage at `(q, q̇)` (about `n²/2` directional
+    /// evaluations a station: the reference, not a fast path).
+    #[allow(clippy::too_many_arguments)]
+    pub fn exact_gauss_iteration_matrix(
+        &self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        cq: f64,
+        cv: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        let n = self.n;
+        let hub_column = self.torque_driven().then_some(n);
+        let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+        let base = self.hub_kinematics(angle, rate, acceleration);
+        let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+        out.fill(0.0);
+        let computed;
+        let table: &[SecondDerivatives] = match &self.second_derivatives {
+            Some(table) => table,
+            None => {
+                computed = self
+                    .tangent_stations()
+                    .map(|xi| self.second_derivatives_at(xi, qe, ve))
+                    .collect::<Vec<_>>();
+                &computed
+            }
+        };
+        let stations = self.stations(qe, ve);
+        let l = self.length;
+        let tip = self.gauss.len();
+        for (g, (s, &(xi, w))) in stations.iter().zip(&self.gauss).enumerate() {
+            let terms = Terms {
+                link: self,
+                base: &base,
+                station: s,
+                second: &table[g],
+                ae,
+                ve,
+                cq,
+                cv,
+                hub_column,
+            };
+            terms.translation(xi, self.rho_a * l * w, out);
+            if let Some(inertia) = &self.rotary {
+                terms.rotary(inertia, l * w, out);
+            }
+        }
+        if let Some((mass, inertia)) = &self.payload {
+            let terms = Terms {
+                link: self,
+                base: &base,
+                station: &stations[tip],
+                second: &table[tip],
+                ae,
+                ve,
+                cq,
+                cv,
+                hub_column,
+            };
+            terms.translation(1.0, *mass, out);
+            terms.rotary(inertia, 1.0, out);
+        }
+        drop(stations);
+        self.tip_load_stiffness(t, qe, &table[tip], cq, out);
+        let elastic = cq + cv * self.damping;
+        for i in 0..n {
+            for k in 0..n {
+                out[(i, k)] += elastic * self.stiffness[(i, k)];
+            }
+        }
+        if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub_column, &self.hub) {
+            out[(h, h)] += inertia;
+        }
+    }
+
+    /// `−c_q ∂Q/∂q` of the tip load into `out`.
+    fn tip_load_stiffness(
+        &self,
+        t: f64,
+        q: &[f64],
+        second: &SecondDerivatives,
+        cq: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        let n = self.n;
+        let Some(load) = &self.load else { return };
+        let factor = load.profile.factor(t);
+        if factor == 0.0 || cq == 0.0 {
+            return;
+        }
+        let mut d_rotation = vec![Matrix3::zeros(); n];
+        let mut d_displacement = vec![Vector3::zeros(); n];
+        let pose = self
+            .kinematics
+            .tip_jacobian(q, &mut d_rotation, &mut d_displacement);
+        let r = pose.rotation;
+        let (force, moment) = (
+            Vector3::from(load.force) * factor,
+            Vector3::from(load.moment) * factor,
+        );
+        let l = self.length;
+        for i in 0..n {
+            let w_i = axial_of_product(&r, &d_rotation[i]);
+            for j in 0..n {
+                let d_w = axial_of_product(&d_rotation[j], &d_rotation[i])
+                    + axial_of_product(&r, second.rotation(i, j));
+                let derivative = if load.follower {
+                    // Q_i = L u_i·(R f) + W_i·m.
+                    l * second.displacement(i, j).dot(&(r * force))
+                        + l * d_displacement[i].dot(&(d_rotation[j] * force))
+                        + d_w.dot(&moment)
+                } else {
+                    // Q_i = L u_i·f + W_i·(Rᵀ m).
+                    l * second.displacement(i, j).dot(&force)
+                        + d_w.dot(&(r.transpose() * moment))
+                        + w_i.dot(&(d_rotation[j].transpose() * moment))
+                };
+                out[(i, j)] -= cq * derivative;
+            }
+        }
+    }
+}
+
+/// One station's contribution to the exact tangent.
+struct Terms<'a> {
+    link: &'a FlexibleLink,
+    base: &'a BaseMotion,
+    station: &'a Station,
+    second: &'a SecondDerivatives,
+    ae: &'a [f64],
+    ve: &'a [f64],
+    cq: f64,
+    cv: f64,
+    hub_column: Option<usize>,
+}
+
+impl Terms<'_> {
+    /// `P_j = Σ_k X_{,jk} q̇_k` and `T_j + C_j = Σ_k X_{,jk} q̈_k + D³X[e_j, q̇, q̇]` of the
+    /// rotation and the displacement.
+    #[allow(clippy::type_complexity)]
+    fn directional_second(
+        &self,
+    ) -> (
+        Vec<Matrix3<f64>>,
+        Vec<Vector3<f64>>,
+        Vec<Matrix3<f64>>,
+        Vec<Vector3<f64>>,
+    ) {
+        let n = self.link.n;
+        let d2 = self.second;
+        let mut p_r = vec![Matrix3::zeros(); n];
+        let mut p_u = vec![Vector3::zeros(); n];
+        let mut t_r = d2.rotation3.clone();
+        let mut t_u = d2.displacement3.clone();
+        for j in 0..n {
+            for k in 0..n {
+                let index = d2.index(j, k);
+                let (r, u) = (&d2.rotation[index], &d2.displacement[index]);
+                p_r[j] += r * self.ve[k];
+                p_u[j] += u * self.ve[k];
+                t_r[j] += r * self.ae[k];
+                t_u[j] += u * self.ae[k];
+            }
+        }
+        (p_r, p_u, t_r, t_u)
+    }
+
+    /// The translational terms of a point of mass `mass` at `ξ = xi`.
+    fn translation(&self, xi: f64, mass: f64, out: &mut DMatrix<f64>) {
+        let link = self.link;
+        let (n, l) = (link.n, link.length);
+        let (s, base) = (self.station, self.base);
+        let (cq, cv) = (self.cq, self.cv);
+        let e3 = Vector3::z();
+        let (_, p_u, _, t_u) = self.directional_second();
+        let (p, _, accel) = link.point(s, xi, base, self.ae);
+        let columns: Vec<Vector3<f64>> = s.d_displacement.iter().map(|j| l * j).collect();
+        // ∂A/∂q̈_j + c_v ∂A/∂q̇_j + c_q ∂A/∂q_j.
+        let directions: Vec<Vector3<f64>> = (0..n)
+            .map(|j| {
+                let g = &columns[j];
+                let d_v = 2.0 * base.omega.cross(g) + 2.0 * l * p_u[j];
+                let d_q = base.alpha.cross(g)
+                    + base.omega.cross(&base.omega.cross(g))
+                    + 2.0 * l * base.omega.cross(&p_u[j])
+                    + l * t_u[j];
+                g + cv * d_v + cq * d_q
+            })
+            .collect();
+        for i in 0..n {
+            for j in 0..n {
+                out[(i, j)] += mass
+                    * (columns[i].dot(&directions[j])
+                        + cq * l * self.second.displacement(i, j).dot(&accel));
+            }
+        }
+        let Some(h) = self.hub_column else { return };
+        let p_dot = l * s.rate.displacement;
+        let arm = e3.cross(&p);
+        // ∂A/∂θ̈ = e3 × p, ∂A/∂θ̇ = e3 × (ω × p) + ω × (e3 × p) + 2 e3 × ṗ,
+        // ∂A/∂θ = ∂(−g_b)/∂θ = e3 × g_b.
+        let d_rate =
+            e3.cross(&base.omega.cross(&p)) + base.omega.cross(&arm) + 2.0 * e3.cross(&p_dot);
+        let hub_direction = arm + cv * d_rate + cq * e3.cross(&base.gravity);
+        for i in 0..n {
+            out[(i, h)] += mass * columns[i].dot(&hub_direction);
+            out[(h, i)] +=
+                mass * (arm.dot(&directions[i]) + cq * e3.cross(&columns[i]).dot(&accel));
+        }
+        out[(h, h)] += mass * arm.dot(&hub_direction);
+    }
+
+    /// The rotary terms of inertia `inertia` with weight `weight`.
+    fn rotary(&self, inertia: &Matrix3<f64>, weight: f64, out: &mut DMatrix<f64>) {
+        let n = self.link.n;
+        let (s, base, d2) = (self.station, self.base, self.second);
+        let (cq, cv) = (self.cq, self.cv);
+        let e3 = Vector3::z();
+        let (omega, alpha) = (&base.omega, &base.alpha);
+        let (p_r, _, t_r, _) = self.directional_second();
+        let r = &s.pose.rotation;
+        let r_dot = &s.rate.rotation;
+        let mut r_ddot = s.convective.rotation;
+        for (column, &ak) in s.d_rotation.iter().zip(self.ae) {
+            r_ddot += column * ak;
+        }
+        let r_i = &s.d_rotation;
+        let omega_s = r.transpose() * omega + axial_of_product(r, r_dot);
+        let omega_s_dot = r_dot.transpose() * omega
+            + r.transpose() * alpha
+            + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
+        let y = inertia * omega_s;
+        let y_dot = inertia * omega_s_dot;
+        let w: Vec<Vector3<f64>> = r_i.iter().map(|ri| axial_of_product(r, ri)).collect();
+        let c: Vec<Vector3<f64>> = r_i
+            .iter()
+            .map(|ri| 2.0 * axial_of_product(r_dot, ri) - ri.transpose() * omega)
+            .collect();
+        let axis = r.transpose() * e3;
+        let axis_dot = r_dot.transpose() * e3;
+        // δω_s and δω̇_s by q_j and by q̇_j (by q̈_j: 0 and W_j).
+        let mut dws_q = Vec::with_capacity(n);
+        let mut dwsd_q = Vec::with_capacity(n);
+        let mut dws_v = Vec::with_capacity(n);
+        let mut dwsd_v = Vec::with_capacity(n);
+        for j in 0..n {
+            let (rj, pj, qj) = (&r_i[j], &p_r[j], &t_r[j]);
+            dws_q.push(
+                inertia
+                    * (rj.transpose() * omega
+                        + axial_of_product(rj, r_dot)
+                        + axial_of_product(r, pj)),
+            );
+            dwsd_q.push(
+                inertia
+                    * (pj.transpose() * omega
+                        + rj.transpose() * alpha
+                        + axial_of_product(pj, r_dot)
+                        + axial_of_product(r_dot, pj)
+                        + axial_of_product(rj, &r_ddot)
+                        + axial_of_product(r, qj)),
+            );
+            dws_v.push(inertia * w[j]);
+            dwsd_v.push(
+                inertia
+                    * (rj.transpose() * omega
+                        + axial_of_product(rj, r_dot)
+                        + axial_of_product(r_dot, rj)
+                        + 2.0 * axial_of_product(r, pj)),
+            );
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let rij = d2.rotation(i, j);
+                let dc_q = 2.0
+                    * (axial_of_product(&p_r[j], &r_i[i]) + axial_of_product(r_dot, rij))
+                    - rij.transpose() * omega;
+                let dw_q = axial_of_product(&r_i[j], &r_i[i]) + axial_of_product(r, rij);
+                let dc_v = 2.0 * axial_of_product(&r_i[j], &r_i[i]);
+                let d_q = dc_q.dot(&y) + c[i].dot(&dws_q[j]) + dw_q.dot(&y_dot) + w[i].dot(&dwsd_q[j]);
+                let d_v = dc_v.dot(&y) + c[i].dot(&dws_v[j]) + w[i].dot(&dwsd_v[j]);
+                let d_a = w[i].dot(&dws_v[j]);
+                out[(i, j)] += weight * (d_a + cv * d_v + cq * d_q);
+            }
+        }
+        let Some(h) = self.hub_column else { return };
+        // The hub row H = (Ṙᵀ e3)·J ω_s + (Rᵀ e3)·J ω̇_s by q_j, q̇_j, q̈_j.
+        for j in 0..n {
+            let (rj, pj) = (&r_i[j], &p_r[j]);
+            let d_q = (pj.transpose() * e3).dot(&y)
+                + axis_dot.dot(&dws_q[j])
+                + (rj.transpose() * e3).dot(&y_dot)
+                + axis.dot(&dwsd_q[j]);
+            let d_v =
+                (rj.transpose() * e3).dot(&y) + axis_dot.dot(&dws_v[j]) + axis.dot(&dwsd_v[j]);
+            let d_a = axis.dot(&dws_v[j]);
+            out[(h, j)] += weight * (d_a + cv * d_v + cq * d_q);
+        }
+        // By θ̇ (ω = θ̇ e3: δω_s = Rᵀe3, δω̇_s = Ṙᵀe3, δc_i = −R_iᵀ e3) and θ̈ (δω̇_s = Rᵀe3).
+        let j_axis = inertia * axis;
+        let j_axis_dot = inertia * axis_dot;
+        for i in 0..n {
+            let d_v = -(r_i[i].transpose() * e3).dot(&y)
+                + c[i].dot(&j_axis)
+                + w[i].dot(&j_axis_dot);
+            let d_a = w[i].dot(&j_axis);
+            out[(i, h)] += weight * (d_a + cv * d_v);
+        }
+        let d_v = axis_dot.dot(&j_axis) + axis.dot(&j_axis_dot);
+        let d_a = axis.dot(&j_axis);
+        out[(h, h)] += weight * (d_a + cv * d_v);
+    }
+}
