@@ -198,7 +198,7 @@ pub struct Summary {
     /// setting up its equations), s.
     pub setup_s: f64,
     /// How the equations were assembled: `"projected"` (the generated projected
-    /// equations) or `"gauss_points"`.
+    /// equations), `"fused"` (the Gauss points on tabulated stations) or `"gauss_points"`.
     pub assembly: &'static str,
     /// `"exact"` or `"approximate"`: the tangent Newton iterated on.
     pub tangent: &'static str,

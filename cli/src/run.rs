@@ -261,6 +261,7 @@ fn print_summary(out: &mut impl Write, report: &Report, dir: &Path) -> io::Resul
         "  equations   {}, {} tangent (set up in {:.3} s)",
         match report.assembly {
             "projected" => "projected",
+            "fused" => "fused (Gauss points on tabulated stations)",
             _ => "Gauss points",
         },
         if report.exact_tangent {

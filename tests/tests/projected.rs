@@ -163,6 +163,79 @@ fn shipped_scene_models_agree_with_the_gauss_point_assembly() {
     );
 }
 
+/// The fused assembly (stations tabulated once, order ≤ 2) against the Gauss-point
+/// reference: every shipped scene, `demo_arm` at order 2 under both hubs, and the general
+/// class at order 2 under random 3-D base motion; and its exact tangent against the
+/// projected tangent where both exist.
+#[test]
+fn the_fused_assembly_agrees_with_the_gauss_point_assembly() {
+    let fused_of = |link: &ritz::simulator::Link,
+                    kinematics: &'static (dyn Kinematics + Sync),
+                    coordinates: &[Coordinate]| {
+        let (mut projected, gauss) = pair(link, kinematics, coordinates);
+        let mut fused = FlexibleLink::new(link, Box::new(kinematics), coordinates).expect("builds");
+        assert!(fused.use_fused(), "order ≤ 2");
+        assert_eq!(fused.assembly(), Assembly::Fused);
+        if projected.assembly() == Assembly::Projected {
+            let error = tangent_difference(&mut projected, &gauss, coordinates, 12);
+            assert!(error <= 2e-14, "{error:e}");
+        }
+        (fused, gauss)
+    };
+    let mut cases = Vec::new();
+    for (name, scene, kinematics, coordinates) in shipped() {
+        if scene.model.order <= 2 {
+            cases.push((name, scene.link(), kinematics, coordinates, true));
+        }
+    }
+    let (kinematics, coordinates) = demo_arm_order_2();
+    for motion in MOTIONS {
+        cases.push((
+            format!("demo_arm, {motion}"),
+            demo_link(motion, None),
+            kinematics,
+            coordinates,
+            true,
+        ));
+    }
+    let model = &ritz_tests::built::general_base_fixture::MODEL;
+    let general = scene::parse(
+        &format!("{GENERAL}\n[hub]\nradius = 0.2\nmotion = {{ kind = \"fixed\" }}\n"),
+        std::path::Path::new("general.toml"),
+    )
+    .expect("parses");
+    let kinematics = model
+        .variant(ritz::Path::Recursive, 2)
+        .expect("compiled order")
+        .kinematics;
+    cases.push((
+        "general_base_fixture".into(),
+        general.link(),
+        kinematics,
+        model.coordinates,
+        false,
+    ));
+    for (name, link, kinematics, coordinates, planar) in cases {
+        let (mut fused, gauss) = fused_of(&link, kinematics, coordinates);
+        let worst = worst_difference(&fused, &gauss, coordinates, planar, 13, 40);
+        // The exact tangent on the table against the reference's, polarised at each state.
+        let mut rng = ritz_tests::rng(14);
+        let dimension = fused.dimension();
+        let mut tangent = 0.0f64;
+        for _ in 0..5 {
+            let [q, v, a] = random_full_state(&mut rng, &fused, coordinates);
+            let mut s_f = DMatrix::zeros(dimension, dimension);
+            fused.iteration_matrix(0.7, &q, &v, &a, 0.3e-4, 0.6e-2, &mut s_f);
+            let mut s_g = DMatrix::zeros(dimension, dimension);
+            gauss.exact_gauss_iteration_matrix(0.7, &q, &v, &a, 0.3e-4, 0.6e-2, &mut s_g);
+            tangent = tangent.max((&s_f - &s_g).amax() / s_g.amax());
+        }
+        eprintln!("{name}: fused vs Gauss points {worst:.2e}, tangent {tangent:.2e}");
+        assert!(worst <= 5e-15, "{name}: {worst:e}");
+        assert!(tangent <= 2e-15, "{name}: tangent {tangent:e}");
+    }
+}
+
 fn demo_arm_order_2() -> (&'static (dyn Kinematics + Sync), &'static [Coordinate]) {
     let model = &ritz_tests::built::demo_arm::MODEL;
     let variant = model
@@ -380,7 +453,9 @@ fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
             let (mut projected, gauss) = pair(&link, kinematics, model.coordinates);
             assert_eq!(projected.assembly(), Assembly::Projected);
             let error = tangent_difference(&mut projected, &gauss, model.coordinates, 7);
-            eprintln!("general_base_fixture order {order}, {motion}: tangent vs the Gauss points' exact tangent {error:.2e}");
+            eprintln!(
+                "general_base_fixture order {order}, {motion}: tangent vs the Gauss points' exact tangent {error:.2e}"
+            );
             assert!(error <= 2e-14, "order {order}, {motion}: {error:e}");
         }
     }
@@ -395,19 +470,29 @@ fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
 }
 
 /// The Gauss-point assembly's exact tangent against central differences of its residual,
-/// where no projection exists to compare with: the arm scene (order 2, tabulated second
-/// derivatives) and `demo_arm` at order 3 (polarised at each state, with the third
-/// derivatives by an exact central difference) under every hub and load.
+/// where no projection exists to compare with: the arm scene (order 2; polarised at each
+/// state, and from the fused assembly's table) and `demo_arm` at order 3 (polarised at
+/// each state, with the third derivatives by an exact central difference) under every hub
+/// and load.
 #[test]
 fn the_gauss_point_exact_tangent_matches_central_differences() {
     let mut links = Vec::new();
     for (name, scene, kinematics, coordinates) in shipped() {
         let (projected, gauss) = pair(&scene.link(), kinematics, coordinates);
-        if projected.assembly() == Assembly::GaussPoints {
+        if projected.assembly() != Assembly::Projected {
+            // Polarised at each state (the reference) and from the fused table.
+            let mut fused = FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates)
+                .expect("builds");
+            if fused.use_fused() {
+                links.push((format!("{name}, fused"), fused, coordinates));
+            }
             links.push((name, gauss, coordinates));
         }
     }
-    assert!(!links.is_empty(), "a shipped scene on the Gauss points");
+    assert!(
+        !links.is_empty(),
+        "a shipped scene above the projection limit"
+    );
     let model = &ritz_tests::built::demo_arm::MODEL;
     let order3 = model
         .variant(ritz::Path::Recursive, 3)
@@ -418,7 +503,11 @@ fn the_gauss_point_exact_tangent_matches_central_differences() {
             let mut link = demo_link(motion, load);
             link.name = "demo_arm order 3".into();
             let (_, gauss) = pair(&link, order3, model.coordinates);
-            links.push((format!("demo_arm order 3, {motion}, {load:?}"), gauss, model.coordinates));
+            links.push((
+                format!("demo_arm order 3, {motion}, {load:?}"),
+                gauss,
+                model.coordinates,
+            ));
         }
     }
     for (name, mut link, coordinates) in links {
@@ -598,9 +687,9 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
         .into_iter()
         .find(|(name, ..)| name == "spin_up.toml")
         .expect("spin_up is shipped");
-    let (mut projected, mut gauss) = pair(&scene.link(), kinematics, coordinates);
-    let (_, mut approximate_link) = pair(&scene.link(), kinematics, coordinates);
-    approximate_link.use_approximate_tangent();
+    let (mut projected, mut approximate_link) = pair(&scene.link(), kinematics, coordinates);
+    let (_, mut gauss) = pair(&scene.link(), kinematics, coordinates);
+    assert!(gauss.use_fused(), "spin-up is at order 2");
     let exact = newton_sequences(&mut projected, 3);
     let gauss_exact = newton_sequences(&mut gauss, 3);
     let approximate = newton_sequences(&mut approximate_link, 3);
@@ -612,8 +701,11 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
                 .join(" → ")
         };
         eprintln!("{name}, h = 0.05: projected, exact tangent {}", show(e));
-        eprintln!("{name}, h = 0.05: Gauss points, exact tangent {}", show(ge));
-        eprintln!("{name}, h = 0.05: Gauss points, approximate tangent {}", show(g));
+        eprintln!("{name}, h = 0.05: fused, exact tangent {}", show(ge));
+        eprintln!(
+            "{name}, h = 0.05: Gauss points, approximate tangent {}",
+            show(g)
+        );
         for e in [e, ge] {
             // Quadratic: each residual is at most (10 × the previous)², down to round-off.
             for pair in e.windows(2) {

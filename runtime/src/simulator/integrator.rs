@@ -254,8 +254,11 @@ impl Error for IntegratorError {}
 /// the size of the terms the residual balances, stiff ones included, so a tolerance near
 /// round-off (`1e-10`) is reachable. `s` costs one matrix–vector product (the iteration
 /// matrix at the first iterate is evaluated with its residual,
-/// `SecondOrderSystem::residual_and_iteration_matrix`). Each correction re-evaluates the
-/// iteration matrix (full Newton); a linear system converges after one.
+/// `SecondOrderSystem::residual_and_iteration_matrix`). Later corrections keep that
+/// matrix and its factors while each reduces the residual at least tenfold
+/// ([`REUSE_CONTRACTION`]; with the exact tangent, Newton's quadratic convergence makes
+/// the matrix of the first iterate good to the square of its first correction), and
+/// evaluate it afresh otherwise; a linear system converges after one.
 ///
 /// The residual must be computable to better than `tolerance · s`: in coordinates where
 /// large stiff terms cancel (a stiff spring between absolute coordinates), round-off of
@@ -287,9 +290,13 @@ pub struct StepReport {
     pub refined: bool,
 }
 
-/// Newton switches to the refined iteration matrix when a correction reduces the residual
-/// by less than this factor.
+/// Newton switches to the refined iteration matrix when a correction with the iteration
+/// matrix of the iterate before reduces the residual by less than this factor.
 pub const CONTRACTION: f64 = 0.25;
+
+/// Newton keeps the factored iteration matrix of an earlier iterate while each correction
+/// reduces the residual by at least this factor, and evaluates it afresh otherwise.
+pub const REUSE_CONTRACTION: f64 = 0.1;
 
 /// The generalized-α method with its parameters (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -366,6 +373,7 @@ impl GeneralizedAlpha {
         let (am, af, beta, gamma) = self.parameters();
         let c = (1.0 - af) / (1.0 - am);
         let (cq, cv) = self.coefficients(h);
+        let state_t = state.t;
         let t1 = state.t + h;
         let State {
             q: q0,
@@ -383,19 +391,28 @@ impl GeneralizedAlpha {
             w.q_base[i] = q0[i] + h * v0[i] + h * h * ((0.5 - beta) * abar0[i] + beta * abar);
             w.v_base[i] = v0[i] + h * ((1.0 - gamma) * abar0[i] + gamma * abar);
         }
+        // The predictor: q̈ extrapolated linearly from the last step when the state is the
+        // one it left, else q̈_n.
         w.a.copy_from(a0);
+        if w.last_t.to_bits() == state_t.to_bits() && w.last_a_end == *a0 {
+            let ratio = h / w.last_h;
+            for i in 0..n {
+                w.a[i] += ratio * (a0[i] - w.last_a_start[i]);
+            }
+        }
         let mut scale = 0.0;
         let mut iterations = 0;
         let mut previous = f64::INFINITY;
         let mut refined = false;
+        // The iterate at which the factored iteration matrix was evaluated.
+        let mut matrix_at = 0;
         loop {
             for i in 0..n {
                 w.q[i] = w.q_base[i] + cq * w.a[i];
                 w.v[i] = w.v_base[i] + cv * w.a[i];
             }
             // At the first iterate, the iteration matrix with the residual.
-            let have_matrix = iterations == 0;
-            if have_matrix {
+            if iterations == 0 {
                 w.s.fill(0.0);
                 system.residual_and_iteration_matrix(
                     t1, &w.q, &w.v, &w.a, cq, cv, &mut w.r, &mut w.s,
@@ -435,18 +452,32 @@ impl GeneralizedAlpha {
                     residual: if scale > 0.0 { norm / scale } else { norm },
                 });
             }
-            // A correction that barely reduced the residual: the approximate tangent is
-            // not good enough here; use the refined one for the rest of the step.
-            refined |= iterations > 0 && norm > CONTRACTION * previous;
+            let mut evaluate = iterations == 0;
+            if iterations > 0 && !refined && norm > REUSE_CONTRACTION * previous {
+                if matrix_at + 1 == iterations {
+                    // A matrix of the last iterate barely reduced the residual: the
+                    // approximate tangent is not good enough here; use the refined one for
+                    // the rest of the step.
+                    refined = norm > CONTRACTION * previous;
+                } else {
+                    // A matrix of an earlier iterate: evaluate it here.
+                    evaluate = true;
+                }
+            }
             previous = norm;
             if refined {
                 w.s.fill(0.0);
                 system.refined_iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
-            } else if !have_matrix {
+                evaluate = true;
+            } else if evaluate && iterations > 0 {
                 w.s.fill(0.0);
                 system.iteration_matrix(t1, &w.q, &w.v, &w.a, cq, cv, &mut w.s);
             }
-            w.factors.factor(&w.s, t1)?.solve(&w.r, &mut w.delta)?;
+            if evaluate {
+                w.factors.factor(&w.s, t1)?;
+                matrix_at = iterations;
+            }
+            w.factors.solve(&w.r, &mut w.delta)?;
             w.a += &w.delta;
             iterations += 1;
         }
@@ -457,6 +488,9 @@ impl GeneralizedAlpha {
         if !(all_finite(&w.a) && all_finite(&w.abar)) {
             return Err(IntegratorError::NonFinite { t: t1 });
         }
+        (w.last_t, w.last_h) = (t1, h);
+        w.last_a_start.copy_from(a0);
+        w.last_a_end.copy_from(&w.a);
         q0.copy_from(&w.q);
         v0.copy_from(&w.v);
         a0.copy_from(&w.a);
@@ -503,6 +537,12 @@ struct Work {
     delta: DVector<f64>,
     s: DMatrix<f64>,
     factors: Factors,
+    /// The last step, for the predictor: `t_{n+1}` (NaN before the first), `h`, `q̈_n` and
+    /// `q̈_{n+1}`.
+    last_t: f64,
+    last_h: f64,
+    last_a_start: DVector<f64>,
+    last_a_end: DVector<f64>,
 }
 
 impl Work {
@@ -521,6 +561,10 @@ impl Work {
             delta: z(),
             s: DMatrix::zeros(n, n),
             factors: Factors::with_dimension(n),
+            last_t: f64::NAN,
+            last_h: 0.0,
+            last_a_start: DVector::zeros(n),
+            last_a_end: DVector::zeros(n),
         }
     }
 }

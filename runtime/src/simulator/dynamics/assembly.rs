@@ -5,11 +5,13 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::{Energies, FlexibleLink, Station, axial};
+use crate::Pose;
 use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
 
 impl FlexibleLink {
-    /// The stations of the Gauss rule, then the tip when there is a payload, at `(q, v)`:
+    /// The stations of the Gauss rule, then the tip when there is a payload, at `(q, v)`
+    /// (from the Taylor table on the fused assembly):
     /// kept from the last call at the same `(q, v)` (Newton evaluates the residual and
     /// then the iteration matrix at the same state).
     pub(super) fn stations(&self, q: &[f64], v: &[f64]) -> std::cell::Ref<'_, Vec<Station>> {
@@ -21,15 +23,38 @@ impl FlexibleLink {
         }
         {
             let mut cache = self.station_cache.borrow_mut();
-            let mut stations: Vec<Station> = self
-                .gauss
-                .iter()
-                .map(|&(xi, _)| self.station(xi, q, v))
-                .collect();
-            if self.payload.is_some() {
-                stations.push(self.station(1.0, q, v));
+            let count = self.gauss.len() + usize::from(self.payload.is_some());
+            match &self.taylor {
+                // The fused assembly: the Gauss points, then the tip, from the table, into
+                // the cached stations' buffers.
+                Some(table) => {
+                    let n = self.n;
+                    cache.2.resize_with(count, || Station {
+                        pose: Pose::identity(),
+                        d_rotation: vec![Matrix3::zeros(); n],
+                        d_displacement: vec![Vector3::zeros(); n],
+                        rate: Pose::identity(),
+                        convective: Pose::identity(),
+                    });
+                    for (s, out) in table.iter().zip(cache.2.iter_mut()) {
+                        s.station_into(q, v, out);
+                    }
+                }
+                None => {
+                    cache.2 = self
+                        .gauss
+                        .iter()
+                        .map(|&(xi, _)| xi)
+                        .chain([1.0])
+                        .take(count)
+                        .map(|xi| self.station(xi, q, v))
+                        .collect();
+                }
             }
-            *cache = (q.to_vec(), v.to_vec(), stations);
+            cache.0.clear();
+            cache.0.extend_from_slice(q);
+            cache.1.clear();
+            cache.1.extend_from_slice(v);
         }
         std::cell::Ref::map(self.station_cache.borrow(), |c| &c.2)
     }

@@ -45,6 +45,7 @@ use crate::simulator::{HubDrive, InitialShape, Link, TipLoad};
 use crate::{Coordinate, Field, Kinematics, Pose};
 
 mod assembly;
+mod fused;
 mod gauss;
 mod iteration;
 mod modes;
@@ -114,9 +115,8 @@ pub struct FlexibleLink {
     hub_cache: std::cell::Cell<Option<(f64, HubAngles)>>,
     /// The Gauss-point path's stations at the last `(q, v)` (`stations`).
     station_cache: RefCell<StationCache>,
-    /// The second derivatives of the kinematics at the stations of the exact tangent,
-    /// tabulated at order ≤ 2, where they are constant (`tangent.rs`).
-    second_derivatives: Option<Vec<tangent::SecondDerivatives>>,
+    /// The stations' Taylor table of the fused assembly (order ≤ 2, [`Assembly::Fused`]).
+    taylor: Option<Vec<fused::TaylorStation>>,
 }
 
 /// `(q, v, stations)` of the last station evaluation.
@@ -131,6 +131,9 @@ pub enum Assembly {
     /// The generated projected equations (`crate::ProjectedEquations`), with the exact
     /// tangent.
     Projected,
+    /// The Gauss-point assembly on the stations' kinematics tabulated once as their
+    /// exact Taylor polynomials (order ≤ 2, `fused.rs`), with the exact tangent.
+    Fused,
     /// Sampling the generated kinematics at the Gauss points (the reference).
     GaussPoints,
 }
@@ -140,6 +143,7 @@ impl Assembly {
     pub fn name(self) -> &'static str {
         match self {
             Assembly::Projected => "projected",
+            Assembly::Fused => "fused",
             Assembly::GaussPoints => "gauss_points",
         }
     }
@@ -267,9 +271,9 @@ impl FlexibleLink {
             projected: None,
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
-            second_derivatives: None,
+            taylor: None,
         };
-        flexible.second_derivatives = flexible.second_derivative_table();
+        flexible.taylor = flexible.taylor_table();
         flexible.projected = flexible
             .kinematics
             .projected()
@@ -287,27 +291,38 @@ impl FlexibleLink {
     pub fn assembly(&self) -> Assembly {
         if self.projected.is_some() {
             Assembly::Projected
+        } else if self.taylor.is_some() {
+            Assembly::Fused
         } else {
             Assembly::GaussPoints
         }
     }
 
-    /// Assembles at the Gauss points from now on (the reference assembly).
+    /// Assembles at the Gauss points, sampling the generated kinematics at each state,
+    /// from now on (the reference assembly; Newton on the approximate tangent).
     pub fn use_gauss_points(&mut self) {
         self.projected = None;
+        self.taylor = None;
+        self.station_cache.borrow_mut().2.clear();
     }
 
-    /// On the Gauss-point path, iterates on the approximate tangent
-    /// ([`FlexibleLink::generated_iteration_matrix`]) from now on, also at order ≤ 2
-    /// (for comparison).
-    pub fn use_approximate_tangent(&mut self) {
-        self.second_derivatives = None;
+    /// Assembles by the fused assembly from now on ([`Assembly::Fused`]), if the order
+    /// allows it (≤ 2); `false` otherwise (and the assembly is then unchanged).
+    pub fn use_fused(&mut self) -> bool {
+        if self.taylor.is_none() {
+            self.taylor = self.taylor_table();
+        }
+        if self.taylor.is_some() {
+            self.projected = None;
+            self.station_cache.borrow_mut().2.clear();
+        }
+        self.taylor.is_some()
     }
 
-    /// `true` when Newton iterates on an exact tangent: the projected path, or the
-    /// Gauss-point path at order ≤ 2 (tabulated second derivatives).
+    /// `true` when Newton iterates on an exact tangent: the projected and fused
+    /// assemblies.
     pub fn exact_tangent(&self) -> bool {
-        self.projected.is_some() || self.tabulated_second_derivatives()
+        self.assembly() != Assembly::GaussPoints
     }
 
     /// The inertia forces of the elastic coordinates and the hub row under the base
@@ -321,7 +336,7 @@ impl FlexibleLink {
         a: &[f64],
     ) -> (DVector<f64>, f64, Energies) {
         match self.assembly() {
-            Assembly::GaussPoints => self.gauss_inertia(base, q, v, a),
+            Assembly::GaussPoints | Assembly::Fused => self.gauss_inertia(base, q, v, a),
             Assembly::Projected => {
                 let mut forces = DVector::zeros(self.n);
                 let mut sums = self.projected_sums(
@@ -489,7 +504,7 @@ impl SecondOrderSystem for FlexibleLink {
     ) {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
-        } else if self.tabulated_second_derivatives() {
+        } else if self.taylor.is_some() {
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);

@@ -20,8 +20,7 @@
 //! `X_{,ij} = ½ (D²X[e_i + e_j] − D²X[e_i] − D²X[e_j])` (exact for the truncated series,
 //! which is a polynomial in `q`), and `C_j` by a central difference of `D²X[q̇, q̇]` along
 //! `e_j` exact for its degree `m − 2` in `q`. At order `m ≤ 2` the second derivatives are
-//! constant and `C_j = 0`: they are tabulated once at set-up, and the exact tangent costs
-//! about as much as the approximate one ([`FlexibleLink::generated_iteration_matrix`]).
+//! constant and `C_j = 0`: they are tabulated once at set-up (`fused.rs`).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -60,11 +59,11 @@ impl SecondDerivatives {
         i * self.n - i * (i + 1) / 2 + j
     }
 
-    fn rotation(&self, i: usize, j: usize) -> &Matrix3<f64> {
+    pub(super) fn rotation(&self, i: usize, j: usize) -> &Matrix3<f64> {
         &self.rotation[self.index(i, j)]
     }
 
-    fn displacement(&self, i: usize, j: usize) -> &Vector3<f64> {
+    pub(super) fn displacement(&self, i: usize, j: usize) -> &Vector3<f64> {
         &self.displacement[self.index(i, j)]
     }
 }
@@ -91,33 +90,13 @@ fn central_weights(half_width: usize) -> Vec<f64> {
 
 impl FlexibleLink {
     /// The stations of the exact tangent: the Gauss points, then the tip.
-    fn tangent_stations(&self) -> impl Iterator<Item = f64> + '_ {
+    pub(super) fn tangent_stations(&self) -> impl Iterator<Item = f64> + '_ {
         self.gauss.iter().map(|&(xi, _)| xi).chain([1.0])
-    }
-
-    /// `true` when the second derivatives are constant (order ≤ 2) and tabulated, so the
-    /// exact tangent is cheap and the Gauss-point path uses it.
-    pub(super) fn tabulated_second_derivatives(&self) -> bool {
-        self.second_derivatives.is_some()
-    }
-
-    /// The second derivatives of every station ([`FlexibleLink::tangent_stations`]) at
-    /// order ≤ 2, where they do not depend on `q`: for [`FlexibleLink::new`].
-    pub(super) fn second_derivative_table(&self) -> Option<Vec<SecondDerivatives>> {
-        if self.kinematics.order() > 2 {
-            return None;
-        }
-        let zero = vec![0.0; self.n];
-        Some(
-            self.tangent_stations()
-                .map(|xi| self.second_derivatives_at(xi, &zero, &zero))
-                .collect(),
-        )
     }
 
     /// The second derivatives at `ξ` and `(q, q̇)`, by polarising the directional stage
     /// (module docs).
-    fn second_derivatives_at(&self, xi: f64, q: &[f64], v: &[f64]) -> SecondDerivatives {
+    pub(super) fn second_derivatives_at(&self, xi: f64, q: &[f64], v: &[f64]) -> SecondDerivatives {
         let n = self.n;
         let mut out = SecondDerivatives::zeros(n);
         let second = |direction: &[f64]| {
@@ -202,35 +181,37 @@ impl FlexibleLink {
         let base = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
         out.fill(0.0);
-        let computed;
-        let table: &[SecondDerivatives] = match &self.second_derivatives {
-            Some(table) => table,
+        let computed: Vec<SecondDerivatives>;
+        let table: Vec<&SecondDerivatives> = match &self.taylor {
+            Some(table) => table.iter().map(|s| &s.second).collect(),
             None => {
                 computed = self
                     .tangent_stations()
                     .map(|xi| self.second_derivatives_at(xi, qe, ve))
-                    .collect::<Vec<_>>();
-                &computed
+                    .collect();
+                computed.iter().collect()
             }
         };
         let stations = self.stations(qe, ve);
         let l = self.length;
         let tip = self.gauss.len();
+        let mut scratch = Scratch::new(n);
         for (g, (s, &(xi, w))) in stations.iter().zip(&self.gauss).enumerate() {
             let terms = Terms {
                 link: self,
                 base: &base,
                 station: s,
-                second: &table[g],
+                second: table[g],
                 ae,
                 ve,
                 cq,
                 cv,
                 hub_column,
             };
-            terms.translation(xi, self.rho_a * l * w, out);
+            terms.directional_second(&mut scratch);
+            terms.translation(xi, self.rho_a * l * w, &scratch, out);
             if let Some(inertia) = &self.rotary {
-                terms.rotary(inertia, l * w, out);
+                terms.rotary(inertia, l * w, &mut scratch, out);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
@@ -238,18 +219,19 @@ impl FlexibleLink {
                 link: self,
                 base: &base,
                 station: &stations[tip],
-                second: &table[tip],
+                second: table[tip],
                 ae,
                 ve,
                 cq,
                 cv,
                 hub_column,
             };
-            terms.translation(1.0, *mass, out);
-            terms.rotary(inertia, 1.0, out);
+            terms.directional_second(&mut scratch);
+            terms.translation(1.0, *mass, &scratch, out);
+            terms.rotary(inertia, 1.0, &mut scratch, out);
         }
         drop(stations);
-        self.tip_load_stiffness(t, qe, &table[tip], cq, out);
+        self.tip_load_stiffness(t, qe, table[tip], cq, out);
         let elastic = cq + cv * self.damping;
         for i in 0..n {
             for k in 0..n {
@@ -309,6 +291,36 @@ impl FlexibleLink {
     }
 }
 
+/// Per-coordinate buffers of a station's terms, allocated once per tangent.
+struct Scratch {
+    p_r: Vec<Matrix3<f64>>,
+    p_u: Vec<Vector3<f64>>,
+    t_r: Vec<Matrix3<f64>>,
+    t_u: Vec<Vector3<f64>>,
+    e: Vec<Matrix3<f64>>,
+    f: Vec<Vector3<f64>>,
+    g: Vec<Vector3<f64>>,
+    w: Vec<Vector3<f64>>,
+    c: Vec<Vector3<f64>>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Scratch {
+        let (m, v) = (vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n]);
+        Scratch {
+            p_r: m.clone(),
+            p_u: v.clone(),
+            t_r: m.clone(),
+            t_u: v.clone(),
+            e: m,
+            f: v.clone(),
+            g: v.clone(),
+            w: v.clone(),
+            c: v,
+        }
+    }
+}
+
 /// One station's contribution to the exact tangent.
 struct Terms<'a> {
     link: &'a FlexibleLink,
@@ -324,43 +336,36 @@ struct Terms<'a> {
 
 impl Terms<'_> {
     /// `P_j = Σ_k X_{,jk} q̇_k` and `T_j + C_j = Σ_k X_{,jk} q̈_k + D³X[e_j, q̇, q̇]` of the
-    /// rotation and the displacement.
-    #[allow(clippy::type_complexity)]
-    fn directional_second(
-        &self,
-    ) -> (
-        Vec<Matrix3<f64>>,
-        Vec<Vector3<f64>>,
-        Vec<Matrix3<f64>>,
-        Vec<Vector3<f64>>,
-    ) {
+    /// rotation and the displacement, into `scratch`.
+    fn directional_second(&self, scratch: &mut Scratch) {
         let n = self.link.n;
         let d2 = self.second;
-        let mut p_r = vec![Matrix3::zeros(); n];
-        let mut p_u = vec![Vector3::zeros(); n];
-        let mut t_r = d2.rotation3.clone();
-        let mut t_u = d2.displacement3.clone();
         for j in 0..n {
+            let (mut p_r, mut p_u) = (Matrix3::zeros(), Vector3::zeros());
+            let (mut t_r, mut t_u) = (d2.rotation3[j], d2.displacement3[j]);
             for k in 0..n {
                 let index = d2.index(j, k);
                 let (r, u) = (&d2.rotation[index], &d2.displacement[index]);
-                p_r[j] += r * self.ve[k];
-                p_u[j] += u * self.ve[k];
-                t_r[j] += r * self.ae[k];
-                t_u[j] += u * self.ae[k];
+                p_r += r * self.ve[k];
+                p_u += u * self.ve[k];
+                t_r += r * self.ae[k];
+                t_u += u * self.ae[k];
             }
+            scratch.p_r[j] = p_r;
+            scratch.p_u[j] = p_u;
+            scratch.t_r[j] = t_r;
+            scratch.t_u[j] = t_u;
         }
-        (p_r, p_u, t_r, t_u)
     }
 
     /// The translational terms of a point of mass `mass` at `ξ = xi`.
-    fn translation(&self, xi: f64, mass: f64, out: &mut DMatrix<f64>) {
+    fn translation(&self, xi: f64, mass: f64, scratch: &Scratch, out: &mut DMatrix<f64>) {
         let link = self.link;
         let (n, l) = (link.n, link.length);
         let (s, base) = (self.station, self.base);
         let (cq, cv) = (self.cq, self.cv);
         let e3 = Vector3::z();
-        let (_, p_u, _, t_u) = self.directional_second();
+        let (p_u, t_u) = (&scratch.p_u, &scratch.t_u);
         let (p, _, accel) = link.point(s, xi, base, self.ae);
         let columns: Vec<Vector3<f64>> = s.d_displacement.iter().map(|j| l * j).collect();
         // ∂A/∂q̈_j + c_v ∂A/∂q̇_j + c_q ∂A/∂q_j.
@@ -398,14 +403,23 @@ impl Terms<'_> {
         out[(h, h)] += mass * arm.dot(&hub_direction);
     }
 
-    /// The rotary terms of inertia `inertia` with weight `weight`.
-    fn rotary(&self, inertia: &Matrix3<f64>, weight: f64, out: &mut DMatrix<f64>) {
+    /// The rotary terms of inertia `inertia` with weight `weight`, with `P_j`, `T_j + C_j`
+    /// of the rotation.
+    ///
+    /// The products `vect(skew(Aᵀ B))·y` are taken as `½ ⟨A [y]×, B⟩` (Frobenius), so each
+    /// pair `(i, j)` costs two such products and two dot products.
+    fn rotary(
+        &self,
+        inertia: &Matrix3<f64>,
+        weight: f64,
+        scratch: &mut Scratch,
+        out: &mut DMatrix<f64>,
+    ) {
         let n = self.link.n;
         let (s, base, d2) = (self.station, self.base, self.second);
         let (cq, cv) = (self.cq, self.cv);
         let e3 = Vector3::z();
         let (omega, alpha) = (&base.omega, &base.alpha);
-        let (p_r, _, t_r, _) = self.directional_second();
         let r = &s.pose.rotation;
         let r_dot = &s.rate.rotation;
         let mut r_ddot = s.convective.rotation;
@@ -419,78 +433,71 @@ impl Terms<'_> {
             + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
         let y = inertia * omega_s;
         let y_dot = inertia * omega_s_dot;
-        let w: Vec<Vector3<f64>> = r_i.iter().map(|ri| axial_of_product(r, ri)).collect();
-        let c: Vec<Vector3<f64>> = r_i
-            .iter()
-            .map(|ri| 2.0 * axial_of_product(r_dot, ri) - ri.transpose() * omega)
-            .collect();
+        let (y_cross, y_dot_cross) = (y.cross_matrix(), y_dot.cross_matrix());
         let axis = r.transpose() * e3;
         let axis_dot = r_dot.transpose() * e3;
-        // δω_s and δω̇_s by q_j and by q̇_j (by q̈_j: 0 and W_j).
-        let mut dws_q = Vec::with_capacity(n);
-        let mut dwsd_q = Vec::with_capacity(n);
-        let mut dws_v = Vec::with_capacity(n);
-        let mut dwsd_v = Vec::with_capacity(n);
+        let j_axis = inertia * axis;
+        let j_axis_dot = inertia * axis_dot;
+        // ⟨R_{,ij}, B⟩ = (Ṙᵀ R_{,ij}) and (Rᵀ R_{,ij}) terms of δc_i·y, δW_i·ẏ by q_j, and
+        // −(R_{,ij}ᵀ ω)·y.
+        let b = r_dot * y_cross + 0.5 * r * y_dot_cross - omega * y.transpose();
+        let Scratch {
+            p_r,
+            t_r,
+            e,
+            f,
+            g,
+            w,
+            c,
+            ..
+        } = scratch;
         for j in 0..n {
             let (rj, pj, qj) = (&r_i[j], &p_r[j], &t_r[j]);
-            dws_q.push(
-                inertia
-                    * (rj.transpose() * omega
-                        + axial_of_product(rj, r_dot)
-                        + axial_of_product(r, pj)),
-            );
-            dwsd_q.push(
-                inertia
-                    * (pj.transpose() * omega
-                        + rj.transpose() * alpha
-                        + axial_of_product(pj, r_dot)
-                        + axial_of_product(r_dot, pj)
-                        + axial_of_product(rj, &r_ddot)
-                        + axial_of_product(r, qj)),
-            );
-            dws_v.push(inertia * w[j]);
-            dwsd_v.push(
-                inertia
-                    * (rj.transpose() * omega
-                        + axial_of_product(rj, r_dot)
-                        + axial_of_product(r_dot, rj)
-                        + 2.0 * axial_of_product(r, pj)),
-            );
+            w[j] = axial_of_product(r, rj);
+            c[j] = 2.0 * axial_of_product(r_dot, rj) - rj.transpose() * omega;
+            // J δω_s and J δω̇_s by q_j and q̇_j (by q̈_j: 0 and J W_j).
+            let dws_q = inertia
+                * (rj.transpose() * omega + axial_of_product(rj, r_dot) + axial_of_product(r, pj));
+            let dwsd_q = inertia
+                * (pj.transpose() * omega
+                    + rj.transpose() * alpha
+                    + axial_of_product(pj, r_dot)
+                    + axial_of_product(r_dot, pj)
+                    + axial_of_product(rj, &r_ddot)
+                    + axial_of_product(r, qj));
+            let dws_v = inertia * w[j];
+            let dwsd_v = inertia
+                * (rj.transpose() * omega
+                    + axial_of_product(rj, r_dot)
+                    + axial_of_product(r_dot, rj)
+                    + 2.0 * axial_of_product(r, pj));
+            f[j] = cq * dws_q + cv * dws_v;
+            g[j] = cq * dwsd_q + cv * dwsd_v + dws_v;
+            // ⟨R_{,i}, E_j⟩: δc_i·y and δW_i·ẏ by q_j (2 vect(skew(P_jᵀ R_i))·y,
+            // vect(skew(R_jᵀ R_i))·ẏ) and δc_i·y by q̇_j (2 vect(skew(R_jᵀ R_i))·y).
+            e[j] = cq * (pj * y_cross + 0.5 * rj * y_dot_cross) + cv * (rj * y_cross);
+            // The hub row H = (Ṙᵀ e3)·J ω_s + (Rᵀ e3)·J ω̇_s by q_j, q̇_j, q̈_j.
+            if let Some(h) = self.hub_column {
+                let d_q = (pj.transpose() * e3).dot(&y)
+                    + axis_dot.dot(&dws_q)
+                    + (rj.transpose() * e3).dot(&y_dot)
+                    + axis.dot(&dwsd_q);
+                let d_v = (rj.transpose() * e3).dot(&y) + axis_dot.dot(&dws_v) + axis.dot(&dwsd_v);
+                let d_a = axis.dot(&dws_v);
+                out[(h, j)] += weight * (d_a + cv * d_v + cq * d_q);
+            }
         }
         for i in 0..n {
             for j in 0..n {
-                let rij = d2.rotation(i, j);
-                let dc_q = 2.0
-                    * (axial_of_product(&p_r[j], &r_i[i]) + axial_of_product(r_dot, rij))
-                    - rij.transpose() * omega;
-                let dw_q = axial_of_product(&r_i[j], &r_i[i]) + axial_of_product(r, rij);
-                let dc_v = 2.0 * axial_of_product(&r_i[j], &r_i[i]);
-                let d_q = dc_q.dot(&y) + c[i].dot(&dws_q[j]) + dw_q.dot(&y_dot) + w[i].dot(&dwsd_q[j]);
-                let d_v = dc_v.dot(&y) + c[i].dot(&dws_v[j]) + w[i].dot(&dwsd_v[j]);
-                let d_a = w[i].dot(&dws_v[j]);
-                out[(i, j)] += weight * (d_a + cv * d_v + cq * d_q);
+                let pair = r_i[i].dot(&e[j]) + cq * d2.rotation(i, j).dot(&b);
+                out[(i, j)] += weight * (pair + c[i].dot(&f[j]) + w[i].dot(&g[j]));
             }
         }
         let Some(h) = self.hub_column else { return };
-        // The hub row H = (Ṙᵀ e3)·J ω_s + (Rᵀ e3)·J ω̇_s by q_j, q̇_j, q̈_j.
-        for j in 0..n {
-            let (rj, pj) = (&r_i[j], &p_r[j]);
-            let d_q = (pj.transpose() * e3).dot(&y)
-                + axis_dot.dot(&dws_q[j])
-                + (rj.transpose() * e3).dot(&y_dot)
-                + axis.dot(&dwsd_q[j]);
-            let d_v =
-                (rj.transpose() * e3).dot(&y) + axis_dot.dot(&dws_v[j]) + axis.dot(&dwsd_v[j]);
-            let d_a = axis.dot(&dws_v[j]);
-            out[(h, j)] += weight * (d_a + cv * d_v + cq * d_q);
-        }
         // By θ̇ (ω = θ̇ e3: δω_s = Rᵀe3, δω̇_s = Ṙᵀe3, δc_i = −R_iᵀ e3) and θ̈ (δω̇_s = Rᵀe3).
-        let j_axis = inertia * axis;
-        let j_axis_dot = inertia * axis_dot;
         for i in 0..n {
-            let d_v = -(r_i[i].transpose() * e3).dot(&y)
-                + c[i].dot(&j_axis)
-                + w[i].dot(&j_axis_dot);
+            let d_v =
+                -(r_i[i].transpose() * e3).dot(&y) + c[i].dot(&j_axis) + w[i].dot(&j_axis_dot);
             let d_a = w[i].dot(&j_axis);
             out[(i, h)] += weight * (d_a + cv * d_v);
         }

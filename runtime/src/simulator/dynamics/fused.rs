@@ -1,0 +1,117 @@
+//! The fused assembly (order `m ≤ 2`): the Gauss-point assembly on station kinematics
+//! tabulated once, with no kinematics evaluated per state.
+//!
+//! At order `m ≤ 2` the pose is a quadratic polynomial in `q` at every `ξ`, so at each
+//! station it is its Taylor polynomial about `q = 0`, exactly:
+//!
+//! ```text
+//! X_{,i}(q) = X_{,i}(0) + Σ_j X_{,ij} q_j,    X(q) = X(0) + Σ_i q_i ½ (X_{,i}(0) + X_{,i}(q)),
+//! D[q̇] X = Σ_i X_{,i}(q) q̇_i,                 D²X[q̇, q̇] = Σ_ij X_{,ij} q̇_i q̇_j,
+//! ```
+//!
+//! for `X = R, u`, with `X(0)`, `X_{,i}(0)` from the generated Jacobian and the constant
+//! `X_{,ij}` by polarising its directional stage (`tangent.rs`), each once at set-up: the
+//! trial functions' values at the stations enter only through this table. The exact
+//! tangent uses the same table ([`FlexibleLink::exact_gauss_iteration_matrix`]).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::tangent::SecondDerivatives;
+use super::{FlexibleLink, Station};
+use crate::Pose;
+
+/// One station's Taylor polynomial about `q = 0`.
+#[derive(Clone, Debug)]
+pub(super) struct TaylorStation {
+    /// `R(0)`, `u(0)`.
+    pose: Pose,
+    /// `R_{,i}(0)`.
+    d_rotation: Vec<Matrix3<f64>>,
+    /// `u_{,i}(0)`.
+    d_displacement: Vec<Vector3<f64>>,
+    /// The constant second derivatives.
+    pub(super) second: SecondDerivatives,
+    /// `(R_{,ij}, u_{,ij})`, row-major `n × n`: [`TaylorStation::second`] unpacked, for
+    /// contiguous rows.
+    square: Vec<(Matrix3<f64>, Vector3<f64>)>,
+}
+
+impl FlexibleLink {
+    /// The Taylor table of every station of the exact tangent (the Gauss points, then the
+    /// tip) at order ≤ 2; `None` above, where the pose is not quadratic.
+    pub(super) fn taylor_table(&self) -> Option<Vec<TaylorStation>> {
+        if self.kinematics.order() > 2 {
+            return None;
+        }
+        let n = self.n;
+        let zero = vec![0.0; n];
+        Some(
+            self.tangent_stations()
+                .map(|xi| {
+                    let mut d_rotation = vec![Matrix3::zeros(); n];
+                    let mut d_displacement = vec![Vector3::zeros(); n];
+                    let pose = self.kinematics.jacobian_at(
+                        xi,
+                        &zero,
+                        &mut d_rotation,
+                        &mut d_displacement,
+                    );
+                    let second = self.second_derivatives_at(xi, &zero, &zero);
+                    let square = (0..n * n)
+                        .map(|k| {
+                            let (i, j) = (k / n, k % n);
+                            (*second.rotation(i, j), *second.displacement(i, j))
+                        })
+                        .collect();
+                    TaylorStation {
+                        pose,
+                        d_rotation,
+                        d_displacement,
+                        second,
+                        square,
+                    }
+                })
+                .collect(),
+        )
+    }
+}
+
+impl TaylorStation {
+    /// The station's kinematics at `(q, q̇)` (module docs), into `out` (whose columns have
+    /// `n` entries).
+    pub(super) fn station_into(&self, q: &[f64], v: &[f64], out: &mut Station) {
+        let n = q.len();
+        let mut convective_r = Matrix3::zeros();
+        let mut convective_u = Vector3::zeros();
+        let mut pose = self.pose;
+        let mut rate_r = Matrix3::zeros();
+        let mut rate_u = Vector3::zeros();
+        for (i, row) in self.square.chunks_exact(n).enumerate() {
+            let (mut d_r, mut d_u) = (self.d_rotation[i], self.d_displacement[i]);
+            let (mut second_v_r, mut second_v_u) = (Matrix3::zeros(), Vector3::zeros());
+            for ((r, u), (&qj, &vj)) in row.iter().zip(q.iter().zip(v)) {
+                d_r += r * qj;
+                d_u += u * qj;
+                second_v_r += r * vj;
+                second_v_u += u * vj;
+            }
+            convective_r += second_v_r * v[i];
+            convective_u += second_v_u * v[i];
+            pose.rotation += (0.5 * q[i]) * (self.d_rotation[i] + d_r);
+            pose.displacement += (0.5 * q[i]) * (self.d_displacement[i] + d_u);
+            rate_r += d_r * v[i];
+            rate_u += d_u * v[i];
+            out.d_rotation[i] = d_r;
+            out.d_displacement[i] = d_u;
+        }
+        out.pose = pose;
+        out.rate = Pose {
+            rotation: rate_r,
+            displacement: rate_u,
+        };
+        out.convective = Pose {
+            rotation: convective_r,
+            displacement: convective_u,
+        };
+    }
+}
