@@ -380,11 +380,16 @@ impl Terms<'_> {
                 g + cv * d_v + cq * d_q
             })
             .collect();
+        // u_{,ij}·A is symmetric in (i, j): once a pair.
+        let d2 = self.second;
         for i in 0..n {
-            for j in 0..n {
-                out[(i, j)] += mass
-                    * (columns[i].dot(&directions[j])
-                        + cq * l * self.second.displacement(i, j).dot(&accel));
+            let first = d2.index(i, i);
+            for j in i..n {
+                let symmetric = cq * l * d2.displacement[first + j - i].dot(&accel);
+                out[(i, j)] += mass * (columns[i].dot(&directions[j]) + symmetric);
+                if j != i {
+                    out[(j, i)] += mass * (columns[j].dot(&directions[i]) + symmetric);
+                }
             }
         }
         let Some(h) = self.hub_column else { return };
@@ -441,6 +446,8 @@ impl Terms<'_> {
         // ⟨R_{,ij}, B⟩ = (Ṙᵀ R_{,ij}) and (Rᵀ R_{,ij}) terms of δc_i·y, δW_i·ẏ by q_j, and
         // −(R_{,ij}ᵀ ω)·y.
         let b = r_dot * y_cross + 0.5 * r * y_dot_cross - omega * y.transpose();
+        let e_r = 0.5 * cq * y_dot_cross + cv * y_cross;
+        let e_p = cq * y_cross;
         let Scratch {
             p_r,
             t_r,
@@ -453,29 +460,27 @@ impl Terms<'_> {
         } = scratch;
         for j in 0..n {
             let (rj, pj, qj) = (&r_i[j], &p_r[j], &t_r[j]);
+            let rj_omega = rj.transpose() * omega;
+            let r_dot_rj = axial_of_product(r_dot, rj);
+            let r_pj = axial_of_product(r, pj);
             w[j] = axial_of_product(r, rj);
-            c[j] = 2.0 * axial_of_product(r_dot, rj) - rj.transpose() * omega;
-            // J δω_s and J δω̇_s by q_j and q̇_j (by q̈_j: 0 and J W_j).
-            let dws_q = inertia
-                * (rj.transpose() * omega + axial_of_product(rj, r_dot) + axial_of_product(r, pj));
+            c[j] = 2.0 * r_dot_rj - rj_omega;
+            // J δω_s and J δω̇_s by q_j and q̇_j (by q̈_j: 0 and J W_j), with
+            // vect(skew(Aᵀ B)) = −vect(skew(Bᵀ A)): vect(skew(R_jᵀ Ṙ)) = −vect(skew(Ṙᵀ R_j)),
+            // and P_jᵀ Ṙ + Ṙᵀ P_j, R_jᵀ Ṙ + Ṙᵀ R_j are symmetric (no axial part).
+            let dws_q = inertia * (rj_omega - r_dot_rj + r_pj);
             let dwsd_q = inertia
                 * (pj.transpose() * omega
                     + rj.transpose() * alpha
-                    + axial_of_product(pj, r_dot)
-                    + axial_of_product(r_dot, pj)
                     + axial_of_product(rj, &r_ddot)
                     + axial_of_product(r, qj));
             let dws_v = inertia * w[j];
-            let dwsd_v = inertia
-                * (rj.transpose() * omega
-                    + axial_of_product(rj, r_dot)
-                    + axial_of_product(r_dot, rj)
-                    + 2.0 * axial_of_product(r, pj));
+            let dwsd_v = inertia * (rj_omega + 2.0 * r_pj);
             f[j] = cq * dws_q + cv * dws_v;
             g[j] = cq * dwsd_q + cv * dwsd_v + dws_v;
             // ⟨R_{,i}, E_j⟩: δc_i·y and δW_i·ẏ by q_j (2 vect(skew(P_jᵀ R_i))·y,
             // vect(skew(R_jᵀ R_i))·ẏ) and δc_i·y by q̇_j (2 vect(skew(R_jᵀ R_i))·y).
-            e[j] = cq * (pj * y_cross + 0.5 * rj * y_dot_cross) + cv * (rj * y_cross);
+            e[j] = rj * e_r + pj * e_p;
             // The hub row H = (Ṙᵀ e3)·J ω_s + (Rᵀ e3)·J ω̇_s by q_j, q̇_j, q̈_j.
             if let Some(h) = self.hub_column {
                 let d_q = (pj.transpose() * e3).dot(&y)
@@ -487,10 +492,17 @@ impl Terms<'_> {
                 out[(h, j)] += weight * (d_a + cv * d_v + cq * d_q);
             }
         }
+        // ⟨R_{,ij}, B⟩ is symmetric in (i, j): once a pair.
         for i in 0..n {
-            for j in 0..n {
-                let pair = r_i[i].dot(&e[j]) + cq * d2.rotation(i, j).dot(&b);
-                out[(i, j)] += weight * (pair + c[i].dot(&f[j]) + w[i].dot(&g[j]));
+            let first = d2.index(i, i);
+            for j in i..n {
+                let symmetric = cq * d2.rotation[first + j - i].dot(&b);
+                out[(i, j)] +=
+                    weight * (symmetric + r_i[i].dot(&e[j]) + c[i].dot(&f[j]) + w[i].dot(&g[j]));
+                if j != i {
+                    out[(j, i)] += weight
+                        * (symmetric + r_i[j].dot(&e[i]) + c[j].dot(&f[i]) + w[j].dot(&g[i]));
+                }
             }
         }
         let Some(h) = self.hub_column else { return };
