@@ -74,11 +74,11 @@ fn allocations_in<T>(f: impl FnOnce() -> T) -> (usize, T) {
     (after - before, value)
 }
 
-/// On the projected path a step, its observation and its energies allocate nothing after
-/// set-up; and a run allocates only its samples' buffers, reserved before the first step
+/// On the projected and fused paths a step, its observation and its energies allocate
+/// nothing after set-up; and a run allocates only its samples' buffers, reserved before the first step
 /// (so a run twice as long allocates exactly one buffer more per extra sample).
 #[test]
-fn a_projected_step_allocates_nothing() {
+fn a_projected_or_fused_step_allocates_nothing() {
     use ritz::simulator::driver;
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
     use ritz::simulator::integrator::{GeneralizedAlpha, State};
@@ -99,36 +99,53 @@ fn a_projected_step_allocates_nothing() {
                 )
                 .expect("builds")
             };
-            let mut link = build();
-            if link.assembly() != Assembly::Projected {
-                continue;
+            // The scene's own assembly when projected, and the fused one at order ≤ 2.
+            let mut links = Vec::new();
+            let default = build();
+            if default.assembly() == Assembly::Projected {
+                links.push((Assembly::Projected, &build as &dyn Fn() -> FlexibleLink));
             }
-            checked += 1;
-            let integration = scene.integration();
-            let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
-            let (q0, v0) = link.initial_state();
-            let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
-            let (count, _) = allocations_in(|| {
-                for _ in 0..50 {
-                    method
-                        .step(&mut link, &mut state, integration.step, &integration.newton)
-                        .expect("step");
-                    let o = link.observe(state.t, &state.q, &state.v, &state.a);
-                    let e = link.energies(state.t, &state.q, &state.v);
-                    assert!(o.hub_torque.is_finite() && e.total().is_finite());
-                }
-            });
-            assert_eq!(count, 0, "{name}: {count} allocations in 50 steps");
-            let steps = 200;
-            let duration = |k: usize| k as f64 * integration.step;
-            let (short, _) = allocations_in(|| {
-                driver::simulate(&mut build(), &integration, duration(steps), |_| {})
-            });
-            let (long, _) = allocations_in(|| {
-                driver::simulate(&mut build(), &integration, duration(2 * steps), |_| {})
-            });
-            assert_eq!(long - short, steps, "{name}: {short} vs {long} allocations");
+            let fused = || {
+                let mut link = build();
+                assert!(link.use_fused(), "order ≤ 2");
+                link
+            };
+            if scene.model.order <= 2 {
+                links.push((Assembly::Fused, &fused));
+            }
+            for (assembly, build) in links {
+                let mut link = build();
+                assert_eq!(link.assembly(), assembly);
+                checked += 1;
+                let integration = scene.integration();
+                let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
+                let (q0, v0) = link.initial_state();
+                let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
+                let (count, _) = allocations_in(|| {
+                    for _ in 0..50 {
+                        method
+                            .step(&mut link, &mut state, integration.step, &integration.newton)
+                            .expect("step");
+                        let o = link.observe(state.t, &state.q, &state.v, &state.a);
+                        let e = link.energies(state.t, &state.q, &state.v);
+                        assert!(o.hub_torque.is_finite() && e.total().is_finite());
+                    }
+                });
+                assert_eq!(
+                    count, 0,
+                    "{name}, {assembly:?}: {count} allocations in 50 steps"
+                );
+                let steps = 200;
+                let duration = |k: usize| k as f64 * integration.step;
+                let (short, _) = allocations_in(|| {
+                    driver::simulate(&mut build(), &integration, duration(steps), |_| {})
+                });
+                let (long, _) = allocations_in(|| {
+                    driver::simulate(&mut build(), &integration, duration(2 * steps), |_| {})
+                });
+                assert_eq!(long - short, steps, "{name}: {short} vs {long} allocations");
+            }
         }
     }
-    assert!(checked >= 4, "{checked} scenes on the projected path");
+    assert!(checked >= 9, "{checked} scene links checked");
 }

@@ -15,8 +15,9 @@
 //!
 //! Benchmark ids are `key/path/function`, `key` the model key (`o2_legendre_m4_bending_z`)
 //! and `path` `projected` (the compiled model's projected equations, where it has them),
-//! `gauss_points` (the compiled kinematics at the Gauss points) or `generic` (the generic
-//! evaluator at the Gauss points). The inputs are a ring of states of the scene's own
+//! `fused` (the Gauss points on the stations tabulated once, order ≤ 2, exact tangent),
+//! `gauss_points` (the compiled kinematics at the Gauss points, approximate tangent) or
+//! `generic` (the generic evaluator at the Gauss points). The inputs are a ring of states of the scene's own
 //! trajectory (its first `TRAJECTORY_STEPS` steps, integrated once on the compiled
 //! model), one per iteration. Times and filters as in `benches/kinematics.rs`:
 //!
@@ -87,7 +88,13 @@ fn link(scene: &Scene, compiled: &CompiledScene, generic: bool) -> FlexibleLink 
     } else {
         Box::new(kinematics)
     };
-    FlexibleLink::new(&scene.link(), kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"))
+    let mut link =
+        FlexibleLink::new(&scene.link(), kinematics, coordinates).unwrap_or_else(|e| panic!("{e}"));
+    if generic {
+        // The generic evaluator sampled at the Gauss points (the baseline).
+        link.use_gauss_points();
+    }
+    link
 }
 
 /// `STATES` states spread evenly over the scene's first `TRAJECTORY_STEPS` steps, the mean
@@ -191,7 +198,8 @@ fn bench_link(
 }
 
 /// The compiled model's link on each of its assemblies: `projected` (when the model
-/// carries projected equations) and `gauss_points`.
+/// carries projected equations), `fused` (order ≤ 2) and `gauss_points` (the reference:
+/// the generated kinematics at every state, the approximate tangent).
 fn bench_assemblies(
     group: &mut BenchmarkGroup<'_, WallTime>,
     mut fast: FlexibleLink,
@@ -202,12 +210,14 @@ fn bench_assemblies(
 ) {
     if fast.assembly() == Assembly::Projected {
         bench_link(group, "projected", &mut fast, scene, method, states);
-        let mut gauss = build();
-        gauss.use_gauss_points();
-        bench_link(group, "gauss_points", &mut gauss, scene, method, states);
-    } else {
-        bench_link(group, "gauss_points", &mut fast, scene, method, states);
     }
+    let mut fused = build();
+    if fused.use_fused() {
+        bench_link(group, "fused", &mut fused, scene, method, states);
+    }
+    let mut gauss = build();
+    gauss.use_gauss_points();
+    bench_link(group, "gauss_points", &mut gauss, scene, method, states);
 }
 
 fn dynamics(c: &mut Criterion) {
@@ -327,6 +337,7 @@ fn built_dynamics(c: &mut Criterion) {
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let mut slow = FlexibleLink::new(&scene.link(), Box::new(generic), model.coordinates)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
+            slow.use_gauss_points();
             bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
             group.finish();
         }

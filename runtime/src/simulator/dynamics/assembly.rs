@@ -122,6 +122,7 @@ impl FlexibleLink {
         let hub = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
         let (forces, mut hub_row, mut energies) = self.gauss_inertia(&hub, qe, ve, ae);
+        // (allocates: for the lowest mode and the reference paths only)
         if let HubDrive::Torque { inertia, .. } = &self.hub {
             hub_row += inertia * acceleration;
             energies.kinetic += 0.5 * inertia * rate * rate;
@@ -139,10 +140,24 @@ impl FlexibleLink {
         ve: &[f64],
         ae: &[f64],
     ) -> (DVector<f64>, f64, Energies) {
-        let n = self.n;
+        let mut forces = DVector::zeros(self.n);
+        let (hub_row, energies) = self.gauss_inertia_into(hub, qe, ve, ae, forces.as_mut_slice());
+        (forces, hub_row, energies)
+    }
+
+    /// [`FlexibleLink::gauss_inertia`] with the forces written into `forces` (`n`
+    /// entries): allocates nothing once the stations' buffers exist.
+    pub(super) fn gauss_inertia_into(
+        &self,
+        hub: &BaseMotion,
+        qe: &[f64],
+        ve: &[f64],
+        ae: &[f64],
+        forces: &mut [f64],
+    ) -> (f64, Energies) {
         let l = self.length;
         let e3 = Vector3::z();
-        let mut forces = DVector::zeros(n);
+        forces.fill(0.0);
         let mut hub_row = 0.0;
         let mut energies = Energies::default();
         // The rotary contribution (Lagrange form) of inertia `inertia` (per length × L dξ
@@ -150,7 +165,7 @@ impl FlexibleLink {
         let rotary = |s: &Station,
                       inertia: &Matrix3<f64>,
                       weight: f64,
-                      forces: &mut DVector<f64>,
+                      forces: &mut [f64],
                       hub_row: &mut f64|
          -> f64 {
             let r = &s.pose.rotation;
@@ -165,14 +180,13 @@ impl FlexibleLink {
                 + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
             let momentum = inertia * omega_s;
             let momentum_rate = inertia * omega_s_dot;
-            for i in 0..n {
-                let r_i = &s.d_rotation[i];
+            for (force, r_i) in forces.iter_mut().zip(&s.d_rotation) {
                 let w_i = axial(&(r.transpose() * r_i));
                 // Ẇ_i − ∂ω_s/∂q_i: the mixed derivative's `vect(skew(Rᵀ Ṙ_i))`, in both,
                 // cancels, leaving `vect(skew(Ṙᵀ R_i − R_iᵀ Ṙ)) − R_iᵀ ω = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`.
                 let coupling =
                     2.0 * axial(&(r_dot.transpose() * r_i)) - r_i.transpose() * hub.omega;
-                forces[i] += weight * (coupling.dot(&momentum) + w_i.dot(&momentum_rate));
+                *force += weight * (coupling.dot(&momentum) + w_i.dot(&momentum_rate));
             }
             // Hub row: ∂ω_s/∂θ̇ = Rᵀ e3, its rate Ṙᵀ e3 (T does not depend on θ).
             *hub_row += weight
@@ -184,44 +198,42 @@ impl FlexibleLink {
         for (s, &(xi, w)) in stations.iter().zip(&self.gauss) {
             let (p, velocity, accel) = self.point(s, xi, hub, ae);
             let mass = self.rho_a * l * w;
-            for i in 0..n {
-                forces[i] += mass * l * s.d_displacement[i].dot(&accel);
+            for (force, column) in forces.iter_mut().zip(&s.d_displacement) {
+                *force += mass * l * column.dot(&accel);
             }
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
             if let Some(inertia) = &self.rotary {
-                energies.kinetic += rotary(s, inertia, l * w, &mut forces, &mut hub_row);
+                energies.kinetic += rotary(s, inertia, l * w, forces, &mut hub_row);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
             let s = &stations[self.gauss.len()];
             let (p, velocity, accel) = self.point(s, 1.0, hub, ae);
-            for i in 0..n {
-                forces[i] += mass * l * s.d_displacement[i].dot(&accel);
+            for (force, column) in forces.iter_mut().zip(&s.d_displacement) {
+                *force += mass * l * column.dot(&accel);
             }
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
-            energies.kinetic += rotary(s, inertia, 1.0, &mut forces, &mut hub_row);
+            energies.kinetic += rotary(s, inertia, 1.0, forces, &mut hub_row);
         }
         energies.strain = self.strain_energy(qe);
-        (forces, hub_row, energies)
+        (hub_row, energies)
     }
 
-    /// Generalised forces of the tip load at `t`: `Q_i = L J_i(1)·F + W_i(1)·M_s`.
-    pub(super) fn tip_load(&self, t: f64, q: &[f64]) -> DVector<f64> {
-        let mut out = DVector::zeros(self.n);
-        let Some(load) = &self.load else { return out };
+    /// Subtracts the generalised forces of the tip load at `t`,
+    /// `Q_i = L J_i(1)·F + W_i(1)·M_s`, from `out` (`n` entries).
+    pub(super) fn subtract_tip_load(&self, t: f64, q: &[f64], out: &mut [f64]) {
+        let Some(load) = &self.load else { return };
         let factor = load.profile.factor(t);
         if factor == 0.0 {
-            return out;
+            return;
         }
-        let mut d_rotation = vec![Matrix3::zeros(); self.n];
-        let mut d_displacement = vec![Vector3::zeros(); self.n];
-        let pose = self
-            .kinematics
-            .tip_jacobian(q, &mut d_rotation, &mut d_displacement);
+        let mut buffers = self.tip_buffers.borrow_mut();
+        let (d_rotation, d_displacement) = &mut *buffers;
+        let pose = self.kinematics.tip_jacobian(q, d_rotation, d_displacement);
         let r = pose.rotation;
         let (force, moment) = (
             Vector3::from(load.force) * factor,
@@ -236,8 +248,7 @@ impl FlexibleLink {
         };
         for i in 0..self.n {
             let w_i = axial(&(r.transpose() * d_rotation[i]));
-            out[i] = self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
+            out[i] -= self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
         }
-        out
     }
 }

@@ -117,10 +117,19 @@ pub struct FlexibleLink {
     station_cache: RefCell<StationCache>,
     /// The stations' Taylor table of the fused assembly (order ≤ 2, [`Assembly::Fused`]).
     taylor: Option<Vec<fused::TaylorStation>>,
+    /// The tip Jacobian's columns, for the tip load.
+    tip_buffers: RefCell<JacobianColumns>,
+    /// The exact tangent's buffers (`tangent.rs`).
+    tangent_work: RefCell<tangent::Scratch>,
+    /// Elastic rows and zero accelerations, for the energies and the hub torque.
+    gauss_work: RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 /// `(q, v, stations)` of the last station evaluation.
 type StationCache = (Vec<f64>, Vec<f64>, Vec<Station>);
+
+/// Jacobian columns `∂R/∂q_i`, `∂u/∂q_i`.
+type JacobianColumns = (Vec<Matrix3<f64>>, Vec<Vector3<f64>>);
 
 /// A hub's angle, rate and acceleration.
 type HubAngles = (f64, f64, f64);
@@ -272,6 +281,9 @@ impl FlexibleLink {
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
             taylor: None,
+            tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
+            tangent_work: RefCell::new(tangent::Scratch::new(n)),
+            gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
         };
         flexible.taylor = flexible.taylor_table();
         flexible.projected = flexible
@@ -477,17 +489,15 @@ impl SecondOrderSystem for FlexibleLink {
             self.add_elastic_and_hub(t, qe, ve, acceleration, out);
             return;
         }
-        let (forces, hub_row, _) = self.inertia(t, q, v, a);
-        let qe = DVector::from_column_slice(&q.as_slice()[..n]);
-        let ve = DVector::from_column_slice(&v.as_slice()[..n]);
-        let elastic = &self.stiffness * (qe + ve * self.damping);
-        let load = self.tip_load(t, &q.as_slice()[..n]);
-        for i in 0..n {
-            out[i] = forces[i] + elastic[i] - load[i];
+        let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+        let base = self.hub_kinematics(angle, rate, acceleration);
+        let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+        let (hub_row, _) = self.gauss_inertia_into(&base, qe, ve, ae, &mut out.as_mut_slice()[..n]);
+        if self.torque_driven() {
+            out[n] = hub_row;
         }
-        if let HubDrive::Torque { profile, .. } = &self.hub {
-            out[n] = hub_row - profile.torque(t);
-        }
+        self.subtract_tip_load(t, qe, &mut out.as_mut_slice()[..n]);
+        self.add_elastic_and_hub(t, qe, ve, acceleration, out);
     }
 
     /// The exact tangent of the projected path, else

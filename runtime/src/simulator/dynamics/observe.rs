@@ -9,8 +9,22 @@ impl FlexibleLink {
     /// Energies at `(t, q, q̇)`.
     pub fn energies(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Energies {
         if self.projected.is_none() {
-            let a = DVector::zeros(self.dimension());
-            return self.inertia(t, q, v, &a).2;
+            let n = self.n;
+            let (angle, rate, _) = self.hub_state(t, q, v, v);
+            let base = self.hub_kinematics(angle, rate, 0.0);
+            let mut work = self.gauss_work.borrow_mut();
+            let (forces, zero) = &mut *work;
+            let (_, mut energies) = self.gauss_inertia_into(
+                &base,
+                &q.as_slice()[..n],
+                &v.as_slice()[..n],
+                zero,
+                forces,
+            );
+            if let HubDrive::Torque { inertia, .. } = &self.hub {
+                energies.kinetic += 0.5 * inertia * rate * rate;
+            }
+            return energies;
         }
         let n = self.n;
         let (angle, rate, _) = self.hub_state(t, q, v, v);
@@ -48,7 +62,14 @@ impl FlexibleLink {
                 self.projected_sums(t, &base, (qe, ve, ae), None, true, false)
                     .hub_row
             }
-            HubDrive::Prescribed(_) => self.inertia(t, q, v, a).1,
+            HubDrive::Prescribed(_) => {
+                let n = self.n;
+                let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
+                let base = self.hub_kinematics(angle, rate, acceleration);
+                let mut work = self.gauss_work.borrow_mut();
+                let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
+                self.gauss_inertia_into(&base, qe, ve, ae, &mut work.0).0
+            }
         };
         Observables {
             hub_angle: angle,

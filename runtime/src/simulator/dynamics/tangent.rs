@@ -181,37 +181,39 @@ impl FlexibleLink {
         let base = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
         out.fill(0.0);
-        let computed: Vec<SecondDerivatives>;
-        let table: Vec<&SecondDerivatives> = match &self.taylor {
-            Some(table) => table.iter().map(|s| &s.second).collect(),
-            None => {
-                computed = self
-                    .tangent_stations()
-                    .map(|xi| self.second_derivatives_at(xi, qe, ve))
-                    .collect();
-                computed.iter().collect()
-            }
+        // The fused table, else polarised here (the reference: this allocates).
+        let computed: Vec<SecondDerivatives> = match &self.taylor {
+            Some(_) => Vec::new(),
+            None => self
+                .tangent_stations()
+                .map(|xi| self.second_derivatives_at(xi, qe, ve))
+                .collect(),
+        };
+        let second = |g: usize| match &self.taylor {
+            Some(table) => &table[g].second,
+            None => &computed[g],
         };
         let stations = self.stations(qe, ve);
         let l = self.length;
         let tip = self.gauss.len();
-        let mut scratch = Scratch::new(n);
+        let mut scratch = self.tangent_work.borrow_mut();
+        let scratch = &mut *scratch;
         for (g, (s, &(xi, w))) in stations.iter().zip(&self.gauss).enumerate() {
             let terms = Terms {
                 link: self,
                 base: &base,
                 station: s,
-                second: table[g],
+                second: second(g),
                 ae,
                 ve,
                 cq,
                 cv,
                 hub_column,
             };
-            terms.directional_second(&mut scratch);
-            terms.translation(xi, self.rho_a * l * w, &scratch, out);
+            terms.directional_second(scratch);
+            terms.translation(xi, self.rho_a * l * w, scratch, out);
             if let Some(inertia) = &self.rotary {
-                terms.rotary(inertia, l * w, &mut scratch, out);
+                terms.rotary(inertia, l * w, scratch, out);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
@@ -219,19 +221,19 @@ impl FlexibleLink {
                 link: self,
                 base: &base,
                 station: &stations[tip],
-                second: table[tip],
+                second: second(tip),
                 ae,
                 ve,
                 cq,
                 cv,
                 hub_column,
             };
-            terms.directional_second(&mut scratch);
-            terms.translation(1.0, *mass, &scratch, out);
-            terms.rotary(inertia, 1.0, &mut scratch, out);
+            terms.directional_second(scratch);
+            terms.translation(1.0, *mass, scratch, out);
+            terms.rotary(inertia, 1.0, scratch, out);
         }
         drop(stations);
-        self.tip_load_stiffness(t, qe, table[tip], cq, out);
+        self.tip_load_stiffness(t, qe, second(tip), cq, out);
         let elastic = cq + cv * self.damping;
         for i in 0..n {
             for k in 0..n {
@@ -258,11 +260,9 @@ impl FlexibleLink {
         if factor == 0.0 || cq == 0.0 {
             return;
         }
-        let mut d_rotation = vec![Matrix3::zeros(); n];
-        let mut d_displacement = vec![Vector3::zeros(); n];
-        let pose = self
-            .kinematics
-            .tip_jacobian(q, &mut d_rotation, &mut d_displacement);
+        let mut buffers = self.tip_buffers.borrow_mut();
+        let (d_rotation, d_displacement) = &mut *buffers;
+        let pose = self.kinematics.tip_jacobian(q, d_rotation, d_displacement);
         let r = pose.rotation;
         let (force, moment) = (
             Vector3::from(load.force) * factor,
@@ -292,7 +292,7 @@ impl FlexibleLink {
 }
 
 /// Per-coordinate buffers of a station's terms, allocated once per tangent.
-struct Scratch {
+pub(super) struct Scratch {
     p_r: Vec<Matrix3<f64>>,
     p_u: Vec<Vector3<f64>>,
     t_r: Vec<Matrix3<f64>>,
@@ -302,10 +302,12 @@ struct Scratch {
     g: Vec<Vector3<f64>>,
     w: Vec<Vector3<f64>>,
     c: Vec<Vector3<f64>>,
+    columns: Vec<Vector3<f64>>,
+    directions: Vec<Vector3<f64>>,
 }
 
 impl Scratch {
-    fn new(n: usize) -> Scratch {
+    pub(super) fn new(n: usize) -> Scratch {
         let (m, v) = (vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n]);
         Scratch {
             p_r: m.clone(),
@@ -316,7 +318,9 @@ impl Scratch {
             f: v.clone(),
             g: v.clone(),
             w: v.clone(),
-            c: v,
+            c: v.clone(),
+            columns: v.clone(),
+            directions: v,
         }
     }
 }
@@ -359,27 +363,31 @@ impl Terms<'_> {
     }
 
     /// The translational terms of a point of mass `mass` at `ξ = xi`.
-    fn translation(&self, xi: f64, mass: f64, scratch: &Scratch, out: &mut DMatrix<f64>) {
+    fn translation(&self, xi: f64, mass: f64, scratch: &mut Scratch, out: &mut DMatrix<f64>) {
         let link = self.link;
         let (n, l) = (link.n, link.length);
         let (s, base) = (self.station, self.base);
         let (cq, cv) = (self.cq, self.cv);
         let e3 = Vector3::z();
-        let (p_u, t_u) = (&scratch.p_u, &scratch.t_u);
+        let Scratch {
+            p_u,
+            t_u,
+            columns,
+            directions,
+            ..
+        } = scratch;
         let (p, _, accel) = link.point(s, xi, base, self.ae);
-        let columns: Vec<Vector3<f64>> = s.d_displacement.iter().map(|j| l * j).collect();
-        // ∂A/∂q̈_j + c_v ∂A/∂q̇_j + c_q ∂A/∂q_j.
-        let directions: Vec<Vector3<f64>> = (0..n)
-            .map(|j| {
-                let g = &columns[j];
-                let d_v = 2.0 * base.omega.cross(g) + 2.0 * l * p_u[j];
-                let d_q = base.alpha.cross(g)
-                    + base.omega.cross(&base.omega.cross(g))
-                    + 2.0 * l * base.omega.cross(&p_u[j])
-                    + l * t_u[j];
-                g + cv * d_v + cq * d_q
-            })
-            .collect();
+        for j in 0..n {
+            let g = l * s.d_displacement[j];
+            // ∂A/∂q̈_j + c_v ∂A/∂q̇_j + c_q ∂A/∂q_j.
+            let d_v = 2.0 * base.omega.cross(&g) + 2.0 * l * p_u[j];
+            let d_q = base.alpha.cross(&g)
+                + base.omega.cross(&base.omega.cross(&g))
+                + 2.0 * l * base.omega.cross(&p_u[j])
+                + l * t_u[j];
+            columns[j] = g;
+            directions[j] = g + cv * d_v + cq * d_q;
+        }
         // u_{,ij}·A is symmetric in (i, j): once a pair.
         let d2 = self.second;
         for i in 0..n {
