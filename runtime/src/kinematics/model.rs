@@ -275,6 +275,23 @@ pub trait Kinematics {
     fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
         None
     }
+    /// At every `ξ` of `xis`, what [`Kinematics::directional_at`] (into `poses`) and
+    /// [`Kinematics::jacobian_at`] (into `d_rotation`, `d_displacement`, `n` columns a
+    /// station) give, where the implementation shares the work between stations (the
+    /// generic evaluator: one recursion for all); `false` (and nothing written) where it
+    /// does not, and the caller asks station by station.
+    fn stations_at(
+        &self,
+        xis: &[f64],
+        q: &[f64],
+        v: &[f64],
+        poses: &mut [[Pose; 3]],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> bool {
+        let _ = (xis, q, v, poses, d_rotation, d_displacement);
+        false
+    }
 }
 
 /// A reference to kinematics is kinematics (so `Box::new(&STATIC_MODEL)` boxes a
@@ -320,6 +337,17 @@ impl<T: Kinematics + ?Sized> Kinematics for &T {
     }
     fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
         (**self).projected()
+    }
+    fn stations_at(
+        &self,
+        xis: &[f64],
+        q: &[f64],
+        v: &[f64],
+        poses: &mut [[Pose; 3]],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> bool {
+        (**self).stations_at(xis, q, v, poses, d_rotation, d_displacement)
     }
 }
 

@@ -3,10 +3,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::GenericEvaluator;
 use super::kernels::{
     IDENTITY_MASK, Source, Step, displacement_step, field_polynomials, max_abs, rotation_step,
 };
+use super::{GenericEvaluator, OUTPUTS};
 use crate::Pose;
 use crate::kinematics::chebyshev::basis_values;
 
@@ -105,7 +105,21 @@ impl GenericEvaluator {
             .into_iter()
             .enumerate()
             {
-                let (r, mask) = rotation_step(step, active, sources, t, &mut self.integrand, out);
+                // Station mode: the rate's and the convective jets' sums (the pose's come
+                // from the pass of `pose_with_jacobian`).
+                let len = self.lr + 1;
+                let jet = self.n + k;
+                let mut sink = (self.accumulating && k > 0)
+                    .then(|| &mut self.sums[jet * OUTPUTS * len..(jet + 1) * OUTPUTS * len]);
+                let (r, mask) = rotation_step(
+                    step,
+                    active,
+                    sources,
+                    t,
+                    &mut self.integrand,
+                    out,
+                    sink.as_deref_mut(),
+                );
                 u_j[k] = displacement_step(
                     step,
                     active,
@@ -115,6 +129,7 @@ impl GenericEvaluator {
                     t,
                     &mut self.integrand,
                     &mut self.integral,
+                    sink,
                 );
                 r_j[k] = r;
                 masks_cur[k] = mask;

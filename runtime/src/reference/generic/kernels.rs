@@ -5,6 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::accumulate;
 use crate::Field;
 use crate::kinematics::chebyshev::{add_product, integrate};
 
@@ -128,7 +129,8 @@ pub(super) struct Source<'a> {
 }
 
 /// `R = ∫ Σ_s R_s K̃_s` over the sources, entry by entry into `out` (9 × `lr`); returns
-/// its value at the `ξ` of `t` and its structural mask. Entries outside the mask are
+/// its value at the `ξ` of `t` and its structural mask, and adds the coefficients to a
+/// jet's sums (`sink`, station mode). Entries outside the mask are
 /// left stale and are zero in the returned matrix.
 pub(super) fn rotation_step(
     step: Step,
@@ -137,6 +139,7 @@ pub(super) fn rotation_step(
     t: &[f64],
     integrand: &mut [f64],
     out: &mut [f64],
+    mut sink: Option<&mut [f64]>,
 ) -> (Matrix3<f64>, u16) {
     let mut value = Matrix3::zeros();
     let mut mask = 0u16;
@@ -162,6 +165,9 @@ pub(super) fn rotation_step(
                 let out = &mut out[s..s + step.len_cur];
                 integrate(prod, out);
                 value[(a, b)] = dot(out, t);
+                if let Some(sink) = sink.as_deref_mut() {
+                    accumulate(sink, step.lr + 1, 0, 3 * a + b, out);
+                }
                 mask |= bit(a, b);
             }
         }
@@ -181,6 +187,7 @@ pub(super) fn displacement_step(
     t: &[f64],
     integrand: &mut [f64],
     integral: &mut [f64],
+    mut sink: Option<&mut [f64]>,
 ) -> Vector3<f64> {
     let mut value = Vector3::zeros();
     for a in 0..3 {
@@ -207,6 +214,9 @@ pub(super) fn displacement_step(
             let out = &mut integral[..step.len_cur + 1];
             integrate(sum, out);
             value[a] = dot(out, t);
+            if let Some(sink) = sink.as_deref_mut() {
+                accumulate(sink, step.lr + 1, 0, 9 + a, out);
+            }
         }
     }
     value

@@ -31,6 +31,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use kernels::field_index;
 
+use crate::kinematics::chebyshev::basis_values;
+
 use crate::{Coordinate, Kinematics, Path, Pose};
 
 mod directional;
@@ -119,6 +121,26 @@ pub struct GenericEvaluator {
     /// `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`.
     terms: Vec<(Matrix3<f64>, Vector3<f64>)>,
     term_magnitude: f64,
+    /// Station mode ([`GenericEvaluator::stations`]): the Chebyshev coefficients of the
+    /// sums over `j` (`lr + 1` each) of the 12 outputs (`R` row-major, then `u`) of every
+    /// jet — the pose, the `n` Jacobian columns, `D[v]`, `½ D²[v, v]` — accumulated by one
+    /// pass of the recursion; empty until first used.
+    sums: Vec<f64>,
+    accumulating: bool,
+    /// Station mode's Jacobian columns of the one pass (their values are not used).
+    station_columns: (Vec<Matrix3<f64>>, Vec<Vector3<f64>>),
+}
+
+/// The outputs of a jet in [`GenericEvaluator::stations`]: 9 rotation entries and 3
+/// displacement entries.
+const OUTPUTS: usize = 12;
+
+/// Adds the coefficients `c` of output `entry` of jet `jet` into the sums (station mode).
+pub(super) fn accumulate(sums: &mut [f64], len: usize, jet: usize, entry: usize, c: &[f64]) {
+    let start = (jet * OUTPUTS + entry) * len;
+    for (s, &x) in sums[start..start + c.len()].iter_mut().zip(c) {
+        *s += x;
+    }
 }
 
 impl fmt::Debug for GenericEvaluator {
@@ -199,6 +221,9 @@ impl GenericEvaluator {
             jet_cur: vec![0.0; 18 * lr],
             terms: vec![(Matrix3::zeros(), Vector3::zeros()); order],
             term_magnitude: 0.0,
+            sums: Vec::new(),
+            accumulating: false,
+            station_columns: (Vec::new(), Vec::new()),
         })
     }
 
@@ -258,6 +283,86 @@ impl GenericEvaluator {
     /// After a pose call, the terms `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`
     /// (entry `j − 1` is order `j`; `R_0 = I`, `u_0 = 0` are omitted). The norm of the
     /// last term is an a-posteriori estimate of the truncation error.
+    /// At every station of a basis table (`basis`: `T_k(2ξ_g − 1)`, `k ≤ lr`, station
+    /// after station, from [`GenericEvaluator::station_basis`]): the pose, its
+    /// derivative along `v` and its second derivative `D²[v, v]` into `poses[g]`, as
+    /// [`GenericEvaluator::directional`] gives them, and the Jacobian columns into
+    /// `d_rotation[g n..(g + 1) n]`, `d_displacement[…]`, as
+    /// [`GenericEvaluator::pose_with_jacobian`] does — from one pass of the recursion for
+    /// all stations: the Chebyshev coefficients of each output's sum over `j` are
+    /// accumulated once and evaluated at each station (about `12 (n + 3) (lr + 1)`
+    /// multiplications a station, where one station costs a whole recursion otherwise).
+    /// Agrees with the per-station calls to round-off (the sum is taken before the
+    /// evaluation instead of after).
+    ///
+    /// # Panics
+    /// If the buffers' lengths do not match the stations and coordinates.
+    pub fn stations(
+        &mut self,
+        basis: &[f64],
+        q: &[f64],
+        v: &[f64],
+        poses: &mut [[Pose; 3]],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) {
+        let (n, len) = (self.n, self.lr + 1);
+        let count = basis.len() / len;
+        assert_eq!(basis.len(), count * len, "basis table of whole stations");
+        assert_eq!(poses.len(), count, "one pose triple a station");
+        assert_eq!(d_rotation.len(), count * n, "n rotation columns a station");
+        assert_eq!(
+            d_displacement.len(),
+            count * n,
+            "n displacement columns a station"
+        );
+        let jets = n + 3;
+        self.sums.clear();
+        self.sums.resize(jets * OUTPUTS * len, 0.0);
+        self.accumulating = true;
+        let mut columns_r = std::mem::take(&mut self.station_columns.0);
+        let mut columns_u = std::mem::take(&mut self.station_columns.1);
+        columns_r.resize(n, Matrix3::zeros());
+        columns_u.resize(n, Vector3::zeros());
+        self.run(0.0, q, Some((&mut columns_r, &mut columns_u)));
+        self.directional(0.0, q, v);
+        self.accumulating = false;
+        self.station_columns = (columns_r, columns_u);
+        let sums = &self.sums;
+        let value = |t: &[f64], jet: usize, entry: usize| {
+            let start = (jet * OUTPUTS + entry) * len;
+            kernels::dot(&sums[start..start + len], t)
+        };
+        let pose_of = |t: &[f64], jet: usize| Pose {
+            rotation: Matrix3::from_fn(|a, b| value(t, jet, 3 * a + b)),
+            displacement: Vector3::from_fn(|a, _| value(t, jet, 9 + a)),
+        };
+        for (g, t) in basis.chunks_exact(len).enumerate() {
+            let mut pose = pose_of(t, 0);
+            pose.rotation += Matrix3::identity();
+            let rate = pose_of(t, n + 1);
+            let mut convective = pose_of(t, n + 2);
+            convective.rotation *= 2.0;
+            convective.displacement *= 2.0;
+            poses[g] = [pose, rate, convective];
+            for i in 0..n {
+                let column = pose_of(t, 1 + i);
+                d_rotation[g * n + i] = column.rotation;
+                d_displacement[g * n + i] = column.displacement;
+            }
+        }
+    }
+
+    /// The basis table of [`GenericEvaluator::stations`] for the stations `xis`.
+    pub fn station_basis(&self, xis: &[f64]) -> Vec<f64> {
+        let len = self.lr + 1;
+        let mut basis = vec![0.0; xis.len() * len];
+        for (&xi, t) in xis.iter().zip(basis.chunks_exact_mut(len)) {
+            basis_values(xi, t);
+        }
+        basis
+    }
+
     pub fn terms(&self) -> &[(Matrix3<f64>, Vector3<f64>)] {
         &self.terms
     }
@@ -278,6 +383,8 @@ pub struct GenericKinematics {
     evaluator: RefCell<GenericEvaluator>,
     order: usize,
     n: usize,
+    /// The stations of the last `stations_at` and their basis table.
+    station_basis: RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 impl GenericKinematics {
@@ -291,6 +398,7 @@ impl GenericKinematics {
             order,
             n: evaluator.n_coordinates(),
             evaluator: RefCell::new(evaluator),
+            station_basis: RefCell::new((Vec::new(), Vec::new())),
         })
     }
 }
@@ -341,6 +449,26 @@ impl Kinematics for GenericKinematics {
 
     fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[Pose; 3]> {
         Some(self.evaluator.borrow_mut().directional(xi, q, v))
+    }
+
+    /// One recursion for every station ([`GenericEvaluator::stations`]), with the basis
+    /// table of the last `xis` kept.
+    fn stations_at(
+        &self,
+        xis: &[f64],
+        q: &[f64],
+        v: &[f64],
+        poses: &mut [[Pose; 3]],
+        d_rotation: &mut [Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> bool {
+        let mut evaluator = self.evaluator.borrow_mut();
+        let mut table = self.station_basis.borrow_mut();
+        if table.0 != xis {
+            *table = (xis.to_vec(), evaluator.station_basis(xis));
+        }
+        evaluator.stations(&table.1, q, v, poses, d_rotation, d_displacement);
+        true
     }
 }
 

@@ -3,10 +3,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::GenericEvaluator;
 use super::kernels::{
     CROSS_TERMS, Columns, IDENTITY_MASK, bit, dot, entry, field_polynomials, max_abs, mul_add,
 };
+use super::{GenericEvaluator, accumulate};
 use crate::Pose;
 use crate::kinematics::chebyshev::{basis_values, integrate};
 
@@ -80,6 +80,9 @@ impl GenericEvaluator {
                         let out = &mut self.r_cur[s..s + len_cur];
                         integrate(prod, out);
                         r_j[(a, b)] = dot(out, t);
+                        if self.accumulating {
+                            accumulate(&mut self.sums, lr + 1, 0, 3 * a + b, out);
+                        }
                         r_mask_cur |= bit(a, b);
                     }
                 }
@@ -109,6 +112,9 @@ impl GenericEvaluator {
                     let out = &mut integral[..len_cur + 1];
                     integrate(sum, out);
                     u_j[a] = dot(out, t);
+                    if self.accumulating {
+                        accumulate(&mut self.sums, lr + 1, 0, 9 + a, out);
+                    }
                 }
             }
 
@@ -156,6 +162,15 @@ impl GenericEvaluator {
                                         let out = &mut dr_cur[s..s + len_cur];
                                         integrate(prod, out);
                                         d_r[(a, b)] = dot(out, t);
+                                        if self.accumulating {
+                                            accumulate(
+                                                &mut self.sums,
+                                                lr + 1,
+                                                1 + i,
+                                                3 * a + b,
+                                                out,
+                                            );
+                                        }
                                         mask_cur |= bit(a, b);
                                     }
                                 }
@@ -184,6 +199,9 @@ impl GenericEvaluator {
                                     let out = &mut integral[..len_cur + 1];
                                     integrate(sum, out);
                                     d_u[a] = dot(out, t);
+                                    if self.accumulating {
+                                        accumulate(&mut self.sums, lr + 1, 1 + i, 9 + a, out);
+                                    }
                                 }
                             }
                             self.dr_mask_cur[slot] = mask_cur;
@@ -203,6 +221,9 @@ impl GenericEvaluator {
                                 let out = &mut integral[..len_prod + 1];
                                 integrate(prod, out);
                                 d_displacement[i][a] += dot(out, t);
+                                if self.accumulating {
+                                    accumulate(&mut self.sums, lr + 1, 1 + i, 9 + a, out);
+                                }
                             }
                         }
                     }

@@ -555,3 +555,49 @@ fn directional_with_a_wrong_direction_panics() {
         .unwrap()
         .directional(0.5, &[1.0, 0.0], &[1.0]);
 }
+
+#[test]
+fn stations_agree_with_station_by_station_calls() {
+    // One recursion for every station (the sums over j evaluated at each ξ) against
+    // `pose_with_jacobian` and `directional` at each ξ, with every field active (shear
+    // coordinates have no rotation slot) and at two orders.
+    let coords = coordinates(&Field::ALL, 2);
+    let n = coords.len();
+    let q: Vec<f64> = (0..n).map(|i| 0.35 * ((i as f64) * 1.7).sin()).collect();
+    let v: Vec<f64> = (0..n)
+        .map(|i| 0.6 * ((i as f64) * 0.9 + 0.4).cos())
+        .collect();
+    let xis = [0.0, 0.07, 0.31, 0.5, 0.82, 1.0];
+    for order in [3, 7] {
+        let mut ev = GenericEvaluator::new(&coords, order).unwrap();
+        let basis = ev.station_basis(&xis);
+        let mut poses = vec![[Pose::identity(); 3]; xis.len()];
+        let mut d_rotation = vec![Matrix3::zeros(); xis.len() * n];
+        let mut d_displacement = vec![Vector3::zeros(); xis.len() * n];
+        ev.stations(
+            &basis,
+            &q,
+            &v,
+            &mut poses,
+            &mut d_rotation,
+            &mut d_displacement,
+        );
+        let mut worst = 0.0f64;
+        for (g, &xi) in xis.iter().enumerate() {
+            let want = ev.directional(xi, &q, &v);
+            for k in 0..3 {
+                let scale = pose_amax(&want[k]).max(1.0);
+                worst = worst.max(pose_diff(&poses[g][k], &want[k]) / scale);
+            }
+            let mut columns_r = vec![Matrix3::zeros(); n];
+            let mut columns_u = vec![Vector3::zeros(); n];
+            ev.pose_with_jacobian(xi, &q, &mut columns_r, &mut columns_u);
+            for i in 0..n {
+                worst = worst.max((d_rotation[g * n + i] - columns_r[i]).amax());
+                worst = worst.max((d_displacement[g * n + i] - columns_u[i]).amax());
+            }
+        }
+        eprintln!("order {order}: stations vs station by station {worst:e}");
+        assert!(worst <= 2e-15, "order {order}: {worst:e}");
+    }
+}
