@@ -178,7 +178,8 @@ fn the_fused_assembly_agrees_with_the_gauss_point_assembly() {
         assert_eq!(fused.assembly(), Assembly::Fused);
         if projected.assembly() == Assembly::Projected {
             let error = tangent_difference(&mut projected, &gauss, coordinates, 12);
-            assert!(error <= 2e-14, "{error:e}");
+            eprintln!("projected tangent vs the Gauss points' exact tangent {error:.2e}");
+            assert!(error <= 1.5e-14, "{error:e}");
         }
         (fused, gauss)
     };
@@ -432,7 +433,7 @@ fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
             let (mut projected, gauss) = pair(&demo_link(motion, load), kinematics, coordinates);
             let error = tangent_difference(&mut projected, &gauss, coordinates, 5);
             eprintln!("{motion} {load:?}: tangent vs the Gauss points' exact tangent {error:.2e}");
-            assert!(error <= 2e-14, "{motion} {load:?}: {error:e}");
+            assert!(error <= 1.5e-14, "{motion} {load:?}: {error:e}");
         }
     }
     // Spatial, with rotary inertia and payload: orders 2 (tabulated second derivatives)
@@ -456,7 +457,7 @@ fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
             eprintln!(
                 "general_base_fixture order {order}, {motion}: tangent vs the Gauss points' exact tangent {error:.2e}"
             );
-            assert!(error <= 2e-14, "order {order}, {motion}: {error:e}");
+            assert!(error <= 1.5e-14, "order {order}, {motion}: {error:e}");
         }
     }
     for (name, scene, kinematics, coordinates) in shipped() {
@@ -464,7 +465,7 @@ fn the_tangent_agrees_with_the_exact_tangent_of_the_gauss_point_assembly() {
         if projected.assembly() == Assembly::Projected {
             let error = tangent_difference(&mut projected, &gauss, coordinates, 6);
             eprintln!("{name}: tangent vs the Gauss points' exact tangent {error:.2e}");
-            assert!(error <= 2e-14, "{name}: {error:e}");
+            assert!(error <= 1.5e-14, "{name}: {error:e}");
         }
     }
 }
@@ -707,7 +708,9 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
             show(g)
         );
         for e in [e, ge] {
-            // Quadratic: each residual is at most (10 × the previous)², down to round-off.
+            // Quadratic (the first iterate's matrix kept while it contracts tenfold, and
+            // the predictor, as every step runs): each residual is at most
+            // (10 × the previous)², down to round-off.
             for pair in e.windows(2) {
                 assert!(pair[1] <= (10.0 * pair[0]).powi(2).max(1e-13), "{e:?}");
             }

@@ -362,4 +362,16 @@ impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
     fn projected(&self) -> Option<&dyn ProjectedEquations> {
         Some(&self.equations)
     }
+    fn stations_at(
+        &self,
+        xis: &[f64],
+        q: &[f64],
+        v: &[f64],
+        poses: &mut [[crate::Pose; 3]],
+        d_rotation: &mut [nalgebra::Matrix3<f64>],
+        d_displacement: &mut [nalgebra::Vector3<f64>],
+    ) -> bool {
+        self.kinematics
+            .stations_at(xis, q, v, poses, d_rotation, d_displacement)
+    }
 }

@@ -257,8 +257,11 @@ impl Error for IntegratorError {}
 /// `SecondOrderSystem::residual_and_iteration_matrix`). Later corrections keep that
 /// matrix and its factors while each reduces the residual at least tenfold
 /// ([`REUSE_CONTRACTION`]; with the exact tangent, Newton's quadratic convergence makes
-/// the matrix of the first iterate good to the square of its first correction), and
-/// evaluate it afresh otherwise; a linear system converges after one.
+/// the matrix of the first iterate good to the square of its first correction). A
+/// correction on a matrix of an earlier iterate that does less evaluates the matrix
+/// afresh at the current iterate; one on a matrix of the iterate before that reduces the
+/// residual less than fourfold ([`CONTRACTION`]) switches to the refined matrix, and
+/// between the two the matrix is kept. A linear system converges after one correction.
 ///
 /// The residual must be computable to better than `tolerance · s`: in coordinates where
 /// large stiff terms cancel (a stiff spring between absolute coordinates), round-off of
@@ -394,8 +397,14 @@ impl GeneralizedAlpha {
         // The predictor: q̈ extrapolated linearly from the last step when the state is the
         // one it left, else q̈_n.
         w.a.copy_from(a0);
-        if w.last_t.to_bits() == state_t.to_bits() && w.last_a_end == *a0 {
-            let ratio = h / w.last_h;
+        if w.last_t.to_bits() == state_t.to_bits()
+            && w.last_a_end == *a0
+            && w.last_q_end == *q0
+            && w.last_v_end == *v0
+        {
+            // At most one last step ahead (a step much longer than the last would
+            // extrapolate far).
+            let ratio = (h / w.last_h).min(1.0);
             for i in 0..n {
                 w.a[i] += ratio * (a0[i] - w.last_a_start[i]);
             }
@@ -490,6 +499,8 @@ impl GeneralizedAlpha {
         }
         (w.last_t, w.last_h) = (t1, h);
         w.last_a_start.copy_from(a0);
+        w.last_q_end.copy_from(&w.q);
+        w.last_v_end.copy_from(&w.v);
         w.last_a_end.copy_from(&w.a);
         q0.copy_from(&w.q);
         v0.copy_from(&w.v);
@@ -537,11 +548,13 @@ struct Work {
     delta: DVector<f64>,
     s: DMatrix<f64>,
     factors: Factors,
-    /// The last step, for the predictor: `t_{n+1}` (NaN before the first), `h`, `q̈_n` and
-    /// `q̈_{n+1}`.
+    /// The last step, for the predictor: `t_{n+1}` (NaN before the first), `h`, `q̈_n`,
+    /// and the state it left, `(q, q̇, q̈)_{n+1}`.
     last_t: f64,
     last_h: f64,
     last_a_start: DVector<f64>,
+    last_q_end: DVector<f64>,
+    last_v_end: DVector<f64>,
     last_a_end: DVector<f64>,
 }
 
@@ -564,6 +577,8 @@ impl Work {
             last_t: f64::NAN,
             last_h: 0.0,
             last_a_start: DVector::zeros(n),
+            last_q_end: DVector::zeros(n),
+            last_v_end: DVector::zeros(n),
             last_a_end: DVector::zeros(n),
         }
     }

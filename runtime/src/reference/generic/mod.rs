@@ -280,9 +280,6 @@ impl GenericEvaluator {
         self.run(xi, q, Some((d_rotation, d_displacement)))
     }
 
-    /// After a pose call, the terms `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`
-    /// (entry `j − 1` is order `j`; `R_0 = I`, `u_0 = 0` are omitted). The norm of the
-    /// last term is an a-posteriori estimate of the truncation error.
     /// At every station of a basis table (`basis`: `T_k(2ξ_g − 1)`, `k ≤ lr`, station
     /// after station, from [`GenericEvaluator::station_basis`]): the pose, its
     /// derivative along `v` and its second derivative `D²[v, v]` into `poses[g]`, as
@@ -363,6 +360,9 @@ impl GenericEvaluator {
         basis
     }
 
+    /// After a pose call, the terms `(R_j(ξ), u_j(ξ))` for `j = 1..=m` at the last `ξ`
+    /// (entry `j − 1` is order `j`; `R_0 = I`, `u_0 = 0` are omitted). The norm of the
+    /// last term is an a-posteriori estimate of the truncation error.
     pub fn terms(&self) -> &[(Matrix3<f64>, Vector3<f64>)] {
         &self.terms
     }

@@ -48,9 +48,10 @@ impl FlexibleLink {
                         .chain([1.0])
                         .take(count)
                         .collect();
-                    cache.2 = self
-                        .stations_at_once(&xis, q, v)
-                        .unwrap_or_else(|| xis.iter().map(|&xi| self.station(xi, q, v)).collect());
+                    cache.2 = match self.shares_stations {
+                        true => self.stations_at_once(&xis, q, v),
+                        false => xis.iter().map(|&xi| self.station(xi, q, v)).collect(),
+                    };
                 }
             }
             cache.0.clear();
@@ -61,32 +62,33 @@ impl FlexibleLink {
         std::cell::Ref::map(self.station_cache.borrow(), |c| &c.2)
     }
 
-    /// Every station of `xis` from one call of the kinematics' `stations_at`, where they
-    /// share the work (the generic evaluator).
-    fn stations_at_once(&self, xis: &[f64], q: &[f64], v: &[f64]) -> Option<Vec<Station>> {
+    /// Every station of `xis` from one call of the kinematics' `stations_at` (kinematics
+    /// that share the work between stations: the generic evaluator).
+    fn stations_at_once(&self, xis: &[f64], q: &[f64], v: &[f64]) -> Vec<Station> {
         let (n, count) = (self.n, xis.len());
         let mut poses = vec![[Pose::identity(); 3]; count];
         let mut d_rotation = vec![Matrix3::zeros(); count * n];
         let mut d_displacement = vec![Vector3::zeros(); count * n];
-        if !self
-            .kinematics
-            .stations_at(xis, q, v, &mut poses, &mut d_rotation, &mut d_displacement)
-        {
-            return None;
-        }
-        Some(
-            poses
-                .iter()
-                .enumerate()
-                .map(|(g, &[pose, rate, convective])| Station {
-                    pose,
-                    d_rotation: d_rotation[g * n..(g + 1) * n].to_vec(),
-                    d_displacement: d_displacement[g * n..(g + 1) * n].to_vec(),
-                    rate,
-                    convective,
-                })
-                .collect(),
-        )
+        let shared = self.kinematics.stations_at(
+            xis,
+            q,
+            v,
+            &mut poses,
+            &mut d_rotation,
+            &mut d_displacement,
+        );
+        debug_assert!(shared, "checked in FlexibleLink::new");
+        poses
+            .iter()
+            .enumerate()
+            .map(|(g, &[pose, rate, convective])| Station {
+                pose,
+                d_rotation: d_rotation[g * n..(g + 1) * n].to_vec(),
+                d_displacement: d_displacement[g * n..(g + 1) * n].to_vec(),
+                rate,
+                convective,
+            })
+            .collect()
     }
 
     pub(super) fn station(&self, xi: f64, q: &[f64], v: &[f64]) -> Station {

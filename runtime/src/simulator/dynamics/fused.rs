@@ -1,5 +1,6 @@
 //! The fused assembly (order `m ≤ 2`): the Gauss-point assembly on station kinematics
-//! tabulated once, with no kinematics evaluated per state.
+//! tabulated once, with no kinematics evaluated at the Gauss stations per state (the tip
+//! load and the observed tip pose still call the generated tip functions).
 //!
 //! At order `m ≤ 2` the pose is a quadratic polynomial in `q` at every `ξ`, so at each
 //! station it is its Taylor polynomial about `q = 0`, exactly:

@@ -117,6 +117,8 @@ pub struct FlexibleLink {
     station_cache: RefCell<StationCache>,
     /// The stations' Taylor table of the fused assembly (order ≤ 2, [`Assembly::Fused`]).
     taylor: Option<Vec<fused::TaylorStation>>,
+    /// Whether the kinematics evaluate all stations in one call (`Kinematics::stations_at`).
+    shares_stations: bool,
     /// The tip Jacobian's columns, for the tip load.
     tip_buffers: RefCell<JacobianColumns>,
     /// The exact tangent's buffers (`tangent.rs`).
@@ -281,16 +283,29 @@ impl FlexibleLink {
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
             taylor: None,
+            shares_stations: false,
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
         };
-        flexible.taylor = flexible.taylor_table();
         flexible.projected = flexible
             .kinematics
             .projected()
             .and_then(|equations| projected::ProjectedWork::new(equations, &flexible))
             .map(RefCell::new);
+        // The fused table only where the projected equations do not serve (`use_fused`
+        // builds it on demand).
+        if flexible.projected.is_none() {
+            flexible.taylor = flexible.taylor_table();
+        }
+        flexible.shares_stations = flexible.kinematics.stations_at(
+            &[0.5],
+            &zero,
+            &zero,
+            &mut [[Pose::identity(); 3]],
+            &mut vec![Matrix3::zeros(); n],
+            &mut vec![Vector3::zeros(); n],
+        );
         if tip_rotation != 0.0 {
             flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
         }
