@@ -4,7 +4,7 @@
 
 use nalgebra::{DVector, Matrix3, Vector3};
 
-use super::{Energies, FlexibleLink, Station, axial};
+use super::{Energies, FlexibleLink, Station, axial, axial_of_product};
 use crate::Pose;
 use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
@@ -35,6 +35,7 @@ impl FlexibleLink {
                         d_displacement: vec![Vector3::zeros(); n],
                         rate: Pose::identity(),
                         convective: Pose::identity(),
+                        second_rate: vec![(Matrix3::zeros(), Vector3::zeros()); n],
                     });
                     for (s, out) in table.iter().zip(cache.2.iter_mut()) {
                         s.station_into(q, v, out);
@@ -87,6 +88,7 @@ impl FlexibleLink {
                 d_displacement: d_displacement[g * n..(g + 1) * n].to_vec(),
                 rate,
                 convective,
+                second_rate: Vec::new(),
             })
             .collect()
     }
@@ -107,6 +109,7 @@ impl FlexibleLink {
             d_displacement,
             rate,
             convective,
+            second_rate: Vec::new(),
         }
     }
 
@@ -206,18 +209,17 @@ impl FlexibleLink {
             for (column, &ak) in s.d_rotation.iter().zip(ae) {
                 r_ddot += column * ak;
             }
-            let omega_s = r.transpose() * hub.omega + axial(&(r.transpose() * r_dot));
+            let omega_s = r.transpose() * hub.omega + axial_of_product(r, r_dot);
             let omega_s_dot = r_dot.transpose() * hub.omega
                 + r.transpose() * hub.alpha
                 + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
             let momentum = inertia * omega_s;
             let momentum_rate = inertia * omega_s_dot;
             for (force, r_i) in forces.iter_mut().zip(&s.d_rotation) {
-                let w_i = axial(&(r.transpose() * r_i));
+                let w_i = axial_of_product(r, r_i);
                 // Ẇ_i − ∂ω_s/∂q_i: the mixed derivative's `vect(skew(Rᵀ Ṙ_i))`, in both,
                 // cancels, leaving `vect(skew(Ṙᵀ R_i − R_iᵀ Ṙ)) − R_iᵀ ω = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`.
-                let coupling =
-                    2.0 * axial(&(r_dot.transpose() * r_i)) - r_i.transpose() * hub.omega;
+                let coupling = 2.0 * axial_of_product(r_dot, r_i) - r_i.transpose() * hub.omega;
                 *force += weight * (coupling.dot(&momentum) + w_i.dot(&momentum_rate));
             }
             // Hub row: ∂ω_s/∂θ̇ = Rᵀ e3, its rate Ṙᵀ e3 (T does not depend on θ).

@@ -32,9 +32,9 @@ pub(super) struct TaylorStation {
     d_displacement: Vec<Vector3<f64>>,
     /// The constant second derivatives.
     pub(super) second: SecondDerivatives,
-    /// `(R_{,ij}, u_{,ij})`, row-major `n × n`: [`TaylorStation::second`] unpacked, for
-    /// contiguous rows.
-    square: Vec<(Matrix3<f64>, Vector3<f64>)>,
+    /// `(R_{,ij}, u_{,ij})` as 12 numbers (`R` column-major, then `u`), row-major `n × n`:
+    /// [`TaylorStation::second`] unpacked, for contiguous rows.
+    square: Vec<[f64; 12]>,
 }
 
 impl FlexibleLink {
@@ -61,7 +61,11 @@ impl FlexibleLink {
                     let square = (0..n * n)
                         .map(|k| {
                             let (i, j) = (k / n, k % n);
-                            (*second.rotation(i, j), *second.displacement(i, j))
+                            let (r, u) = (second.rotation(i, j), second.displacement(i, j));
+                            let mut entry = [0.0; 12];
+                            entry[..9].copy_from_slice(r.as_slice());
+                            entry[9..].copy_from_slice(u.as_slice());
+                            entry
                         })
                         .collect();
                     TaylorStation {
@@ -88,16 +92,21 @@ impl TaylorStation {
         let mut rate_r = Matrix3::zeros();
         let mut rate_u = Vector3::zeros();
         for (i, row) in self.square.chunks_exact(n).enumerate() {
-            let (mut d_r, mut d_u) = (self.d_rotation[i], self.d_displacement[i]);
-            let (mut second_v_r, mut second_v_u) = (Matrix3::zeros(), Vector3::zeros());
-            for ((r, u), (&qj, &vj)) in row.iter().zip(q.iter().zip(v)) {
-                d_r += r * qj;
-                d_u += u * qj;
-                second_v_r += r * vj;
-                second_v_u += u * vj;
+            // Σ_j X_{,ij} q_j and Σ_j X_{,ij} q̇_j over the 12 numbers of (R, u).
+            let (mut along_q, mut along_v) = ([0.0; 12], [0.0; 12]);
+            for (entry, (&qj, &vj)) in row.iter().zip(q.iter().zip(v)) {
+                for k in 0..12 {
+                    along_q[k] += entry[k] * qj;
+                    along_v[k] += entry[k] * vj;
+                }
             }
+            let d_r = self.d_rotation[i] + Matrix3::from_column_slice(&along_q[..9]);
+            let d_u = self.d_displacement[i] + Vector3::from_column_slice(&along_q[9..]);
+            let second_v_r = Matrix3::from_column_slice(&along_v[..9]);
+            let second_v_u = Vector3::from_column_slice(&along_v[9..]);
             convective_r += second_v_r * v[i];
             convective_u += second_v_u * v[i];
+            out.second_rate[i] = (second_v_r, second_v_u);
             pose.rotation += (0.5 * q[i]) * (self.d_rotation[i] + d_r);
             pose.displacement += (0.5 * q[i]) * (self.d_displacement[i] + d_u);
             rate_r += d_r * v[i];

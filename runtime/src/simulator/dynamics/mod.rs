@@ -167,6 +167,16 @@ struct Station {
     d_displacement: Vec<Vector3<f64>>,
     rate: Pose,
     convective: Pose,
+    /// `D²X[e_i, q̇] = Σ_j X_{,ij} q̇_j` of `(R, u)`, where the station has them (fused
+    /// stations; empty otherwise).
+    second_rate: Vec<(Matrix3<f64>, Vector3<f64>)>,
+}
+
+/// `vect(skew(Aᵀ B))`, without forming the product: `(Aᵀ B)_{kl} = a_k · b_l` with `a_k`,
+/// `b_l` the columns.
+fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
+    let p = |k: usize, l: usize| a.column(k).dot(&b.column(l));
+    0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
 }
 
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.

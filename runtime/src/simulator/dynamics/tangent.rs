@@ -24,7 +24,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::{FlexibleLink, Station, axial};
+use super::{FlexibleLink, Station, axial, axial_of_product};
 use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
 
@@ -66,13 +66,6 @@ impl SecondDerivatives {
     pub(super) fn displacement(&self, i: usize, j: usize) -> &Vector3<f64> {
         &self.displacement[self.index(i, j)]
     }
-}
-
-/// `(vect(skew(Aᵀ B)))`: the axial vector of a product, without forming it.
-fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
-    // (Aᵀ B)_{kl} = a_k · b_l with a_k, b_l the columns.
-    let p = |k: usize, l: usize| a.column(k).dot(&b.column(l));
-    0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
 }
 
 /// The weights of the central difference `f'(0) ≈ Σ_{k=1}^{K} w_k (f(k s) − f(−k s)) / s`,
@@ -344,16 +337,27 @@ impl Terms<'_> {
     fn directional_second(&self, scratch: &mut Scratch) {
         let n = self.link.n;
         let d2 = self.second;
+        // The fused stations carry `P_j` (they form it for `D²X[q̇, q̇]`).
+        let have_rate = self.station.second_rate.len() == n;
         for j in 0..n {
             let (mut p_r, mut p_u) = (Matrix3::zeros(), Vector3::zeros());
             let (mut t_r, mut t_u) = (d2.rotation3[j], d2.displacement3[j]);
-            for k in 0..n {
-                let index = d2.index(j, k);
-                let (r, u) = (&d2.rotation[index], &d2.displacement[index]);
-                p_r += r * self.ve[k];
-                p_u += u * self.ve[k];
-                t_r += r * self.ae[k];
-                t_u += u * self.ae[k];
+            if have_rate {
+                (p_r, p_u) = self.station.second_rate[j];
+                for k in 0..n {
+                    let index = d2.index(j, k);
+                    t_r += d2.rotation[index] * self.ae[k];
+                    t_u += d2.displacement[index] * self.ae[k];
+                }
+            } else {
+                for k in 0..n {
+                    let index = d2.index(j, k);
+                    let (r, u) = (&d2.rotation[index], &d2.displacement[index]);
+                    p_r += r * self.ve[k];
+                    p_u += u * self.ve[k];
+                    t_r += r * self.ae[k];
+                    t_u += u * self.ae[k];
+                }
             }
             scratch.p_r[j] = p_r;
             scratch.p_u[j] = p_u;
