@@ -448,13 +448,23 @@ impl Terms<'_> {
         let omega_s_dot = r_dot.transpose() * omega
             + r.transpose() * alpha
             + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
-        let y = inertia * omega_s;
-        let y_dot = inertia * omega_s_dot;
+        // J x, by its diagonal when J is diagonal (the section and payload inertias are).
+        let diagonal = inertia.diagonal();
+        let is_diagonal = *inertia == Matrix3::from_diagonal(&diagonal);
+        let inertia_times = |x: Vector3<f64>| {
+            if is_diagonal {
+                diagonal.component_mul(&x)
+            } else {
+                inertia * x
+            }
+        };
+        let y = inertia_times(omega_s);
+        let y_dot = inertia_times(omega_s_dot);
         let (y_cross, y_dot_cross) = (y.cross_matrix(), y_dot.cross_matrix());
         let axis = r.transpose() * e3;
         let axis_dot = r_dot.transpose() * e3;
-        let j_axis = inertia * axis;
-        let j_axis_dot = inertia * axis_dot;
+        let j_axis = inertia_times(axis);
+        let j_axis_dot = inertia_times(axis_dot);
         // ⟨R_{,ij}, B⟩ = (Ṙᵀ R_{,ij}) and (Rᵀ R_{,ij}) terms of δc_i·y, δW_i·ẏ by q_j, and
         // −(R_{,ij}ᵀ ω)·y.
         let b = r_dot * y_cross + 0.5 * r * y_dot_cross - omega * y.transpose();
@@ -480,14 +490,15 @@ impl Terms<'_> {
             // J δω_s and J δω̇_s by q_j and q̇_j (by q̈_j: 0 and J W_j), with
             // vect(skew(Aᵀ B)) = −vect(skew(Bᵀ A)): vect(skew(R_jᵀ Ṙ)) = −vect(skew(Ṙᵀ R_j)),
             // and P_jᵀ Ṙ + Ṙᵀ P_j, R_jᵀ Ṙ + Ṙᵀ R_j are symmetric (no axial part).
-            let dws_q = inertia * (rj_omega - r_dot_rj + r_pj);
-            let dwsd_q = inertia
-                * (pj.transpose() * omega
+            let dws_q = inertia_times(rj_omega - r_dot_rj + r_pj);
+            let dwsd_q = inertia_times(
+                pj.transpose() * omega
                     + rj.transpose() * alpha
                     + axial_of_product(rj, &r_ddot)
-                    + axial_of_product(r, qj));
-            let dws_v = inertia * w[j];
-            let dwsd_v = inertia * (rj_omega + 2.0 * r_pj);
+                    + axial_of_product(r, qj),
+            );
+            let dws_v = inertia_times(w[j]);
+            let dwsd_v = inertia_times(rj_omega + 2.0 * r_pj);
             f[j] = cq * dws_q + cv * dws_v;
             g[j] = cq * dwsd_q + cv * dwsd_v + dws_v;
             // ⟨R_{,i}, E_j⟩: δc_i·y and δW_i·ẏ by q_j (2 vect(skew(P_jᵀ R_i))·y,
