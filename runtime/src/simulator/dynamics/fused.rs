@@ -34,7 +34,7 @@ pub(super) struct TaylorStation {
     pub(super) second: SecondDerivatives,
     /// `(R_{,ij}, u_{,ij})` as 12 numbers (`R` column-major, then `u`), row-major `n × n`:
     /// [`TaylorStation::second`] unpacked, for contiguous rows.
-    square: Vec<[f64; 12]>,
+    pub(super) square: Vec<[f64; 12]>,
 }
 
 impl FlexibleLink {

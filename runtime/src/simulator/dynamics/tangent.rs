@@ -197,6 +197,7 @@ impl FlexibleLink {
                 base: &base,
                 station: s,
                 second: second(g),
+                square: self.taylor.as_ref().map(|t| t[g].square.as_slice()),
                 ae,
                 ve,
                 cq,
@@ -215,6 +216,7 @@ impl FlexibleLink {
                 base: &base,
                 station: &stations[tip],
                 second: second(tip),
+                square: self.taylor.as_ref().map(|t| t[tip].square.as_slice()),
                 ae,
                 ve,
                 cq,
@@ -284,6 +286,20 @@ impl FlexibleLink {
     }
 }
 
+/// `Mᵀ x`, from `M`'s last row alone when `x` lies along `e3` (the planar hub's `ω`, `α`).
+fn transpose_times(m: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+    if x.x == 0.0 && x.y == 0.0 {
+        Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)]) * x.z
+    } else {
+        m.transpose() * x
+    }
+}
+
+/// `Mᵀ e3`: `M`'s last row.
+fn last_row(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)])
+}
+
 /// Per-coordinate buffers of a station's terms, allocated once per tangent.
 pub(super) struct Scratch {
     p_r: Vec<Matrix3<f64>>,
@@ -324,6 +340,8 @@ struct Terms<'a> {
     base: &'a BaseMotion,
     station: &'a Station,
     second: &'a SecondDerivatives,
+    /// The fused station's unpacked second derivatives, when the link is fused.
+    square: Option<&'a [[f64; 12]]>,
     ae: &'a [f64],
     ve: &'a [f64],
     cq: f64,
@@ -342,13 +360,17 @@ impl Terms<'_> {
         for j in 0..n {
             let (mut p_r, mut p_u) = (Matrix3::zeros(), Vector3::zeros());
             let (mut t_r, mut t_u) = (d2.rotation3[j], d2.displacement3[j]);
-            if have_rate {
+            if let (true, Some(square)) = (have_rate, self.square) {
                 (p_r, p_u) = self.station.second_rate[j];
-                for k in 0..n {
-                    let index = d2.index(j, k);
-                    t_r += d2.rotation[index] * self.ae[k];
-                    t_u += d2.displacement[index] * self.ae[k];
+                // Σ_k X_{,jk} q̈_k over the 12 numbers of (R, u), row j of the fused table.
+                let mut along_a = [0.0; 12];
+                for (entry, &ak) in square[j * n..(j + 1) * n].iter().zip(self.ae) {
+                    for (sum, &x) in along_a.iter_mut().zip(entry) {
+                        *sum += x * ak;
+                    }
                 }
+                t_r += Matrix3::from_column_slice(&along_a[..9]);
+                t_u += Vector3::from_column_slice(&along_a[9..]);
             } else {
                 for k in 0..n {
                     let index = d2.index(j, k);
@@ -482,7 +504,7 @@ impl Terms<'_> {
         } = scratch;
         for j in 0..n {
             let (rj, pj, qj) = (&r_i[j], &p_r[j], &t_r[j]);
-            let rj_omega = rj.transpose() * omega;
+            let rj_omega = transpose_times(rj, omega);
             let r_dot_rj = axial_of_product(r_dot, rj);
             let r_pj = axial_of_product(r, pj);
             w[j] = axial_of_product(r, rj);
@@ -492,8 +514,8 @@ impl Terms<'_> {
             // and P_jᵀ Ṙ + Ṙᵀ P_j, R_jᵀ Ṙ + Ṙᵀ R_j are symmetric (no axial part).
             let dws_q = inertia_times(rj_omega - r_dot_rj + r_pj);
             let dwsd_q = inertia_times(
-                pj.transpose() * omega
-                    + rj.transpose() * alpha
+                transpose_times(pj, omega)
+                    + transpose_times(rj, alpha)
                     + axial_of_product(rj, &r_ddot)
                     + axial_of_product(r, qj),
             );
@@ -506,11 +528,11 @@ impl Terms<'_> {
             e[j] = rj * e_r + pj * e_p;
             // The hub row H = (Ṙᵀ e3)·J ω_s + (Rᵀ e3)·J ω̇_s by q_j, q̇_j, q̈_j.
             if let Some(h) = self.hub_column {
-                let d_q = (pj.transpose() * e3).dot(&y)
+                let d_q = last_row(pj).dot(&y)
                     + axis_dot.dot(&dws_q)
-                    + (rj.transpose() * e3).dot(&y_dot)
+                    + last_row(rj).dot(&y_dot)
                     + axis.dot(&dwsd_q);
-                let d_v = (rj.transpose() * e3).dot(&y) + axis_dot.dot(&dws_v) + axis.dot(&dwsd_v);
+                let d_v = last_row(rj).dot(&y) + axis_dot.dot(&dws_v) + axis.dot(&dwsd_v);
                 let d_a = axis.dot(&dws_v);
                 out[(h, j)] += weight * (d_a + cv * d_v + cq * d_q);
             }
@@ -531,8 +553,7 @@ impl Terms<'_> {
         let Some(h) = self.hub_column else { return };
         // By θ̇ (ω = θ̇ e3: δω_s = Rᵀe3, δω̇_s = Ṙᵀe3, δc_i = −R_iᵀ e3) and θ̈ (δω̇_s = Rᵀe3).
         for i in 0..n {
-            let d_v =
-                -(r_i[i].transpose() * e3).dot(&y) + c[i].dot(&j_axis) + w[i].dot(&j_axis_dot);
+            let d_v = -last_row(&r_i[i]).dot(&y) + c[i].dot(&j_axis) + w[i].dot(&j_axis_dot);
             let d_a = w[i].dot(&j_axis);
             out[(i, h)] += weight * (d_a + cv * d_v);
         }
