@@ -215,12 +215,16 @@ impl FlexibleLink {
                 + axial(&(r_dot.transpose() * r_dot + r.transpose() * r_ddot));
             let momentum = inertia * omega_s;
             let momentum_rate = inertia * omega_s_dot;
+            // Ẇ_i − ∂ω_s/∂q_i: the mixed derivative's `vect(skew(Rᵀ Ṙ_i))`, in both, cancels,
+            // leaving `vect(skew(Ṙᵀ R_i − R_iᵀ Ṙ)) − R_iᵀ ω = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`; so
+            // F_i = (2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω)·J ω_s + vect(skew(Rᵀ R_i))·J ω̇_s
+            //     = ⟨Ṙ [J ω_s]× + ½ R [J ω̇_s]× − ω (J ω_s)ᵀ, R_i⟩
+            // (vect(skew(Aᵀ B))·y = ½ ⟨A [y]×, B⟩): one Frobenius product a coordinate.
+            let projector = r_dot * momentum.cross_matrix()
+                + 0.5 * r * momentum_rate.cross_matrix()
+                - hub.omega * momentum.transpose();
             for (force, r_i) in forces.iter_mut().zip(&s.d_rotation) {
-                let w_i = axial_of_product(r, r_i);
-                // Ẇ_i − ∂ω_s/∂q_i: the mixed derivative's `vect(skew(Rᵀ Ṙ_i))`, in both,
-                // cancels, leaving `vect(skew(Ṙᵀ R_i − R_iᵀ Ṙ)) − R_iᵀ ω = 2 vect(skew(Ṙᵀ R_i)) − R_iᵀ ω`.
-                let coupling = 2.0 * axial_of_product(r_dot, r_i) - r_i.transpose() * hub.omega;
-                *force += weight * (coupling.dot(&momentum) + w_i.dot(&momentum_rate));
+                *force += weight * projector.dot(r_i);
             }
             // Hub row: ∂ω_s/∂θ̇ = Rᵀ e3, its rate Ṙᵀ e3 (T does not depend on θ).
             *hub_row += weight
