@@ -263,29 +263,39 @@ impl FlexibleLink {
 
     /// Subtracts the generalised forces of the tip load at `t`,
     /// `Q_i = L J_i(1)·F + W_i(1)·M_s`, from `out` (`n` entries).
-    pub(super) fn subtract_tip_load(&self, t: f64, q: &[f64], out: &mut [f64]) {
-        let Some(load) = &self.load else { return };
+    /// The tip load at `t`: whether it follows the tip section, its force and its moment
+    /// (scaled by the profile); `None` without a load or while the profile is zero.
+    pub(super) fn tip_load_at(&self, t: f64) -> Option<(bool, Vector3<f64>, Vector3<f64>)> {
+        let load = self.load.as_ref()?;
         let factor = load.profile.factor(t);
-        if factor == 0.0 {
+        (factor != 0.0).then(|| {
+            (
+                load.follower,
+                Vector3::from(load.force) * factor,
+                Vector3::from(load.moment) * factor,
+            )
+        })
+    }
+
+    pub(super) fn subtract_tip_load(&self, t: f64, q: &[f64], out: &mut [f64]) {
+        let Some((follower, force, moment)) = self.tip_load_at(t) else {
             return;
-        }
+        };
         let mut buffers = self.tip_buffers.borrow_mut();
         let (d_rotation, d_displacement) = &mut *buffers;
-        let pose = self.kinematics.tip_jacobian(q, d_rotation, d_displacement);
-        let r = pose.rotation;
-        let (force, moment) = (
-            Vector3::from(load.force) * factor,
-            Vector3::from(load.moment) * factor,
-        );
+        let r = self
+            .kinematics
+            .tip_jacobian(q, d_rotation, d_displacement)
+            .rotation;
         // Dead loads are fixed in the hub frame; follower loads turn with the tip section.
-        let force_body = if load.follower { r * force } else { force };
-        let moment_section = if load.follower {
+        let force_body = if follower { r * force } else { force };
+        let moment_section = if follower {
             moment
         } else {
             r.transpose() * moment
         };
         for i in 0..self.n {
-            let w_i = axial(&(r.transpose() * d_rotation[i]));
+            let w_i = axial_of_product(&r, &d_rotation[i]);
             out[i] -= self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
         }
     }

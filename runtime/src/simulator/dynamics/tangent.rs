@@ -250,26 +250,25 @@ impl FlexibleLink {
         out: &mut DMatrix<f64>,
     ) {
         let n = self.n;
-        let Some(load) = &self.load else { return };
-        let factor = load.profile.factor(t);
-        if factor == 0.0 || cq == 0.0 {
+        let Some((follower, force, moment)) = self.tip_load_at(t) else {
+            return;
+        };
+        if cq == 0.0 {
             return;
         }
         let mut buffers = self.tip_buffers.borrow_mut();
         let (d_rotation, d_displacement) = &mut *buffers;
-        let pose = self.kinematics.tip_jacobian(q, d_rotation, d_displacement);
-        let r = pose.rotation;
-        let (force, moment) = (
-            Vector3::from(load.force) * factor,
-            Vector3::from(load.moment) * factor,
-        );
+        let r = self
+            .kinematics
+            .tip_jacobian(q, d_rotation, d_displacement)
+            .rotation;
         let l = self.length;
         for i in 0..n {
             let w_i = axial_of_product(&r, &d_rotation[i]);
             for j in 0..n {
                 let d_w = axial_of_product(&d_rotation[j], &d_rotation[i])
                     + axial_of_product(&r, second.rotation(i, j));
-                let derivative = if load.follower {
+                let derivative = if follower {
                     // Q_i = L u_i·(R f) + W_i·m.
                     l * second.displacement(i, j).dot(&(r * force))
                         + l * d_displacement[i].dot(&(d_rotation[j] * force))
@@ -289,7 +288,7 @@ impl FlexibleLink {
 /// `Mᵀ x`, from `M`'s last row alone when `x` lies along `e3` (the planar hub's `ω`, `α`).
 fn transpose_times(m: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
     if x.x == 0.0 && x.y == 0.0 {
-        Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)]) * x.z
+        last_row(m) * x.z
     } else {
         m.transpose() * x
     }
