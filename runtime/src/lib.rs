@@ -32,8 +32,8 @@ pub mod scene;
 pub mod simulator;
 
 pub use kinematics::{
-    BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
-    TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
+    BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,
+    ProjectedVariables, TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
 };
 pub use kinematics::{
     Basis, CompiledKinematics, CompiledScene, Coordinate, Field, FieldSpec, Kinematics, ModelInfo,

@@ -306,6 +306,22 @@ fn demo_arm_with_every_effect_agrees_with_the_gauss_point_assembly() {
     assert!(worst <= 1e-14, "{worst:e}");
 }
 
+/// The stiffness is exactly symmetric (the elastic rows read `K`'s rows as its
+/// columns), on demo_arm's three fields and on every shipped scene.
+#[test]
+fn the_stiffness_is_exactly_symmetric() {
+    let (kinematics, coordinates) = demo_arm_order_2();
+    let (link, _) = pair(&demo_link(MOTIONS[0], None), kinematics, coordinates);
+    let mut links = vec![link];
+    for (_, scene, kinematics, coordinates) in shipped() {
+        links.push(pair(&scene.link(), kinematics, coordinates).0);
+    }
+    for link in &links {
+        let k = link.stiffness();
+        assert_eq!(k, &k.transpose());
+    }
+}
+
 /// A random full state (with the hub angle, when it is a coordinate).
 fn random_full_state(
     rng: &mut ChaCha8Rng,

@@ -344,21 +344,23 @@ fn body(outputs: &[(Target, &ExactPoly)], n: usize) -> Body {
     body
 }
 
-/// A group's rows (the first at `first_row`) sorted into the outputs of its five
-/// functions: forces, forces with tangent, hub row, hub row with tangent, energies.
+/// A group's rows (the first at `first_row`) sorted into the outputs of its six
+/// functions: forces, forces with tangent, hub row, hub row with tangent, energies, and
+/// all rows (forces, hub row and energies from one program).
 /// Rows `0..n` are forces; a differentiated row after them is the hub row.
 fn functions(
     rows: &[crate::projection::Row],
     first_row: usize,
     n: usize,
     d: usize,
-) -> [Vec<(Target, &ExactPoly)>; 5] {
+) -> [Vec<(Target, &ExactPoly)>; FUNCTIONS] {
     let [
         mut forces,
         mut forces_tangent,
         mut hub,
         mut hub_tangent,
         mut values,
+        mut all_rows,
     ] = std::array::from_fn(|_| Vec::new());
     for (i, r) in rows.iter().enumerate() {
         let row = first_row + i;
@@ -369,6 +371,7 @@ fn functions(
         };
         if !r.value.is_empty() {
             value_list.push((Target::Value(row), &r.value));
+            all_rows.push((Target::Value(row), &r.value));
         }
         if let Some(list) = tangent_list {
             if !r.value.is_empty() {
@@ -381,8 +384,11 @@ fn functions(
             }
         }
     }
-    [forces, forces_tangent, hub, hub_tangent, values]
+    [forces, forces_tangent, hub, hub_tangent, values, all_rows]
 }
+
+/// Functions a group has (`functions`, `ritz::TabulatedProjection`).
+const FUNCTIONS: usize = ritz::PROJECTED_FUNCTIONS;
 
 /// The projected equations as tables the runtime interprets
 /// (`ritz::TabulatedProjection`): the uncompiled path's form of the same factored
@@ -442,7 +448,8 @@ fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {
 /// Emits, for each group `g`, `projected_forces_g` (rows `0..n`),
 /// `projected_forces_tangent_g` (with their derivatives), `projected_hub_g` and
 /// `projected_hub_tangent_g` (the hub row), `projected_values_g` (the energy and moment
-/// rows), and the `ProjectedEquations` impl dispatching on the group.
+/// rows), `projected_all_rows_g` (every row's value from one program), and the
+/// `ProjectedEquations` impl dispatching on the group.
 pub(super) fn emit_projection(
     projection: &Projection,
     type_name: &proc_macro2::Ident,
@@ -464,7 +471,7 @@ pub(super) fn emit_projection(
         TokenStream::new(),
         TokenStream::new(),
     );
-    let mut values_arms = TokenStream::new();
+    let (mut values_arms, mut all_rows_arms) = (TokenStream::new(), TokenStream::new());
     let (mut operations_values, mut operations_tangent, mut monomials) = (0, 0, 0);
     let mut row = 0;
     for (g, (kind, group_rows)) in projection.groups.iter().enumerate() {
@@ -472,7 +479,7 @@ pub(super) fn emit_projection(
         let first = Literal::usize_unsuffixed(row);
         let zero = group_rows.iter().all(|r| r.value.is_empty());
         groups.extend(quote!(#rt::Group { kind: #kind_tokens, first_row: #first, zero: #zero },));
-        let [forces, forces_tangent, hub, hub_tangent, values] =
+        let [forces, forces_tangent, hub, hub_tangent, values, all_rows] =
             functions(group_rows, row, variables.n, d);
         row += group_rows.len();
         let g_lit = Literal::usize_unsuffixed(g);
@@ -482,6 +489,7 @@ pub(super) fn emit_projection(
             ("hub", &hub, &mut hub_arms),
             ("hub_tangent", &hub_tangent, &mut hub_tangent_arms),
             ("values", &values, &mut values_arms),
+            ("all_rows", &all_rows, &mut all_rows_arms),
         ] {
             let body = body(outputs, variables.n);
             match stem {
@@ -560,6 +568,10 @@ pub(super) fn emit_projection(
             fn energies(&self, group: usize, z: &[f64], values: &mut [f64]) {
                 let (z, values) = (#rt::support::fixed(z), #rt::support::fixed_mut(values));
                 match group { #values_arms _ => panic!("no group {group}") }
+            }
+            fn all_rows(&self, group: usize, z: &[f64], values: &mut [f64]) {
+                let (z, values) = (#rt::support::fixed(z), #rt::support::fixed_mut(values));
+                match group { #all_rows_arms _ => panic!("no group {group}") }
             }
         }
     };

@@ -28,6 +28,6 @@ pub use model::{
     Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,
 };
 pub use projected::{
-    BaseClass, Group, GroupKind, ProjectedEquations, ProjectedLayout, ProjectedVariables,
-    TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
+    BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,
+    ProjectedVariables, TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
 };

@@ -190,7 +190,15 @@ pub trait ProjectedEquations: Sync {
     fn hub_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]);
     /// The group's energy and first-moment rows (the rows without derivatives).
     fn energies(&self, group: usize, z: &[f64], values: &mut [f64]);
+    /// Every row of the group — forces, hub row, energies and moments — from one program
+    /// (its monomials and coefficient polynomials shared): what a residual evaluation
+    /// and the sample at its state need together.
+    fn all_rows(&self, group: usize, z: &[f64], values: &mut [f64]);
 }
+
+/// The functions a group has, in the order of [`TabulatedProjection::new`]'s tables:
+/// forces, forces with tangent, hub, hub with tangent, energies, all rows.
+pub const PROJECTED_FUNCTIONS: usize = 6;
 
 /// One output of a [`TabulatedFunction`]: `Σ c · slot[a] · slot[b]` into the value or
 /// the Jacobian array.
@@ -259,14 +267,18 @@ impl TabulatedFunction {
 #[derive(Debug)]
 pub struct TabulatedProjection {
     layout: &'static ProjectedLayout,
-    /// Per group: forces, forces with tangent, hub, hub with tangent, energies.
-    functions: Vec<[TabulatedFunction; 5]>,
+    /// Per group: forces, forces with tangent, hub, hub with tangent, energies, all rows.
+    functions: Vec<[TabulatedFunction; PROJECTED_FUNCTIONS]>,
     scratch: std::sync::Mutex<Vec<f64>>,
 }
 
 impl TabulatedProjection {
-    /// The tables of `layout` (leaked: one per model and run), five functions per group.
-    pub fn new(layout: ProjectedLayout, functions: Vec<[TabulatedFunction; 5]>) -> Self {
+    /// The tables of `layout` (leaked: one per model and run), [`PROJECTED_FUNCTIONS`]
+    /// functions per group.
+    pub fn new(
+        layout: ProjectedLayout,
+        functions: Vec<[TabulatedFunction; PROJECTED_FUNCTIONS]>,
+    ) -> Self {
         let slots = functions
             .iter()
             .flatten()
@@ -307,6 +319,9 @@ impl ProjectedEquations for TabulatedProjection {
     }
     fn energies(&self, group: usize, z: &[f64], values: &mut [f64]) {
         self.run(group, 4, z, values, &mut []);
+    }
+    fn all_rows(&self, group: usize, z: &[f64], values: &mut [f64]) {
+        self.run(group, 5, z, values, &mut []);
     }
 }
 

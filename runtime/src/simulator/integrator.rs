@@ -388,11 +388,17 @@ impl GeneralizedAlpha {
         } = state;
 
         // The parts of ā, q, v at t_{n+1} that do not depend on a_{n+1}.
-        for i in 0..n {
+        for (i, ((abar_base, q_base), v_base)) in w
+            .abar_base
+            .iter_mut()
+            .zip(w.q_base.iter_mut())
+            .zip(w.v_base.iter_mut())
+            .enumerate()
+        {
             let abar = (af * a0[i] - am * abar0[i]) / (1.0 - am);
-            w.abar_base[i] = abar;
-            w.q_base[i] = q0[i] + h * v0[i] + h * h * ((0.5 - beta) * abar0[i] + beta * abar);
-            w.v_base[i] = v0[i] + h * ((1.0 - gamma) * abar0[i] + gamma * abar);
+            *abar_base = abar;
+            *q_base = q0[i] + h * v0[i] + h * h * ((0.5 - beta) * abar0[i] + beta * abar);
+            *v_base = v0[i] + h * ((1.0 - gamma) * abar0[i] + gamma * abar);
         }
         // The predictor: q̈ extrapolated linearly from the last step when the state is the
         // one it left, else q̈_n.
@@ -416,9 +422,14 @@ impl GeneralizedAlpha {
         // The iterate at which the factored iteration matrix was evaluated.
         let mut matrix_at = 0;
         loop {
-            for i in 0..n {
-                w.q[i] = w.q_base[i] + cq * w.a[i];
-                w.v[i] = w.v_base[i] + cv * w.a[i];
+            for (((q, v), (q_base, v_base)), a) in
+                w.q.iter_mut()
+                    .zip(w.v.iter_mut())
+                    .zip(w.q_base.iter().zip(w.v_base.iter()))
+                    .zip(w.a.iter())
+            {
+                *q = q_base + cq * a;
+                *v = v_base + cv * a;
             }
             // At the first iterate, the iteration matrix with the residual.
             if iterations == 0 {
@@ -429,18 +440,18 @@ impl GeneralizedAlpha {
             } else {
                 system.residual(t1, &w.q, &w.v, &w.a, &mut w.r);
             }
+            // `f64::max` drops NaN: the norm alone would not show one.
             if !(all_finite(&w.r) && all_finite(&w.q) && all_finite(&w.v)) {
                 return Err(IntegratorError::NonFinite { t: t1 });
             }
             let norm = norm_inf(&w.r);
             if iterations == 0 {
                 // r̂ by linear extrapolation from the first iterate: r(a⁰) − S(a⁰) a⁰.
-                for i in 0..n {
-                    let mut s_a = 0.0;
-                    for j in 0..n {
-                        s_a += w.s[(i, j)] * w.a[j];
+                w.r_hat.copy_from(&w.r);
+                for (column, &aj) in w.s.as_slice().chunks_exact(n).zip(w.a.iter()) {
+                    for (r_hat, &s_ij) in w.r_hat.iter_mut().zip(column) {
+                        *r_hat -= s_ij * aj;
                     }
-                    w.r_hat[i] = w.r[i] - s_a;
                 }
                 if !all_finite(&w.r_hat) {
                     return Err(IntegratorError::NonFinite { t: t1 });
@@ -698,8 +709,9 @@ fn norm_1(x: &DVector<f64>) -> f64 {
 /// condition number `κ₁(S) ≥ ‖S‖₁ ‖δ‖₁ / ‖r‖₁` beyond `1/ε_mach`.
 #[derive(Clone, Debug)]
 struct Factors {
-    /// `L` (unit lower, below the diagonal) and `U`, row-permuted.
-    lu: DMatrix<f64>,
+    /// `L` (unit lower, below the diagonal) and `U`, row-permuted, row-major (`n × n`):
+    /// a row swap and a row update are contiguous.
+    lu: Vec<f64>,
     /// Row `i` of the factors is row `pivots[i]` of `S`.
     pivots: Vec<usize>,
     norm: f64,
@@ -709,7 +721,7 @@ struct Factors {
 impl Factors {
     fn with_dimension(n: usize) -> Self {
         Factors {
-            lu: DMatrix::zeros(n, n),
+            lu: vec![0.0; n * n],
             pivots: (0..n).collect(),
             norm: 0.0,
             t: 0.0,
@@ -719,37 +731,50 @@ impl Factors {
     /// Factors `s` (Doolittle, partial pivoting by rows).
     fn factor(&mut self, s: &DMatrix<f64>, t: f64) -> Result<&Self, IntegratorError> {
         self.t = t;
-        if !s.iter().all(|x| x.is_finite()) {
+        let n = s.nrows();
+        let (mut norm, mut finite) = (0.0_f64, true);
+        for (j, column) in s.as_slice().chunks_exact(n).enumerate() {
+            let mut sum = 0.0;
+            for (i, &x) in column.iter().enumerate() {
+                finite &= x.is_finite();
+                sum += x.abs();
+                self.lu[i * n + j] = x;
+            }
+            norm = norm.max(sum);
+        }
+        if !finite {
             return Err(IntegratorError::SingularMatrix { t });
         }
-        self.norm = s
-            .column_iter()
-            .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
-            .fold(0.0, f64::max);
-        let n = s.nrows();
-        self.lu.copy_from(s);
+        self.norm = norm;
         for (i, p) in self.pivots.iter_mut().enumerate() {
             *p = i;
         }
-        let lu = &mut self.lu;
+        let lu = &mut self.lu[..n * n];
         for k in 0..n {
-            let (pivot_row, pivot) = (k..n)
-                .map(|i| (i, lu[(i, k)].abs()))
-                .fold((k, -1.0), |best, c| if c.1 > best.1 { c } else { best });
+            let (mut pivot_row, mut pivot) = (k, -1.0);
+            for i in k..n {
+                let x = lu[i * n + k].abs();
+                if x > pivot {
+                    (pivot_row, pivot) = (i, x);
+                }
+            }
             if pivot == 0.0 {
                 return Err(IntegratorError::SingularMatrix { t });
             }
             if pivot_row != k {
-                lu.swap_rows(k, pivot_row);
+                let (upper, lower) = lu.split_at_mut(pivot_row * n);
+                upper[k * n..(k + 1) * n].swap_with_slice(&mut lower[..n]);
                 self.pivots.swap(k, pivot_row);
             }
-            let diagonal = lu[(k, k)];
-            for i in k + 1..n {
-                let factor = lu[(i, k)] / diagonal;
-                lu[(i, k)] = factor;
+            let (upper, lower) = lu.split_at_mut((k + 1) * n);
+            let row_k = &upper[k * n..];
+            let diagonal = row_k[k];
+            for row_i in lower.chunks_exact_mut(n) {
+                let factor = row_i[k] / diagonal;
+                row_i[k] = factor;
                 if factor != 0.0 {
-                    for j in k + 1..n {
-                        lu[(i, j)] -= factor * lu[(k, j)];
+                    for (x, &y) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                        *x -= factor * y;
                     }
                 }
             }
@@ -760,20 +785,20 @@ impl Factors {
     /// `delta = −S⁻¹ r`.
     fn solve(&self, r: &DVector<f64>, delta: &mut DVector<f64>) -> Result<(), IntegratorError> {
         let n = r.len();
-        let lu = &self.lu;
-        for i in 0..n {
-            let mut x = -r[self.pivots[i]];
-            for j in 0..i {
-                x -= lu[(i, j)] * delta[j];
+        let (lu, x) = (&self.lu[..n * n], delta.as_mut_slice());
+        for (i, row) in lu.chunks_exact(n).enumerate() {
+            let mut sum = -r[self.pivots[i]];
+            for (l, y) in row[..i].iter().zip(&x[..i]) {
+                sum -= l * y;
             }
-            delta[i] = x;
+            x[i] = sum;
         }
-        for i in (0..n).rev() {
-            let mut x = delta[i];
-            for j in i + 1..n {
-                x -= lu[(i, j)] * delta[j];
+        for (i, row) in lu.chunks_exact(n).enumerate().rev() {
+            let mut sum = x[i];
+            for (u, y) in row[i + 1..].iter().zip(&x[i + 1..]) {
+                sum -= u * y;
             }
-            delta[i] = x / lu[(i, i)];
+            x[i] = sum / row[i];
         }
         if !all_finite(delta) || self.norm * norm_1(delta) * f64::EPSILON > norm_1(r) {
             return Err(IntegratorError::SingularMatrix { t: self.t });

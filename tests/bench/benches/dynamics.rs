@@ -128,7 +128,7 @@ fn trajectory(
     (states, iterations as f64 / steps as f64, refined)
 }
 
-/// The four benchmarks of one link.
+/// The five benchmarks of one link.
 fn bench_link(
     group: &mut BenchmarkGroup<'_, WallTime>,
     path: &str,
@@ -178,6 +178,19 @@ fn bench_link(
                 &mut matrix,
             );
             black_box(&matrix);
+        });
+    });
+    // What the driver does at each sample besides the step: observables, energies and
+    // the truncation estimate.
+    group.bench_function(BenchmarkId::new(path, "sample"), |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let s = black_box(&states[i]);
+            let observed = link.observe(s.t, &s.q, &s.v, &s.a);
+            let energies = link.energies(s.t, &s.q, &s.v);
+            let estimate = link.truncation_estimate(s.q.as_slice());
+            black_box((observed, energies, estimate));
         });
     });
     group.bench_function(BenchmarkId::new(path, "step"), |b| {

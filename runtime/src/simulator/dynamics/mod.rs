@@ -125,6 +125,52 @@ pub struct FlexibleLink {
     tangent_work: RefCell<tangent::Scratch>,
     /// Elastic rows and zero accelerations, for the energies and the hub torque.
     gauss_work: RefCell<(Vec<f64>, Vec<f64>)>,
+    /// The hub row and energies the last residual evaluation computed, with its state.
+    last_evaluation: RefCell<LastEvaluation>,
+}
+
+/// What a residual evaluation computes beside the forces — the hub row `Σ ∫ (e3 × p)·A`
+/// (the prescribed hub's reaction torque) and the inertia pass's kinetic and
+/// gravitational energies — kept with the state `(t, q, q̇, q̈)` it was computed at. A
+/// step ends on the state of its last residual evaluation, so the sample after it reads
+/// them from here instead of evaluating the inertia terms again; any other state
+/// computes them afresh. Both are exact functions of the state: reading them back gives
+/// the same numbers.
+#[derive(Default)]
+struct LastEvaluation {
+    t: f64,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    valid: bool,
+    hub_row: f64,
+    kinetic: f64,
+    potential: f64,
+}
+
+impl LastEvaluation {
+    fn remember(&mut self, t: f64, (q, v, a): (&[f64], &[f64], &[f64]), hub_row: f64, e: Energies) {
+        self.t = t;
+        for (kept, x) in [(&mut self.q, q), (&mut self.v, v), (&mut self.a, a)] {
+            kept.clear();
+            kept.extend_from_slice(x);
+        }
+        self.valid = true;
+        self.hub_row = hub_row;
+        self.kinetic = e.kinetic;
+        self.potential = e.potential;
+    }
+
+    /// The kept hub row and `(T, V)` when they were computed at `(t, q, q̇)` (and `q̈`,
+    /// when given: the energies do not depend on it).
+    fn recall(&self, t: f64, q: &[f64], v: &[f64], a: Option<&[f64]>) -> Option<(f64, f64, f64)> {
+        (self.valid
+            && self.t.to_bits() == t.to_bits()
+            && self.q == q
+            && self.v == v
+            && a.is_none_or(|a| self.a == a))
+        .then_some((self.hub_row, self.kinetic, self.potential))
+    }
 }
 
 /// `(q, v, stations)` of the last station evaluation.
@@ -246,9 +292,11 @@ impl FlexibleLink {
                     Field::Phi12 => modulus.kga[0] * length,
                     Field::Phi13 => modulus.kga[1] * length,
                 };
+                // (ψ_i ψ_k) w: the same product for (i, k) and (k, i), so K is exactly
+                // symmetric.
                 let integral: f64 = gauss
                     .iter()
-                    .map(|&(x, w)| w * ci.trial(x) * ck.trial(x))
+                    .map(|&(x, w)| (ci.trial(x) * ck.trial(x)) * w)
                     .sum();
                 stiffness[(i, k)] = modulus * integral;
             }
@@ -297,6 +345,7 @@ impl FlexibleLink {
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
+            last_evaluation: RefCell::new(LastEvaluation::default()),
         };
         flexible.projected = flexible
             .kinematics
@@ -338,6 +387,7 @@ impl FlexibleLink {
     /// Assembles at the Gauss points, sampling the generated kinematics at each state,
     /// from now on (the reference assembly; Newton on the approximate tangent).
     pub fn use_gauss_points(&mut self) {
+        self.last_evaluation.get_mut().valid = false;
         self.projected = None;
         self.taylor = None;
         self.station_cache.borrow_mut().2.clear();
@@ -350,6 +400,7 @@ impl FlexibleLink {
             self.taylor = self.taylor_table();
         }
         if self.taylor.is_some() {
+            self.last_evaluation.get_mut().valid = false;
             self.projected = None;
             self.station_cache.borrow_mut().2.clear();
         }
@@ -500,13 +551,13 @@ impl SecondOrderSystem for FlexibleLink {
             let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
             let base = self.hub_kinematics(angle, rate, acceleration);
             let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
-            let sums = self.projected_sums(
+            let sums =
+                self.projected_all_rows(t, &base, (qe, ve, ae), &mut out.as_mut_slice()[..n]);
+            self.last_evaluation.get_mut().remember(
                 t,
-                &base,
-                (qe, ve, ae),
-                Some(&mut out.as_mut_slice()[..n]),
-                self.torque_driven(),
-                false,
+                (q.as_slice(), v.as_slice(), a.as_slice()),
+                sums.hub_row,
+                sums.energies,
             );
             if self.torque_driven() {
                 out[n] = sums.hub_row;
@@ -517,7 +568,14 @@ impl SecondOrderSystem for FlexibleLink {
         let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
         let base = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
-        let (hub_row, _) = self.gauss_inertia_into(&base, qe, ve, ae, &mut out.as_mut_slice()[..n]);
+        let (hub_row, energies) =
+            self.gauss_inertia_into(&base, qe, ve, ae, &mut out.as_mut_slice()[..n]);
+        self.last_evaluation.get_mut().remember(
+            t,
+            (q.as_slice(), v.as_slice(), a.as_slice()),
+            hub_row,
+            energies,
+        );
         if self.torque_driven() {
             out[n] = hub_row;
         }

@@ -8,6 +8,22 @@ use crate::simulator::HubDrive;
 impl FlexibleLink {
     /// Energies at `(t, q, q̇)`.
     pub fn energies(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Energies {
+        let kept = self
+            .last_evaluation
+            .borrow()
+            .recall(t, q.as_slice(), v.as_slice(), None);
+        if let Some((_, kinetic, potential)) = kept {
+            let (_, rate, _) = self.hub_state(t, q, v, v);
+            let mut energies = Energies {
+                kinetic,
+                strain: self.strain_energy(&q.as_slice()[..self.n]),
+                potential,
+            };
+            if let HubDrive::Torque { inertia, .. } = &self.hub {
+                energies.kinetic += 0.5 * inertia * rate * rate;
+            }
+            return energies;
+        }
         if self.projected.is_none() {
             let n = self.n;
             let (angle, rate, _) = self.hub_state(t, q, v, v);
@@ -51,9 +67,15 @@ impl FlexibleLink {
     ) -> Observables {
         let (angle, _, _) = self.hub_state(t, q, v, a);
         let tip = self.kinematics.tip(&q.as_slice()[..self.n]);
-        let rotation = nearest_rotation(&tip.rotation);
+
+        let kept = || {
+            self.last_evaluation
+                .borrow()
+                .recall(t, q.as_slice(), v.as_slice(), Some(a.as_slice()))
+        };
         let hub_torque = match &self.hub {
             HubDrive::Torque { profile, .. } => profile.torque(t),
+            HubDrive::Prescribed(_) if let Some((hub_row, _, _)) = kept() => hub_row,
             HubDrive::Prescribed(_) if self.projected.is_some() => {
                 let n = self.n;
                 let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
@@ -74,7 +96,7 @@ impl FlexibleLink {
         Observables {
             hub_angle: angle,
             tip_displacement: self.length * tip.displacement,
-            tip_rotation: rotation_vector(&rotation),
+            tip_rotation: nearest_rotation_vector(&tip.rotation),
             hub_torque,
         }
     }
@@ -93,6 +115,23 @@ impl FlexibleLink {
         let (rotation, displacement) = evaluator.terms().last()?;
         Some(rotation.amax().max(displacement.amax()))
     }
+}
+
+/// The rotation vector of the rotation nearest to `m`: `rotation_vector(nearest_rotation(m))`,
+/// in closed form when `m` turns only about `e3` (third row and column exactly `e3`, as
+/// in every planar model): the nearest rotation of the plane's block `[[a, b], [c, d]]`
+/// turns by `atan2(c − b, a + d)` (it maximises `tr(Rᵀ m) = (a + d) cos φ + (c − b) sin φ`).
+pub fn nearest_rotation_vector(m: &Matrix3<f64>) -> nalgebra::Vector3<f64> {
+    let in_plane = m[(0, 2)] == 0.0
+        && m[(1, 2)] == 0.0
+        && m[(2, 0)] == 0.0
+        && m[(2, 1)] == 0.0
+        && m[(2, 2)] == 1.0;
+    if in_plane {
+        let angle = (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)]);
+        return nalgebra::Vector3::new(0.0, 0.0, angle);
+    }
+    rotation_vector(&nearest_rotation(m))
 }
 
 /// The rotation vector (axis × angle, angle in `[0, π]`) of `r`, through its unit
@@ -151,6 +190,38 @@ mod tests {
         assert!(worst < 1e-14, "{worst:e}");
     }
 }
+#[cfg(test)]
+mod planar {
+    use super::*;
+
+    /// The closed form for rotations about `e3` against the general path (nalgebra's
+    /// iteration and the quaternion), on truncated planar rotations `a I + b J` with an
+    /// unequal diagonal as the series gives, at angles up to 3 rad either way.
+    #[test]
+    fn the_planar_closed_form_is_the_general_nearest_rotation() {
+        let mut worst = 0.0f64;
+        for k in 0..400 {
+            let x = f64::from(k);
+            let angle = 3.0 * (0.37 * x).sin();
+            let (s, c) = angle.sin_cos();
+            let m = Matrix3::new(
+                c * (1.0 + 1e-3 * (0.9 * x).sin()),
+                -s * (1.0 - 2e-3 * (1.7 * x).cos()),
+                0.0,
+                s * (1.0 + 1e-3 * (0.3 * x).cos()),
+                c * (1.0 - 1e-3 * (2.1 * x).sin()),
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            );
+            let general = rotation_vector(&nearest_rotation(&m));
+            worst = worst.max((nearest_rotation_vector(&m) - general).amax());
+        }
+        assert!(worst < 2e-15, "{worst:e}");
+    }
+}
+
 #[cfg(test)]
 mod small_angles {
     use super::*;

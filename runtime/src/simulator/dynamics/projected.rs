@@ -135,6 +135,63 @@ impl FlexibleLink {
         }
     }
 
+    /// `Σ_g c_g P_g` into `forces` (elastic rows), with the hub row and the kinetic and
+    /// potential energies, from each group's one program of all rows
+    /// (`ProjectedEquations::all_rows`).
+    pub(super) fn projected_all_rows(
+        &self,
+        t: f64,
+        base: &BaseMotion,
+        (q, v, a): (&[f64], &[f64], &[f64]),
+        forces: &mut [f64],
+    ) -> ProjectedSums {
+        let equations = self.kinematics.projected().expect("checked in new");
+        let mut work = self
+            .projected
+            .as_ref()
+            .expect("projected path")
+            .borrow_mut();
+        let work = &mut *work;
+        self.fill_variables(work, t, base, (q, v, a));
+        let n = self.n;
+        forces.iter_mut().for_each(|f| *f = 0.0);
+        let mut sums = ProjectedSums {
+            hub_row: 0.0,
+            energies: Energies::default(),
+        };
+        for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
+            equations.all_rows(index, &work.z, &mut work.values);
+            for (f, r) in forces.iter_mut().zip(&work.values[first..first + n]) {
+                *f += factor * r;
+            }
+            if !ProjectedWork::is_load(kind) {
+                sums.hub_row += factor * work.values[first + n];
+                self.add_energy_rows(kind, factor, base, &work.values[first..], &mut sums);
+            }
+        }
+        sums
+    }
+
+    /// Adds a group's energy rows (`rows` from its first) times `factor` to `sums`.
+    fn add_energy_rows(
+        &self,
+        kind: GroupKind,
+        factor: f64,
+        base: &BaseMotion,
+        rows: &[f64],
+        sums: &mut ProjectedSums,
+    ) {
+        let n = self.n;
+        sums.energies.kinetic += factor * rows[n + 1];
+        if matches!(
+            kind,
+            GroupKind::BeamTranslation | GroupKind::PayloadTranslation
+        ) {
+            let moment = Vector3::new(rows[n + 2], rows[n + 3], rows[n + 4]);
+            sums.energies.potential -= factor / self.length * base.gravity.dot(&moment);
+        }
+    }
+
     /// `Σ_g c_g P_g` into `forces` (elastic rows, when given), with the hub row when
     /// `hub` and the kinetic and potential energies when `energies`.
     pub(super) fn projected_sums(
@@ -178,15 +235,7 @@ impl FlexibleLink {
             }
             if energies {
                 equations.energies(index, &work.z, &mut work.values);
-                let rows = &work.values[first..];
-                sums.energies.kinetic += factor * rows[n + 1];
-                if matches!(
-                    kind,
-                    GroupKind::BeamTranslation | GroupKind::PayloadTranslation
-                ) {
-                    let moment = Vector3::new(rows[n + 2], rows[n + 3], rows[n + 4]);
-                    sums.energies.potential -= factor / self.length * base.gravity.dot(&moment);
-                }
+                self.add_energy_rows(kind, factor, base, &work.values[first..], &mut sums);
             }
         }
         sums
@@ -203,10 +252,12 @@ impl FlexibleLink {
         r: &mut DVector<f64>,
     ) {
         let n = self.n;
-        for i in 0..n {
+        let (stiffness, c) = (self.stiffness.as_slice(), self.damping);
+        // K is exactly symmetric (ψ_i ψ_k = ψ_k ψ_i in its sums): row i is column i.
+        for (i, row) in stiffness.chunks_exact(n).enumerate() {
             let mut elastic = 0.0;
-            for k in 0..n {
-                elastic += self.stiffness[(i, k)] * (qe[k] + self.damping * ve[k]);
+            for ((k_ik, q), v) in row.iter().zip(qe).zip(ve) {
+                elastic += k_ik * (q + c * v);
             }
             r[i] += elastic;
         }
