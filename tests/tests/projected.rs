@@ -902,3 +902,60 @@ fn rolled_up_states_stay_within_the_monomial_rounding_bound() {
         );
     }
 }
+
+/// A sample after a step reads the hub torque and the energies its last residual
+/// evaluation kept: they equal what a link that never stepped computes at the same state
+/// (the projected path's one program of all rows against its separate hub and energy
+/// programs; the fused path's residual pass against its energy pass), to the bit, on every shipped
+/// scene, on both assemblies where the model has both.
+#[test]
+fn a_sample_after_a_step_equals_one_computed_afresh() {
+    use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
+    let mut worst = 0.0f64;
+    let mut cases = 0;
+    for (name, scene, kinematics, coordinates) in shipped() {
+        for fused in [false, true] {
+            let build = || {
+                let mut link = FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates)
+                    .expect("builds");
+                (!fused || link.use_fused()).then_some(link)
+            };
+            let (Some(mut stepped), Some(fresh)) = (build(), build()) else {
+                continue;
+            };
+            cases += 1;
+            let method = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid");
+            let (q0, v0) = stepped.initial_state();
+            let mut state = State::new(0.0, q0, v0, &mut stepped).expect("initial state");
+            for _ in 0..20 {
+                method
+                    .step(
+                        &mut stepped,
+                        &mut state,
+                        scene.simulation.step,
+                        &Newton::default(),
+                    )
+                    .expect("step converges");
+                let (s, q, v, a) = (state.t, &state.q, &state.v, &state.a);
+                let (kept, afresh) = (stepped.observe(s, q, v, a), fresh.observe(s, q, v, a));
+                let (e_kept, e_afresh) = (stepped.energies(s, q, v), fresh.energies(s, q, v));
+                let pairs = [
+                    (kept.hub_torque, afresh.hub_torque),
+                    (e_kept.kinetic, e_afresh.kinetic),
+                    (e_kept.potential, e_afresh.potential),
+                    (e_kept.strain, e_afresh.strain),
+                ];
+                for (x, y) in pairs {
+                    let scale = x.abs().max(y.abs()).max(f64::MIN_POSITIVE);
+                    worst = worst.max((x - y).abs() / scale);
+                }
+                assert_eq!(kept.tip_rotation, afresh.tip_rotation, "{name}");
+            }
+        }
+    }
+    eprintln!("{cases} cases: worst relative difference {worst:.2e}");
+    assert!(cases >= 6, "{cases}");
+    // Exactly: the one program of all rows factors each row as the separate programs do
+    // (the same coefficient polynomials, scaled alike), sharing only their evaluation.
+    assert!(worst == 0.0, "{worst:e}");
+}
