@@ -87,6 +87,7 @@ impl ProjectedWork {
 }
 
 /// What a projected evaluation returns besides the forces.
+#[derive(Default)]
 pub(super) struct ProjectedSums {
     pub hub_row: f64,
     pub energies: Energies,
@@ -135,6 +136,27 @@ impl FlexibleLink {
         }
     }
 
+    /// The projected equations and their buffers, with `z` filled for `(q, v, a)`, `base`
+    /// and the load at `t`.
+    fn projected_work(
+        &self,
+        t: f64,
+        base: &BaseMotion,
+        state: (&[f64], &[f64], &[f64]),
+    ) -> (
+        &dyn ProjectedEquations,
+        std::cell::RefMut<'_, ProjectedWork>,
+    ) {
+        let equations = self.kinematics.projected().expect("checked in new");
+        let mut work = self
+            .projected
+            .as_ref()
+            .expect("projected path")
+            .borrow_mut();
+        self.fill_variables(&mut work, t, base, state);
+        (equations, work)
+    }
+
     /// `Σ_g c_g P_g` into `forces` (elastic rows), with the hub row and the kinetic and
     /// potential energies, from each group's one program of all rows
     /// (`ProjectedEquations::all_rows`).
@@ -145,20 +167,11 @@ impl FlexibleLink {
         (q, v, a): (&[f64], &[f64], &[f64]),
         forces: &mut [f64],
     ) -> ProjectedSums {
-        let equations = self.kinematics.projected().expect("checked in new");
-        let mut work = self
-            .projected
-            .as_ref()
-            .expect("projected path")
-            .borrow_mut();
+        let (equations, mut work) = self.projected_work(t, base, (q, v, a));
         let work = &mut *work;
-        self.fill_variables(work, t, base, (q, v, a));
         let n = self.n;
-        forces.iter_mut().for_each(|f| *f = 0.0);
-        let mut sums = ProjectedSums {
-            hub_row: 0.0,
-            energies: Energies::default(),
-        };
+        forces.fill(0.0);
+        let mut sums = ProjectedSums::default();
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
             equations.all_rows(index, &work.z, &mut work.values);
             for (f, r) in forces.iter_mut().zip(&work.values[first..first + n]) {
@@ -203,22 +216,13 @@ impl FlexibleLink {
         hub: bool,
         energies: bool,
     ) -> ProjectedSums {
-        let equations = self.kinematics.projected().expect("checked in new");
-        let mut work = self
-            .projected
-            .as_ref()
-            .expect("projected path")
-            .borrow_mut();
+        let (equations, mut work) = self.projected_work(t, base, (q, v, a));
         let work = &mut *work;
-        self.fill_variables(work, t, base, (q, v, a));
         let n = self.n;
         if let Some(forces) = forces.as_deref_mut() {
-            forces.iter_mut().for_each(|f| *f = 0.0);
+            forces.fill(0.0);
         }
-        let mut sums = ProjectedSums {
-            hub_row: 0.0,
-            energies: Energies::default(),
-        };
+        let mut sums = ProjectedSums::default();
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
             if let Some(forces) = forces.as_deref_mut() {
                 equations.forces(index, &work.z, &mut work.values);
@@ -283,15 +287,9 @@ impl FlexibleLink {
         let n = self.n;
         let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
         let base = self.hub_kinematics(angle, rate, acceleration);
-        let equations = self.kinematics.projected().expect("checked in new");
-        let mut work = self
-            .projected
-            .as_ref()
-            .expect("projected path")
-            .borrow_mut();
-        let work = &mut *work;
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
-        self.fill_variables(work, t, &base, (qe, ve, ae));
+        let (equations, mut work) = self.projected_work(t, &base, (qe, ve, ae));
+        let work = &mut *work;
         let vars = work.variables;
         let d = vars.differentiated();
         let hub = self.torque_driven().then_some(n);
