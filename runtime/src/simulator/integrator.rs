@@ -684,21 +684,25 @@ impl State {
 /// Corrections after the first in [`State::new`], reusing its factorisation.
 const INITIAL_REFINEMENTS: usize = 3;
 
+#[inline]
 fn all_finite(x: &DVector<f64>) -> bool {
     x.iter().all(|x| x.is_finite())
 }
 
+#[inline]
 fn norm_inf(x: &DVector<f64>) -> f64 {
     x.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// `‖x − y‖∞`.
+#[inline]
 fn max_difference(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
     x.iter()
         .zip(y.iter())
         .fold(0.0, |m, (x, y)| m.max((x - y).abs()))
 }
 
+#[inline]
 fn norm_1(x: &DVector<f64>) -> f64 {
     x.iter().map(|x| x.abs()).sum()
 }

@@ -316,9 +316,11 @@ impl FlexibleLink {
             }
             for i in 0..rows {
                 let jac = &work.jacobian[(first + i) * d..(first + i + 1) * d];
-                for j in 0..n {
-                    out[(i, j)] +=
-                        factor * (jac[vars.a(j)] + cv * jac[vars.v(j)] + cq * jac[vars.q(j)]);
+                // z = (q, q̇, q̈, …): the three blocks of n.
+                let (by_q, rest) = jac[..3 * n].split_at(n);
+                let (by_v, by_a) = rest.split_at(n);
+                for (j, ((a, v), q)) in by_a.iter().zip(by_v).zip(by_q).enumerate() {
+                    out[(i, j)] += factor * (a + cv * v + cq * q);
                 }
                 if let Some(h) = hub {
                     let d_theta: f64 = (0..3).map(|l| jac[vars.b(l)] * db[l]).sum();
@@ -327,9 +329,11 @@ impl FlexibleLink {
             }
         }
         let elastic = cq + cv * self.damping;
-        for i in 0..n {
-            for k in 0..n {
-                out[(i, k)] += elastic * self.stiffness[(i, k)];
+        let rows = out.nrows();
+        let columns = out.as_mut_slice().chunks_exact_mut(rows);
+        for (column, stiffness) in columns.zip(self.stiffness.as_slice().chunks_exact(n)) {
+            for (x, k) in column.iter_mut().zip(stiffness) {
+                *x += elastic * k;
             }
         }
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub, &self.hub) {
