@@ -37,9 +37,7 @@ impl FlexibleLink {
                         convective: Pose::identity(),
                         second_rate: vec![(Matrix3::zeros(), Vector3::zeros()); n],
                     });
-                    for (s, out) in table.iter().zip(cache.2.iter_mut()) {
-                        s.station_into(q, v, out);
-                    }
+                    super::fused::stations_into(table, q, v, &mut cache.2);
                 }
                 None => {
                     let xis: Vec<f64> = self
@@ -117,6 +115,7 @@ impl FlexibleLink {
     /// velocity `V = ω × p + L u̇` and acceleration
     /// `A = a_0 + α × p + ω × (ω × p) + 2 ω × L u̇ + L (J q̈ + D²u[q̇, q̇]) − g_b`
     /// (body components), for the elastic accelerations `ae`.
+    #[inline(always)]
     pub(super) fn point(
         &self,
         s: &Station,
@@ -181,8 +180,40 @@ impl FlexibleLink {
     }
 
     /// [`FlexibleLink::gauss_inertia`] with the forces written into `forces` (`n`
-    /// entries): allocates nothing once the stations' buffers exist.
+    /// entries): allocates nothing once the stations' buffers exist. Compiled for AVX2
+    /// as well and run so where the CPU has it (as `fused::stations_into`: the same
+    /// operations, the same results to the bit).
     pub(super) fn gauss_inertia_into(
+        &self,
+        hub: &BaseMotion,
+        qe: &[f64],
+        ve: &[f64],
+        ae: &[f64],
+        forces: &mut [f64],
+    ) -> (f64, Energies) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked above.
+            return unsafe { self.gauss_inertia_avx2(hub, qe, ve, ae, forces) };
+        }
+        self.gauss_inertia_baseline(hub, qe, ve, ae, forces)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn gauss_inertia_avx2(
+        &self,
+        hub: &BaseMotion,
+        qe: &[f64],
+        ve: &[f64],
+        ae: &[f64],
+        forces: &mut [f64],
+    ) -> (f64, Energies) {
+        self.gauss_inertia_baseline(hub, qe, ve, ae, forces)
+    }
+
+    #[inline(always)]
+    fn gauss_inertia_baseline(
         &self,
         hub: &BaseMotion,
         qe: &[f64],
@@ -197,12 +228,16 @@ impl FlexibleLink {
         let mut energies = Energies::default();
         // The rotary contribution (Lagrange form) of inertia `inertia` (per length × L dξ
         // weight, or a point inertia) at a station.
-        let rotary = |s: &Station,
-                      inertia: &Matrix3<f64>,
-                      weight: f64,
-                      forces: &mut [f64],
-                      hub_row: &mut f64|
-         -> f64 {
+        #[inline(always)]
+        fn rotary(
+            (hub, ae): (&BaseMotion, &[f64]),
+            s: &Station,
+            inertia: &Matrix3<f64>,
+            weight: f64,
+            forces: &mut [f64],
+            hub_row: &mut f64,
+        ) -> f64 {
+            let e3 = Vector3::z();
             let r = &s.pose.rotation;
             let r_dot = &s.rate.rotation;
             let mut r_ddot = s.convective.rotation;
@@ -231,7 +266,7 @@ impl FlexibleLink {
                 * ((r_dot.transpose() * e3).dot(&momentum)
                     + (r.transpose() * e3).dot(&momentum_rate));
             0.5 * weight * omega_s.dot(&momentum)
-        };
+        }
         let stations = self.stations(qe, ve);
         for (s, &(xi, w)) in stations.iter().zip(&self.gauss) {
             let (p, velocity, accel) = self.point(s, xi, hub, ae);
@@ -243,7 +278,7 @@ impl FlexibleLink {
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
             if let Some(inertia) = &self.rotary {
-                energies.kinetic += rotary(s, inertia, l * w, forces, &mut hub_row);
+                energies.kinetic += rotary((hub, ae), s, inertia, l * w, forces, &mut hub_row);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
@@ -255,7 +290,7 @@ impl FlexibleLink {
             hub_row += mass * e3.cross(&p).dot(&accel);
             energies.kinetic += 0.5 * mass * velocity.norm_squared();
             energies.potential -= mass * hub.gravity.dot(&p);
-            energies.kinetic += rotary(s, inertia, 1.0, forces, &mut hub_row);
+            energies.kinetic += rotary((hub, ae), s, inertia, 1.0, forces, &mut hub_row);
         }
         energies.strain = self.strain_energy(qe);
         (hub_row, energies)

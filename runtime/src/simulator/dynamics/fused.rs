@@ -81,9 +81,37 @@ impl FlexibleLink {
     }
 }
 
+/// Every station of `table` at `(q, q̇)` into `out`: compiled for AVX2 as well, and run
+/// so where the CPU has it — the same operations in wider registers (no fused
+/// multiply-add), so the results are the same to the bit. The flat loops over the 12
+/// numbers of `(R, u)` are most of a fused evaluation, and the baseline x86-64 build runs
+/// them two numbers at a time.
+pub(super) fn stations_into(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked above.
+        return unsafe { stations_into_avx2(table, q, v, out) };
+    }
+    stations_into_baseline(table, q, v, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn stations_into_avx2(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
+    stations_into_baseline(table, q, v, out);
+}
+
+#[inline(always)]
+fn stations_into_baseline(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
+    for (s, out) in table.iter().zip(out.iter_mut()) {
+        s.station_into(q, v, out);
+    }
+}
+
 impl TaylorStation {
     /// The station's kinematics at `(q, q̇)` (module docs), into `out` (whose columns have
     /// `n` entries).
+    #[inline(always)]
     pub(super) fn station_into(&self, q: &[f64], v: &[f64], out: &mut Station) {
         let n = q.len();
         let mut convective_r = Matrix3::zeros();

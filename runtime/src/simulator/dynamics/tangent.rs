@@ -187,46 +187,18 @@ impl FlexibleLink {
             None => &computed[g],
         };
         let stations = self.stations(qe, ve);
-        let l = self.length;
         let tip = self.gauss.len();
         let mut scratch = self.tangent_work.borrow_mut();
-        let scratch = &mut *scratch;
-        for (g, (s, &(xi, w))) in stations.iter().zip(&self.gauss).enumerate() {
-            let terms = Terms {
-                link: self,
-                base: &base,
-                station: s,
-                second: second(g),
-                square: self.taylor.as_ref().map(|t| t[g].square.as_slice()),
-                ae,
-                ve,
-                cq,
-                cv,
-                hub_column,
-            };
-            terms.directional_second(scratch);
-            terms.translation(xi, self.rho_a * l * w, scratch, out);
-            if let Some(inertia) = &self.rotary {
-                terms.rotary(inertia, l * w, scratch, out);
-            }
-        }
-        if let Some((mass, inertia)) = &self.payload {
-            let terms = Terms {
-                link: self,
-                base: &base,
-                station: &stations[tip],
-                second: second(tip),
-                square: self.taylor.as_ref().map(|t| t[tip].square.as_slice()),
-                ae,
-                ve,
-                cq,
-                cv,
-                hub_column,
-            };
-            terms.directional_second(scratch);
-            terms.translation(1.0, *mass, scratch, out);
-            terms.rotary(inertia, 1.0, scratch, out);
-        }
+        let inputs = StationInputs {
+            base: &base,
+            stations: &stations,
+            ae,
+            ve,
+            cq,
+            cv,
+            hub_column,
+        };
+        station_terms(self, &inputs, &second, &mut scratch, out);
         drop(stations);
         self.tip_load_stiffness(t, qe, second(tip), cq, out);
         let elastic = cq + cv * self.damping;
@@ -282,6 +254,87 @@ impl FlexibleLink {
                 out[(i, j)] -= cq * derivative;
             }
         }
+    }
+}
+
+/// What every station's terms of the exact tangent read.
+struct StationInputs<'a> {
+    base: &'a BaseMotion,
+    /// The Gauss points, then the tip.
+    stations: &'a [Station],
+    ae: &'a [f64],
+    ve: &'a [f64],
+    cq: f64,
+    cv: f64,
+    hub_column: Option<usize>,
+}
+
+/// Every station's terms of the exact tangent (translation, rotary inertia, payload) into
+/// `out`, with `second(g)` the second derivatives at station `g`: compiled for AVX2 as
+/// well and run so where the CPU has it (as `fused::stations_into`: the same operations,
+/// the same results to the bit).
+fn station_terms<'s>(
+    link: &FlexibleLink,
+    inputs: &StationInputs<'_>,
+    second: &impl Fn(usize) -> &'s SecondDerivatives,
+    scratch: &mut Scratch,
+    out: &mut DMatrix<f64>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked above.
+        return unsafe { station_terms_avx2(link, inputs, second, scratch, out) };
+    }
+    station_terms_baseline(link, inputs, second, scratch, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn station_terms_avx2<'s>(
+    link: &FlexibleLink,
+    inputs: &StationInputs<'_>,
+    second: &impl Fn(usize) -> &'s SecondDerivatives,
+    scratch: &mut Scratch,
+    out: &mut DMatrix<f64>,
+) {
+    station_terms_baseline(link, inputs, second, scratch, out);
+}
+
+#[inline(always)]
+fn station_terms_baseline<'s>(
+    link: &FlexibleLink,
+    inputs: &StationInputs<'_>,
+    second: &impl Fn(usize) -> &'s SecondDerivatives,
+    scratch: &mut Scratch,
+    out: &mut DMatrix<f64>,
+) {
+    let l = link.length;
+    let tip = link.gauss.len();
+    let terms = |g: usize| Terms {
+        link,
+        base: inputs.base,
+        station: &inputs.stations[g],
+        second: second(g),
+        square: link.taylor.as_ref().map(|t| t[g].square.as_slice()),
+        ae: inputs.ae,
+        ve: inputs.ve,
+        cq: inputs.cq,
+        cv: inputs.cv,
+        hub_column: inputs.hub_column,
+    };
+    for (g, &(xi, w)) in link.gauss.iter().enumerate() {
+        let terms = terms(g);
+        terms.directional_second(scratch);
+        terms.translation(xi, link.rho_a * l * w, scratch, out);
+        if let Some(inertia) = &link.rotary {
+            terms.rotary(inertia, l * w, scratch, out);
+        }
+    }
+    if let Some((mass, inertia)) = &link.payload {
+        let terms = terms(tip);
+        terms.directional_second(scratch);
+        terms.translation(1.0, *mass, scratch, out);
+        terms.rotary(inertia, 1.0, scratch, out);
     }
 }
 
@@ -351,6 +404,7 @@ struct Terms<'a> {
 impl Terms<'_> {
     /// `P_j = Σ_k X_{,jk} q̇_k` and `T_j + C_j = Σ_k X_{,jk} q̈_k + D³X[e_j, q̇, q̇]` of the
     /// rotation and the displacement, into `scratch`.
+    #[inline(always)]
     fn directional_second(&self, scratch: &mut Scratch) {
         let n = self.link.n;
         let d2 = self.second;
@@ -388,6 +442,7 @@ impl Terms<'_> {
     }
 
     /// The translational terms of a point of mass `mass` at `ξ = xi`.
+    #[inline(always)]
     fn translation(&self, xi: f64, mass: f64, scratch: &mut Scratch, out: &mut DMatrix<f64>) {
         let link = self.link;
         let (n, l) = (link.n, link.length);
@@ -446,6 +501,7 @@ impl Terms<'_> {
     ///
     /// The products `vect(skew(Aᵀ B))·y` are taken as `½ ⟨A [y]×, B⟩` (Frobenius), so each
     /// pair `(i, j)` costs two such products and two dot products.
+    #[inline(always)]
     fn rotary(
         &self,
         inertia: &Matrix3<f64>,
