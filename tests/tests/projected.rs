@@ -959,3 +959,49 @@ fn a_sample_after_a_step_equals_one_computed_afresh() {
     // (the same coefficient polynomials, scaled alike), sharing only their evaluation.
     assert!(worst == 0.0, "{worst:e}");
 }
+
+/// The Gauss-point loops' AVX2 build (chosen at run time where the CPU has it) does the
+/// same operations as the baseline build: residual, energies and exact tangent agree to
+/// the bit on every shipped scene's model on the fused assembly and on demo_arm (every
+/// effect, torque-driven hub), at random states.
+#[test]
+fn the_wide_register_build_gives_the_same_bits() {
+    use rand::SeedableRng;
+    #[cfg(target_arch = "x86_64")]
+    eprintln!("AVX2 here: {}", std::arch::is_x86_feature_detected!("avx2"));
+    let (kinematics, coordinates) = demo_arm_order_2();
+    let mut cases = vec![(demo_link(MOTIONS[1], None), kinematics, coordinates)];
+    for (_, scene, kinematics, coordinates) in shipped() {
+        cases.push((scene.link(), kinematics, coordinates));
+    }
+    let mut compared = 0;
+    for (k, (link, kinematics, coordinates)) in cases.iter().enumerate() {
+        let build = |wide: bool| {
+            let mut flexible =
+                FlexibleLink::new(link, Box::new(*kinematics), coordinates).expect("builds");
+            flexible.use_fused().then(|| {
+                flexible.use_wide_registers(wide);
+                flexible
+            })
+        };
+        let (Some(mut wide), Some(mut narrow)) = (build(true), build(false)) else {
+            continue;
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(31 + k as u64);
+        for _ in 0..5 {
+            let [q, v, a] = random_full_state(&mut rng, &wide, coordinates);
+            let n = wide.dimension();
+            let (mut r_wide, mut r_narrow) = (DVector::zeros(n), DVector::zeros(n));
+            wide.residual(0.3, &q, &v, &a, &mut r_wide);
+            narrow.residual(0.3, &q, &v, &a, &mut r_narrow);
+            assert_eq!(r_wide, r_narrow);
+            let (mut s_wide, mut s_narrow) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            wide.iteration_matrix(0.3, &q, &v, &a, 0.25, 0.5, &mut s_wide);
+            narrow.iteration_matrix(0.3, &q, &v, &a, 0.25, 0.5, &mut s_narrow);
+            assert_eq!(s_wide, s_narrow);
+            assert_eq!(wide.energies(0.7, &q, &v), narrow.energies(0.7, &q, &v));
+            compared += 1;
+        }
+    }
+    assert!(compared >= 25, "{compared}");
+}

@@ -37,7 +37,7 @@ impl FlexibleLink {
                         convective: Pose::identity(),
                         second_rate: vec![(Matrix3::zeros(), Vector3::zeros()); n],
                     });
-                    super::fused::stations_into(table, q, v, &mut cache.2);
+                    super::fused::stations_into(table, q, v, &mut cache.2, self.wide());
                 }
                 None => {
                     let xis: Vec<f64> = self
@@ -192,8 +192,8 @@ impl FlexibleLink {
         forces: &mut [f64],
     ) -> (f64, Energies) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked above.
+        if self.wide() {
+            // SAFETY: the CPU has AVX2 (`wide` checks).
             return unsafe { self.gauss_inertia_avx2(hub, qe, ve, ae, forces) };
         }
         self.gauss_inertia_baseline(hub, qe, ve, ae, forces)

@@ -86,12 +86,21 @@ impl FlexibleLink {
 /// multiply-add), so the results are the same to the bit. The flat loops over the 12
 /// numbers of `(R, u)` are most of a fused evaluation, and the baseline x86-64 build runs
 /// them two numbers at a time.
-pub(super) fn stations_into(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
+/// `wide`: the CPU has AVX2 and the link may use it (`FlexibleLink::wide`).
+pub(super) fn stations_into(
+    table: &[TaylorStation],
+    q: &[f64],
+    v: &[f64],
+    out: &mut [Station],
+    wide: bool,
+) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked above.
+    if wide {
+        // SAFETY: the CPU has AVX2 (`FlexibleLink::wide` checks).
         return unsafe { stations_into_avx2(table, q, v, out) };
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = wide;
     stations_into_baseline(table, q, v, out);
 }
 

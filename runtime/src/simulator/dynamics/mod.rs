@@ -127,6 +127,9 @@ pub struct FlexibleLink {
     gauss_work: RefCell<(Vec<f64>, Vec<f64>)>,
     /// The hub row and energies the last residual evaluation computed, with its state.
     last_evaluation: RefCell<LastEvaluation>,
+    /// Whether the Gauss-point loops run their AVX2 build where the CPU has it
+    /// ([`FlexibleLink::use_wide_registers`]).
+    wide_registers: bool,
 }
 
 /// What a residual evaluation computes beside the forces — the hub row `Σ ∫ (e3 × p)·A`
@@ -346,6 +349,7 @@ impl FlexibleLink {
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
             last_evaluation: RefCell::new(LastEvaluation::default()),
+            wide_registers: true,
         };
         flexible.projected = flexible
             .kinematics
@@ -405,6 +409,28 @@ impl FlexibleLink {
             self.station_cache.borrow_mut().2.clear();
         }
         self.taylor.is_some()
+    }
+
+    /// Whether the Gauss-point loops (the fused stations, the inertia pass, the exact
+    /// tangent's station terms) may run their AVX2 build on a CPU that has it (the
+    /// default) or only the baseline x86-64 one. Both do the same operations: the results
+    /// are the same to the bit (`tests/tests/projected.rs`).
+    pub fn use_wide_registers(&mut self, on: bool) {
+        self.wide_registers = on;
+        self.station_cache.get_mut().2.clear();
+        self.last_evaluation.get_mut().valid = false;
+    }
+
+    /// `true` where the Gauss-point loops run their AVX2 build.
+    fn wide(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.wide_registers && std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
     }
 
     /// `true` when Newton iterates on an exact tangent: the projected and fused

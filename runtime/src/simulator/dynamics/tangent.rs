@@ -281,8 +281,8 @@ fn station_terms<'s>(
     out: &mut DMatrix<f64>,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked above.
+    if link.wide() {
+        // SAFETY: the CPU has AVX2 (`FlexibleLink::wide` checks).
         return unsafe { station_terms_avx2(link, inputs, second, scratch, out) };
     }
     station_terms_baseline(link, inputs, second, scratch, out);
