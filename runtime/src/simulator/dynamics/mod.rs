@@ -453,14 +453,7 @@ impl FlexibleLink {
             Assembly::GaussPoints | Assembly::Fused => self.gauss_inertia(base, q, v, a),
             Assembly::Projected => {
                 let mut forces = DVector::zeros(self.n);
-                let mut sums = self.projected_sums(
-                    0.0,
-                    base,
-                    (q, v, a),
-                    Some(forces.as_mut_slice()),
-                    true,
-                    true,
-                );
+                let mut sums = self.projected_all_rows(0.0, base, (q, v, a), forces.as_mut_slice());
                 sums.energies.strain = self.strain_energy(q);
                 (forces, sums.hub_row, sums.energies)
             }

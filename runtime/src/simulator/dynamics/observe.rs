@@ -8,53 +8,39 @@ use crate::simulator::HubDrive;
 impl FlexibleLink {
     /// Energies at `(t, q, q̇)`.
     pub fn energies(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Energies {
+        let n = self.n;
+        let (qe, ve) = (&q.as_slice()[..n], &v.as_slice()[..n]);
+        let (angle, rate, _) = self.hub_state(t, q, v, v);
         let kept = self
             .last_evaluation
             .borrow()
             .recall(t, q.as_slice(), v.as_slice(), None);
-        if let Some((_, kinetic, potential)) = kept {
-            let (_, rate, _) = self.hub_state(t, q, v, v);
-            let mut energies = Energies {
-                kinetic,
-                strain: self.strain_energy(&q.as_slice()[..self.n]),
-                potential,
-            };
-            if let HubDrive::Torque { inertia, .. } = &self.hub {
-                energies.kinetic += 0.5 * inertia * rate * rate;
+        // T and V of the inertia terms: kept by the last evaluation, else computed.
+        let (kinetic, potential) = match kept {
+            Some((_, kinetic, potential)) => (kinetic, potential),
+            None => {
+                let base = self.hub_kinematics(angle, rate, 0.0);
+                let energies = if self.projected.is_none() {
+                    let mut work = self.gauss_work.borrow_mut();
+                    let (forces, zero) = &mut *work;
+                    self.gauss_inertia_into(&base, qe, ve, zero, forces).1
+                } else {
+                    // The energies do not depend on q̈: the variables' q̈ are left at v.
+                    self.projected_sums(t, &base, (qe, ve, ve), false, true)
+                        .energies
+                };
+                (energies.kinetic, energies.potential)
             }
-            return energies;
+        };
+        let hub = match &self.hub {
+            HubDrive::Torque { inertia, .. } => 0.5 * inertia * rate * rate,
+            HubDrive::Prescribed(_) => 0.0,
+        };
+        Energies {
+            kinetic: kinetic + hub,
+            strain: self.strain_energy(qe),
+            potential,
         }
-        if self.projected.is_none() {
-            let n = self.n;
-            let (angle, rate, _) = self.hub_state(t, q, v, v);
-            let base = self.hub_kinematics(angle, rate, 0.0);
-            let mut work = self.gauss_work.borrow_mut();
-            let (forces, zero) = &mut *work;
-            let (_, mut energies) = self.gauss_inertia_into(
-                &base,
-                &q.as_slice()[..n],
-                &v.as_slice()[..n],
-                zero,
-                forces,
-            );
-            if let HubDrive::Torque { inertia, .. } = &self.hub {
-                energies.kinetic += 0.5 * inertia * rate * rate;
-            }
-            return energies;
-        }
-        let n = self.n;
-        let (angle, rate, _) = self.hub_state(t, q, v, v);
-        let base = self.hub_kinematics(angle, rate, 0.0);
-        // The energies do not depend on q̈: the variables' q̈ are left at v (any value).
-        let (qe, ve) = (&q.as_slice()[..n], &v.as_slice()[..n]);
-        let mut energies = self
-            .projected_sums(t, &base, (qe, ve, ve), None, false, true)
-            .energies;
-        energies.strain = self.strain_energy(&q.as_slice()[..n]);
-        if let HubDrive::Torque { inertia, .. } = &self.hub {
-            energies.kinetic += 0.5 * inertia * rate * rate;
-        }
-        energies
     }
 
     /// Recorded quantities at `(t, q, q̇, q̈)`.
@@ -81,7 +67,7 @@ impl FlexibleLink {
                 let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
                 let base = self.hub_kinematics(angle, rate, acceleration);
                 let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
-                self.projected_sums(t, &base, (qe, ve, ae), None, true, false)
+                self.projected_sums(t, &base, (qe, ve, ae), true, false)
                     .hub_row
             }
             HubDrive::Prescribed(_) => {

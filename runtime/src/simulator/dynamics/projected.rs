@@ -205,31 +205,21 @@ impl FlexibleLink {
         }
     }
 
-    /// `Σ_g c_g P_g` into `forces` (elastic rows, when given), with the hub row when
-    /// `hub` and the kinetic and potential energies when `energies`.
+    /// The hub row when `hub` and the kinetic and potential energies when `energies`,
+    /// each from its own program (a sample at a state no residual was evaluated at).
     pub(super) fn projected_sums(
         &self,
         t: f64,
         base: &BaseMotion,
         (q, v, a): (&[f64], &[f64], &[f64]),
-        mut forces: Option<&mut [f64]>,
         hub: bool,
         energies: bool,
     ) -> ProjectedSums {
         let (equations, mut work) = self.projected_work(t, base, (q, v, a));
         let work = &mut *work;
         let n = self.n;
-        if let Some(forces) = forces.as_deref_mut() {
-            forces.fill(0.0);
-        }
         let mut sums = ProjectedSums::default();
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
-            if let Some(forces) = forces.as_deref_mut() {
-                equations.forces(index, &work.z, &mut work.values);
-                for (f, r) in forces.iter_mut().zip(&work.values[first..first + n]) {
-                    *f += factor * r;
-                }
-            }
             if ProjectedWork::is_load(kind) {
                 continue;
             }
