@@ -180,9 +180,8 @@ impl FlexibleLink {
     }
 
     /// [`FlexibleLink::gauss_inertia`] with the forces written into `forces` (`n`
-    /// entries): allocates nothing once the stations' buffers exist. Compiled for AVX2
-    /// as well and run so where the CPU has it (as `fused::stations_into`: the same
-    /// operations, the same results to the bit).
+    /// entries): allocates nothing once the stations' buffers exist. In the AVX2 build
+    /// where the link may use it (`gauss_inertia_pass`).
     pub(super) fn gauss_inertia_into(
         &self,
         hub: &BaseMotion,
@@ -191,29 +190,11 @@ impl FlexibleLink {
         ae: &[f64],
         forces: &mut [f64],
     ) -> (f64, Energies) {
-        #[cfg(target_arch = "x86_64")]
-        if self.wide() {
-            // SAFETY: the CPU has AVX2 (`wide` checks).
-            return unsafe { self.gauss_inertia_avx2(hub, qe, ve, ae, forces) };
-        }
-        self.gauss_inertia_baseline(hub, qe, ve, ae, forces)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn gauss_inertia_avx2(
-        &self,
-        hub: &BaseMotion,
-        qe: &[f64],
-        ve: &[f64],
-        ae: &[f64],
-        forces: &mut [f64],
-    ) -> (f64, Energies) {
-        self.gauss_inertia_baseline(hub, qe, ve, ae, forces)
+        gauss_inertia_pass(self, hub, qe, ve, ae, forces)
     }
 
     #[inline(always)]
-    fn gauss_inertia_baseline(
+    fn gauss_inertia_inline(
         &self,
         hub: &BaseMotion,
         qe: &[f64],
@@ -334,4 +315,17 @@ impl FlexibleLink {
             out[i] -= self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
         }
     }
+}
+
+with_avx2_build! {
+    /// [`FlexibleLink::gauss_inertia_into`], in the AVX2 build where the link may use it
+    /// (`with_avx2_build!`).
+    fn gauss_inertia_pass(
+        link: &FlexibleLink,
+        hub: &BaseMotion,
+        qe: &[f64],
+        ve: &[f64],
+        ae: &[f64],
+        forces: &mut [f64],
+    ) -> (f64, Energies) = FlexibleLink::gauss_inertia_inline, if link.wide();
 }

@@ -81,37 +81,27 @@ impl FlexibleLink {
     }
 }
 
-/// Every station of `table` at `(q, q̇)` into `out`: compiled for AVX2 as well, and run
-/// so where the CPU has it — the same operations in wider registers (no fused
-/// multiply-add), so the results are the same to the bit. The flat loops over the 12
-/// numbers of `(R, u)` are most of a fused evaluation, and the baseline x86-64 build runs
-/// them two numbers at a time.
-/// `wide`: the CPU has AVX2 and the link may use it (`FlexibleLink::wide`).
-pub(super) fn stations_into(
+with_avx2_build! {
+    /// Every station of `table` at `(q, q̇)` into `out`, in the AVX2 build when `wide`
+    /// (`with_avx2_build!`): the flat loops over the 12 numbers of `(R, u)` are most of a
+    /// fused evaluation.
+    pub(super) fn stations_into(
+        table: &[TaylorStation],
+        q: &[f64],
+        v: &[f64],
+        out: &mut [Station],
+        wide: bool,
+    ) = stations_into_baseline, if wide;
+}
+
+#[inline(always)]
+fn stations_into_baseline(
     table: &[TaylorStation],
     q: &[f64],
     v: &[f64],
     out: &mut [Station],
-    wide: bool,
+    _wide: bool,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if wide {
-        // SAFETY: the CPU has AVX2 (`FlexibleLink::wide` checks).
-        return unsafe { stations_into_avx2(table, q, v, out) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = wide;
-    stations_into_baseline(table, q, v, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn stations_into_avx2(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
-    stations_into_baseline(table, q, v, out);
-}
-
-#[inline(always)]
-fn stations_into_baseline(table: &[TaylorStation], q: &[f64], v: &[f64], out: &mut [Station]) {
     for (s, out) in table.iter().zip(out.iter_mut()) {
         s.station_into(q, v, out);
     }

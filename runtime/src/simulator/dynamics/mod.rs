@@ -44,6 +44,33 @@ use crate::simulator::motion::BaseMotion;
 use crate::simulator::{HubDrive, InitialShape, Link, TipLoad};
 use crate::{Coordinate, Field, Kinematics, Pose};
 
+/// `fn $name(args) -> ret`: runs `$baseline(args)` (an `#[inline(always)]` function) in a
+/// build with AVX2 enabled when `$wide` holds (the CPU has AVX2 and the link may use it,
+/// [`FlexibleLink::use_wide_registers`]), else as built. No FMA is enabled: both do the
+/// same operations in the same order, so the results are the same to the bit. For the
+/// Gauss-point loops, which the baseline x86-64 build runs two numbers at a time.
+macro_rules! with_avx2_build {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?
+        = $baseline:path, if $wide:expr;) => {
+        $(#[$attr])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $baseline($($arg),*)
+                }
+                if $wide {
+                    // SAFETY: `$wide` holds only where the CPU has AVX2
+                    // (`FlexibleLink::wide`).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $baseline($($arg),*)
+        }
+    };
+}
+
 mod assembly;
 mod fused;
 mod gauss;

@@ -153,6 +153,18 @@ impl FlexibleLink {
         out
     }
 
+    /// The second derivatives at station `g`: the fused table's, else `computed[g]`.
+    fn second_at<'a>(
+        &'a self,
+        computed: &'a [SecondDerivatives],
+        g: usize,
+    ) -> &'a SecondDerivatives {
+        match &self.taylor {
+            Some(table) => &table[g].second,
+            None => &computed[g],
+        }
+    }
+
     /// The exact iteration matrix `S = ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q` of the Gauss-point
     /// assembly (module docs) into `out`: with the tabulated second derivatives at order
     /// ≤ 2, else by polarising the directional stage at `(q, q̇)` (about `n²/2` directional
@@ -182,10 +194,7 @@ impl FlexibleLink {
                 .map(|xi| self.second_derivatives_at(xi, qe, ve))
                 .collect(),
         };
-        let second = |g: usize| match &self.taylor {
-            Some(table) => &table[g].second,
-            None => &computed[g],
-        };
+        let second = |g: usize| self.second_at(&computed, g);
         let stations = self.stations(qe, ve);
         let tip = self.gauss.len();
         let mut scratch = self.tangent_work.borrow_mut();
@@ -198,7 +207,7 @@ impl FlexibleLink {
             cv,
             hub_column,
         };
-        station_terms(self, &inputs, &second, &mut scratch, out);
+        station_terms(self, &inputs, &computed, &mut scratch, out);
         drop(stations);
         self.tip_load_stiffness(t, qe, second(tip), cq, out);
         let elastic = cq + cv * self.damping;
@@ -269,45 +278,29 @@ struct StationInputs<'a> {
     hub_column: Option<usize>,
 }
 
-/// Every station's terms of the exact tangent (translation, rotary inertia, payload) into
-/// `out`, with `second(g)` the second derivatives at station `g`: compiled for AVX2 as
-/// well and run so where the CPU has it (as `fused::stations_into`: the same operations,
-/// the same results to the bit).
-fn station_terms<'s>(
-    link: &FlexibleLink,
-    inputs: &StationInputs<'_>,
-    second: &impl Fn(usize) -> &'s SecondDerivatives,
-    scratch: &mut Scratch,
-    out: &mut DMatrix<f64>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if link.wide() {
-        // SAFETY: the CPU has AVX2 (`FlexibleLink::wide` checks).
-        return unsafe { station_terms_avx2(link, inputs, second, scratch, out) };
-    }
-    station_terms_baseline(link, inputs, second, scratch, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn station_terms_avx2<'s>(
-    link: &FlexibleLink,
-    inputs: &StationInputs<'_>,
-    second: &impl Fn(usize) -> &'s SecondDerivatives,
-    scratch: &mut Scratch,
-    out: &mut DMatrix<f64>,
-) {
-    station_terms_baseline(link, inputs, second, scratch, out);
+with_avx2_build! {
+    /// Every station's terms of the exact tangent (translation, rotary inertia, payload)
+    /// into `out`, with the second derivatives of the fused table or `computed`
+    /// ([`FlexibleLink::second_at`]); in the AVX2 build where the link may use it
+    /// (`with_avx2_build!`).
+    fn station_terms(
+        link: &FlexibleLink,
+        inputs: &StationInputs<'_>,
+        computed: &[SecondDerivatives],
+        scratch: &mut Scratch,
+        out: &mut DMatrix<f64>,
+    ) = station_terms_baseline, if link.wide();
 }
 
 #[inline(always)]
-fn station_terms_baseline<'s>(
+fn station_terms_baseline(
     link: &FlexibleLink,
     inputs: &StationInputs<'_>,
-    second: &impl Fn(usize) -> &'s SecondDerivatives,
+    computed: &[SecondDerivatives],
     scratch: &mut Scratch,
     out: &mut DMatrix<f64>,
 ) {
+    let second = |g: usize| link.second_at(computed, g);
     let l = link.length;
     let tip = link.gauss.len();
     let terms = |g: usize| Terms {
