@@ -344,9 +344,9 @@ fn body(outputs: &[(Target, &ExactPoly)], n: usize) -> Body {
     body
 }
 
-/// A group's rows (the first at `first_row`) sorted into the outputs of its six
-/// functions: forces, forces with tangent, hub row, hub row with tangent, energies, and
-/// all rows (forces, hub row and energies from one program).
+/// A group's rows (the first at `first_row`) sorted into the outputs of its five
+/// functions: forces with tangent, hub row, hub row with tangent, energies, and all rows
+/// (forces, hub row and energies from one program: the residual's).
 /// Rows `0..n` are forces; a differentiated row after them is the hub row.
 fn functions(
     rows: &[crate::projection::Row],
@@ -355,7 +355,6 @@ fn functions(
     d: usize,
 ) -> [Vec<(Target, &ExactPoly)>; FUNCTIONS] {
     let [
-        mut forces,
         mut forces_tangent,
         mut hub,
         mut hub_tangent,
@@ -365,12 +364,14 @@ fn functions(
     for (i, r) in rows.iter().enumerate() {
         let row = first_row + i;
         let (value_list, tangent_list) = match (&r.derivatives, i < n) {
-            (None, _) => (&mut values, None),
-            (Some(_), true) => (&mut forces, Some(&mut forces_tangent)),
-            (Some(_), false) => (&mut hub, Some(&mut hub_tangent)),
+            (None, _) => (Some(&mut values), None),
+            (Some(_), true) => (None, Some(&mut forces_tangent)),
+            (Some(_), false) => (Some(&mut hub), Some(&mut hub_tangent)),
         };
         if !r.value.is_empty() {
-            value_list.push((Target::Value(row), &r.value));
+            if let Some(list) = value_list {
+                list.push((Target::Value(row), &r.value));
+            }
             all_rows.push((Target::Value(row), &r.value));
         }
         if let Some(list) = tangent_list {
@@ -384,7 +385,7 @@ fn functions(
             }
         }
     }
-    [forces, forces_tangent, hub, hub_tangent, values, all_rows]
+    [forces_tangent, hub, hub_tangent, values, all_rows]
 }
 
 /// Functions a group has (`functions`, `ritz::TabulatedProjection`).
@@ -410,9 +411,9 @@ pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
         let lists = functions(rows, row, variables.n, d);
         row += rows.len();
         let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
-        operations_values += factored[0].operations() + factored[4].operations();
-        operations_tangent += factored[1].operations();
-        let tangent = &factored[1];
+        operations_values += factored[4].operations();
+        operations_tangent += factored[0].operations();
+        let tangent = &factored[0];
         monomials = monomials
             .max(tangent.q_monomials.len() + tangent.y_monomials.len() + tangent.variables.len());
         programs.push(std::array::from_fn(|k| factored[k].tabulate(total)));
@@ -445,8 +446,8 @@ fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {
     }
 }
 
-/// Emits, for each group `g`, `projected_forces_g` (rows `0..n`),
-/// `projected_forces_tangent_g` (with their derivatives), `projected_hub_g` and
+/// Emits, for each group `g`, `projected_forces_tangent_g` (rows `0..n` with their
+/// derivatives), `projected_hub_g` and
 /// `projected_hub_tangent_g` (the hub row), `projected_values_g` (the energy and moment
 /// rows), `projected_all_rows_g` (every row's value from one program), and the
 /// `ProjectedEquations` impl dispatching on the group.
@@ -465,12 +466,8 @@ pub(super) fn emit_projection(
     let mut items = TokenStream::new();
     let mut bodies = Vec::new();
     let mut groups = TokenStream::new();
-    let (mut forces_arms, mut forces_tangent_arms, mut hub_arms, mut hub_tangent_arms) = (
-        TokenStream::new(),
-        TokenStream::new(),
-        TokenStream::new(),
-        TokenStream::new(),
-    );
+    let (mut forces_tangent_arms, mut hub_arms, mut hub_tangent_arms) =
+        (TokenStream::new(), TokenStream::new(), TokenStream::new());
     let (mut values_arms, mut all_rows_arms) = (TokenStream::new(), TokenStream::new());
     let (mut operations_values, mut operations_tangent, mut monomials) = (0, 0, 0);
     let mut row = 0;
@@ -479,12 +476,11 @@ pub(super) fn emit_projection(
         let first = Literal::usize_unsuffixed(row);
         let zero = group_rows.iter().all(|r| r.value.is_empty());
         groups.extend(quote!(#rt::Group { kind: #kind_tokens, first_row: #first, zero: #zero },));
-        let [forces, forces_tangent, hub, hub_tangent, values, all_rows] =
+        let [forces_tangent, hub, hub_tangent, values, all_rows] =
             functions(group_rows, row, variables.n, d);
         row += group_rows.len();
         let g_lit = Literal::usize_unsuffixed(g);
         for (stem, outputs, arms) in [
-            ("forces", &forces, &mut forces_arms),
             ("forces_tangent", &forces_tangent, &mut forces_tangent_arms),
             ("hub", &hub, &mut hub_arms),
             ("hub_tangent", &hub_tangent, &mut hub_tangent_arms),
@@ -493,7 +489,7 @@ pub(super) fn emit_projection(
         ] {
             let body = body(outputs, variables.n);
             match stem {
-                "forces" | "values" => operations_values += body.operations,
+                "all_rows" => operations_values += body.operations,
                 "forces_tangent" => {
                     operations_tangent += body.operations;
                     monomials = monomials.max(body.monomials);
@@ -548,10 +544,6 @@ pub(super) fn emit_projection(
                     operations_tangent: #ops_tangent,
                 };
                 &LAYOUT
-            }
-            fn forces(&self, group: usize, z: &[f64], values: &mut [f64]) {
-                let (z, values) = (#rt::support::fixed(z), #rt::support::fixed_mut(values));
-                match group { #forces_arms _ => panic!("no group {group}") }
             }
             fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
                 let (z, values, jacobian) = (#rt::support::fixed(z), #rt::support::fixed_mut(values), #rt::support::fixed_mut(jacobian));

@@ -159,7 +159,8 @@ pub struct ProjectedLayout {
     pub rows: usize,
     /// Distinct monomials of `z` the tangent uses.
     pub monomials: usize,
-    /// Operations (additions, multiplications) of `values` over all groups.
+    /// Operations (additions, multiplications) of the programs of all rows (a residual
+    /// evaluation) over all groups.
     pub operations_values: usize,
     /// Operations of `tangent` over all groups.
     pub operations_tangent: usize,
@@ -179,9 +180,7 @@ impl ProjectedLayout {
 pub trait ProjectedEquations: Sync {
     /// Shape and size.
     fn layout(&self) -> &'static ProjectedLayout;
-    /// The group's force rows (`0..n`).
-    fn forces(&self, group: usize, z: &[f64], values: &mut [f64]);
-    /// The force rows and their partial derivatives. Entries that are identically zero
+    /// The group's force rows (`0..n`) and their partial derivatives. Entries that are identically zero
     /// are never written: pass an array zeroed once.
     fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]);
     /// The group's hub row (none for a load group).
@@ -197,8 +196,8 @@ pub trait ProjectedEquations: Sync {
 }
 
 /// The functions a group has, in the order of [`TabulatedProjection::new`]'s tables:
-/// forces, forces with tangent, hub, hub with tangent, energies, all rows.
-pub const PROJECTED_FUNCTIONS: usize = 6;
+/// forces with tangent, hub, hub with tangent, energies, all rows.
+pub const PROJECTED_FUNCTIONS: usize = 5;
 
 /// One output of a [`TabulatedFunction`]: `Σ c · slot[a] · slot[b]` into the value or
 /// the Jacobian array.
@@ -267,7 +266,7 @@ impl TabulatedFunction {
 #[derive(Debug)]
 pub struct TabulatedProjection {
     layout: &'static ProjectedLayout,
-    /// Per group: forces, forces with tangent, hub, hub with tangent, energies, all rows.
+    /// Per group: forces with tangent, hub, hub with tangent, energies, all rows.
     functions: Vec<[TabulatedFunction; PROJECTED_FUNCTIONS]>,
     scratch: std::sync::Mutex<Vec<f64>>,
 }
@@ -305,23 +304,20 @@ impl ProjectedEquations for TabulatedProjection {
     fn layout(&self) -> &'static ProjectedLayout {
         self.layout
     }
-    fn forces(&self, group: usize, z: &[f64], values: &mut [f64]) {
-        self.run(group, 0, z, values, &mut []);
-    }
     fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
-        self.run(group, 1, z, values, jacobian);
+        self.run(group, 0, z, values, jacobian);
     }
     fn hub(&self, group: usize, z: &[f64], values: &mut [f64]) {
-        self.run(group, 2, z, values, &mut []);
+        self.run(group, 1, z, values, &mut []);
     }
     fn hub_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
-        self.run(group, 3, z, values, jacobian);
+        self.run(group, 2, z, values, jacobian);
     }
     fn energies(&self, group: usize, z: &[f64], values: &mut [f64]) {
-        self.run(group, 4, z, values, &mut []);
+        self.run(group, 3, z, values, &mut []);
     }
     fn all_rows(&self, group: usize, z: &[f64], values: &mut [f64]) {
-        self.run(group, 5, z, values, &mut []);
+        self.run(group, 4, z, values, &mut []);
     }
 }
 
