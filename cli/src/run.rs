@@ -158,7 +158,7 @@ fn generic(scene: &Scene, _key: &str) -> Result<Chosen, Failure> {
             <= ritz_codegen::builder::DEFAULT_PROJECTION_LIMIT
         {
             let projection =
-                ritz_codegen::projection::project(&exact, order, ritz::BaseClass::Planar, inertia);
+                ritz_codegen::projection::project(&exact, order, scene.model.base, inertia);
             Box::new(ritz::WithProjection {
                 kinematics,
                 equations: ritz_codegen::builder::tabulate(&projection),

@@ -77,6 +77,7 @@ fn main() {
             .order(spec.order)
             .dynamics(true)
             .inertia(spec.has(Effect::RotaryInertia), spec.has(Effect::Payload))
+            .base_motion(spec.base)
             .generated_by(format!(
                 "by ritz-scenes' build script for the scenes with model key `{key}`"
             ))

@@ -167,6 +167,20 @@ fn the_expected_keys_are_compiled() {
     }
 }
 
+/// The general base-motion class adds `_general_base` to the key and nothing else: a
+/// planar model keeps today's key, and the two never share a compiled model.
+#[test]
+fn the_general_base_class_has_its_own_key() {
+    let planar = load("arm_payload_gravity.toml").model;
+    assert_eq!(planar.base, ritz::BaseClass::Planar);
+    let general = ritz::scene::ModelSpec {
+        base: ritz::BaseClass::General,
+        ..planar.clone()
+    };
+    assert_eq!(general.key(), format!("{}_general_base", planar.key()));
+    assert!(ritz::CompiledScene::find(&ritz_scenes::COMPILED, &general.key()).is_none());
+}
+
 #[test]
 fn compiled_kinematics_match_the_generic_evaluator() {
     for entry in ritz_scenes::COMPILED.as_slice() {

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use super::errors::{SceneError, format_numbers, shorten};
 use crate::simulator::{LoadProfile, TorqueProfile};
-use crate::{Basis, Field};
+use crate::{BaseClass, Basis, Field};
 
 /// A validated scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,6 +138,11 @@ pub struct ModelSpec {
     pub modes: usize,
     /// Enabled effects (at least one of bending_z, bending_y, torsion).
     pub effects: BTreeSet<Effect>,
+    /// The base-motion class of the equations: [`BaseClass::Planar`] for every one-link
+    /// scene (its hub turns about `e3`); [`BaseClass::General`] for a link whose base
+    /// may turn about any axis (a chain's link after one that bends out of plane or
+    /// twists), which no scene key selects yet.
+    pub base: BaseClass,
 }
 
 impl ModelSpec {
@@ -170,7 +175,9 @@ impl ModelSpec {
 
     /// A stable key of the model-defining settings: `o{order}_{basis}_m{modes}_{effects}`
     /// with the effects in canonical order joined by `_`, e.g.
-    /// `"o2_legendre_m4_bending_z"` or `"o3_clamped_free_m6_bending_z_shear_rotary_inertia"`.
+    /// `"o2_legendre_m4_bending_z"` or `"o3_clamped_free_m6_bending_z_shear_rotary_inertia"`,
+    /// and the suffix `_general_base` for [`BaseClass::General`] (a planar model's key has
+    /// no suffix).
     ///
     /// Equal for scenes that compile to the same model (the fields follow from the
     /// effects), whatever their title, file name, beam data, hub motion or simulation
@@ -182,6 +189,9 @@ impl ModelSpec {
         for effect in &self.effects {
             key.push('_');
             key.push_str(effect.name());
+        }
+        if self.base == BaseClass::General {
+            key.push_str("_general_base");
         }
         key
     }

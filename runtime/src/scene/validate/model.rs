@@ -3,10 +3,10 @@
 use std::collections::BTreeSet;
 
 use super::{Ctx, DEFAULT_MODES, DEFAULT_ORDER, MAX_MODES, MAX_ORDER};
-use crate::Basis;
 use crate::scene::SceneError;
 use crate::scene::raw::{RawBeam, RawModel, RawOrder};
 use crate::scene::spec::{Accuracy, Beam, DEFAULT_TOLERANCE, Effect, ModelSpec};
+use crate::{BaseClass, Basis};
 
 impl Ctx<'_, '_> {
     pub(super) fn model(&self, raw: RawModel) -> Result<(ModelSpec, Accuracy), SceneError> {
@@ -136,6 +136,7 @@ impl Ctx<'_, '_> {
                 basis,
                 modes,
                 effects,
+                base: BaseClass::Planar,
             },
             Accuracy {
                 tolerance,
