@@ -153,19 +153,15 @@ fn generic(scene: &Scene, _key: &str) -> Result<Chosen, Failure> {
     };
     let order = scene.model.order;
     let exact = ritz_codegen::series::coordinates(&fields);
-    let kinematics: Box<dyn ritz::Kinematics> =
-        if ritz_codegen::projection::estimated_monomials(exact.len(), order, inertia)
-            <= ritz_codegen::builder::DEFAULT_PROJECTION_LIMIT
-        {
-            let projection =
-                ritz_codegen::projection::project(&exact, order, scene.model.base, inertia);
-            Box::new(ritz::WithProjection {
-                kinematics,
-                equations: ritz_codegen::builder::tabulate(&projection),
-            })
-        } else {
-            Box::new(kinematics)
-        };
+    let kinematics: Box<dyn ritz::Kinematics> = match ritz_codegen::builder::DEFAULT_COST_MODEL
+        .admit(&exact, order, scene.model.base, inertia)
+    {
+        Some(projection) => Box::new(ritz::WithProjection {
+            kinematics,
+            equations: ritz_codegen::builder::tabulate(&projection),
+        }),
+        None => Box::new(kinematics),
+    };
     Ok(Chosen {
         kinematics,
         coordinates: Cow::Owned(coordinates),

@@ -72,6 +72,125 @@ fn binomial(n: usize, k: usize) -> u128 {
     (0..k).fold(1u128, |acc, i| acc * (n - i) as u128 / (i as u128 + 1))
 }
 
+/// The cost model that decides whether a model carries projected equations (the
+/// builder's and the uncompiled path's): the size first, a-priori, then the rounding of
+/// the expanded form at large amplitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostModel {
+    /// The largest [`estimated_monomials`].
+    pub monomials: u128,
+    /// The curvature amplitude `θ` (rad) of [`rounding_amplification`].
+    pub amplitude: f64,
+    /// The largest [`rounding_amplification`] at that amplitude.
+    pub amplification: f64,
+}
+
+impl CostModel {
+    /// The projected equations of the model when the cost model admits them, else
+    /// `None` (the model assembles at the Gauss points): `C(n + d, d)` within
+    /// [`CostModel::monomials`], checked before anything is expanded, and the expanded
+    /// form's [`rounding_amplification`] at [`CostModel::amplitude`] within
+    /// [`CostModel::amplification`].
+    pub fn admit(
+        &self,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+        base: BaseClass,
+        inertia: Inertia,
+    ) -> Option<Projection> {
+        if estimated_monomials(coordinates.len(), order, inertia) > self.monomials {
+            return None;
+        }
+        let projection = project(coordinates, order, base, inertia);
+        (rounding_amplification(&projection, coordinates, self.amplitude) <= self.amplification)
+            .then_some(projection)
+    }
+}
+
+/// The rounding amplification of the monomial form at curvature amplitude `theta`: the
+/// largest ratio, over the coefficient polynomials `C_β(q)` of every row's factored form
+/// `P(z) = Σ_β y^β C_β(q)` (`y` the variables after `q`: what the emitted code sums) and
+/// over the sample states `q̂`, of the sum of the magnitudes of its terms to the
+/// polynomial's size on the samples:
+///
+/// ```text
+/// κ(θ) = max_β max_s Σ_α |c_α q̂_s^α| / max_s |C_β(q̂_s)|.
+/// ```
+///
+/// The samples are `q = 0` and each coordinate alone at `k/8` of `±θ / ∫₀¹|ψ_i| dξ`,
+/// `k = 1 … 8` (at the last its field's total curvature is `∫|K| dξ = θ`): the
+/// polynomial's size is taken over the whole range, not where it happens to vanish. Summing `C_β` in `f64` errs by at most about
+/// `k ε Σ_α |c_α q^α|` (`k` terms), so `ε κ` bounds the relative rounding of the emitted
+/// sums, up to that factor, where the cancellation of large terms is worst: the
+/// roll-up's, whose terms grow like `θ^j / j!` before they cancel (docs/HARD_CASES.md).
+/// Evaluated in `f64`; a part that vanishes at every sample is skipped.
+pub fn rounding_amplification(
+    projection: &Projection,
+    coordinates: &[CoordinateSpec],
+    theta: f64,
+) -> f64 {
+    let n = projection.variables.n;
+    let mut samples = vec![vec![0.0; n]];
+    for (i, coordinate) in coordinates.iter().enumerate() {
+        let amplitude = theta / mean_magnitude(&coordinate.trial);
+        for k in -FRACTIONS..=FRACTIONS {
+            if k != 0 {
+                let mut q = vec![0.0; n];
+                q[i] = amplitude * k as f64 / FRACTIONS as f64;
+                samples.push(q);
+            }
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for (_, rows) in &projection.groups {
+        for row in rows {
+            // The coefficient polynomials: terms grouped by their monomial in y.
+            let mut parts: std::collections::BTreeMap<&[u8], Vec<(&[u8], f64)>> =
+                std::collections::BTreeMap::new();
+            for (m, c) in &row.value {
+                let (q, y) = m.0.split_at(n);
+                parts
+                    .entry(y)
+                    .or_default()
+                    .push((q, crate::rational::to_f64(c)));
+            }
+            for terms in parts.values() {
+                let (mut size, mut magnitude): (f64, f64) = (0.0, 0.0);
+                for q in &samples {
+                    let (mut value, mut absolute) = (0.0, 0.0);
+                    for (exponents, c) in terms {
+                        let power: f64 = exponents
+                            .iter()
+                            .zip(q)
+                            .map(|(&e, &x)| x.powi(i32::from(e)))
+                            .product();
+                        value += c * power;
+                        absolute += (c * power).abs();
+                    }
+                    size = size.max(value.abs());
+                    magnitude = magnitude.max(absolute);
+                }
+                if size > 0.0 {
+                    worst = worst.max(magnitude / size);
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// Sample amplitudes per sign and coordinate in [`rounding_amplification`].
+const FRACTIONS: i32 = 8;
+
+/// `∫₀¹ |ψ(ξ)| dξ`, by the midpoint rule on 256 panels (an amplitude, not an exact value).
+fn mean_magnitude(trial: &XiPoly) -> f64 {
+    const PANELS: i64 = 256;
+    let sum: f64 = (0..PANELS)
+        .map(|k| crate::rational::to_f64(&trial.eval(&ratio(2 * k + 1, 2 * PANELS))).abs())
+        .sum();
+    sum / PANELS as f64
+}
+
 /// Expression building on `QPoly` in the variables `z`.
 struct Algebra {
     variables: ProjectedVariables,

@@ -1005,3 +1005,122 @@ fn the_wide_register_build_gives_the_same_bits() {
     }
     assert!(compared >= 25, "{compared}");
 }
+
+/// The cost model's rounding amplification (`projection::rounding_amplification`),
+/// against the same quantity in exact arithmetic: the roll-up (one `K3` Legendre mode
+/// `ψ = 1`, so the samples are `k/8` of `±θ`) at orders 16 and 32, at 2π and 4π. And the
+/// rule: the default limit admits the roll-up at 4π and every shipped scene's model; a
+/// limit below the roll-up's amplification sends it to the Gauss points.
+#[test]
+fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
+    use ritz_codegen::projection::{CostModel, Inertia, project, rounding_amplification};
+    use ritz_codegen::rational::{Rational, to_f64};
+    use std::f64::consts::TAU;
+    let k3 = |modes| {
+        ritz_codegen::series::coordinates(&[ritz::FieldSpec {
+            field: ritz::Field::K3,
+            basis: ritz::Basis::Legendre,
+            modes,
+        }])
+    };
+    let translation = Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let planar = ritz::BaseClass::Planar;
+    // max over parts C_β and samples of Σ|c q^k| / max |C|, exactly (n = 1).
+    let exact_amplification = |projection: &ritz_codegen::projection::Projection, theta: f64| {
+        let samples: Vec<Rational> = (-8..=8)
+            .map(|k| ritz_tests::rational(theta * f64::from(k) / 8.0))
+            .collect();
+        let mut worst: f64 = 0.0;
+        for (_, rows) in &projection.groups {
+            for row in rows {
+                let mut parts: std::collections::BTreeMap<Vec<u8>, Vec<(u8, Rational)>> =
+                    std::collections::BTreeMap::new();
+                for (m, c) in &row.value {
+                    parts
+                        .entry(m.0[1..].to_vec())
+                        .or_default()
+                        .push((m.0[0], c.clone()));
+                }
+                for terms in parts.values() {
+                    let (mut size, mut magnitude) = (0.0_f64, 0.0_f64);
+                    for q in &samples {
+                        // The value exactly; the sum of magnitudes (positive terms) in f64.
+                        let (mut value, mut absolute) = (Rational::from_integer(0.into()), 0.0);
+                        for (e, c) in terms {
+                            let mut term = c.clone();
+                            for _ in 0..*e {
+                                term *= q;
+                            }
+                            absolute += to_f64(&term).abs();
+                            value += term;
+                        }
+                        size = size.max(to_f64(&value).abs());
+                        magnitude = magnitude.max(absolute);
+                    }
+                    if size > 0.0 {
+                        worst = worst.max(magnitude / size);
+                    }
+                }
+            }
+        }
+        worst
+    };
+    let rollup = k3(1);
+    for order in [16, 32] {
+        let projection = project(&rollup, order, planar, translation);
+        for theta in [TAU, 2.0 * TAU] {
+            let computed = rounding_amplification(&projection, &rollup, theta);
+            let exact = exact_amplification(&projection, theta);
+            eprintln!(
+                "roll-up order {order}, θ = {theta:.2}: amplification {computed:.4e} (exact {exact:.4e}, \
+                 relative difference {:.1e})",
+                (computed - exact).abs() / exact
+            );
+            assert!(
+                (computed - exact).abs() <= 1e-13 * exact,
+                "{computed:e} vs {exact:e}"
+            );
+        }
+    }
+    // The default admits the roll-up at 4π (3.6e4: ε κ = 8e-12), and every shipped
+    // scene's model that is compiled with projected equations.
+    let default = ritz_codegen::builder::DEFAULT_COST_MODEL;
+    assert!(default.admit(&rollup, 32, planar, translation).is_some());
+    for (name, scene, kinematics, _) in shipped() {
+        let fields: Vec<ritz::FieldSpec> = scene
+            .model
+            .fields()
+            .into_iter()
+            .map(|field| ritz::FieldSpec {
+                field,
+                basis: scene.model.basis,
+                modes: scene.model.modes,
+            })
+            .collect();
+        let exact = ritz_codegen::series::coordinates(&fields);
+        let inertia = Inertia {
+            rotary: scene.model.has(ritz::scene::Effect::RotaryInertia),
+            payload: scene.model.has(ritz::scene::Effect::Payload),
+        };
+        let admitted = default.admit(&exact, scene.model.order, planar, inertia);
+        assert_eq!(
+            admitted.is_some(),
+            kinematics.projected().is_some(),
+            "{name}"
+        );
+        if let Some(projection) = admitted {
+            let kappa = rounding_amplification(&projection, &exact, 2.0 * TAU);
+            eprintln!("{name}: amplification at 4π {kappa:.3}");
+            assert!(kappa <= 4.0, "{name}: {kappa}");
+        }
+    }
+    let tight = CostModel {
+        amplification: 1e4,
+        ..default
+    };
+    assert!(tight.admit(&rollup, 32, planar, translation).is_none());
+    assert!(tight.admit(&k3(4), 2, planar, translation).is_some());
+}

@@ -66,6 +66,22 @@ pub const DEFAULT_OPERATION_LIMIT: usize = 20_000;
 /// projected equations are emitted.
 pub const DEFAULT_PROJECTION_LIMIT: u128 = 1_000;
 
+/// The default curvature amplitude of [`Model::projection_rounding`]: `4π` (two turns),
+/// the largest roll-up of the hard cases (docs/HARD_CASES.md).
+pub const DEFAULT_ROUNDING_AMPLITUDE: f64 = 4.0 * std::f64::consts::PI;
+
+/// The default largest rounding amplification of [`Model::projection_rounding`]: `ε κ`
+/// then stays near `2e-10`, the size of Newton's default tolerance (`1e-10`), so the
+/// residual's rounding does not decide when a step converges.
+pub const DEFAULT_ROUNDING_LIMIT: f64 = 1e6;
+
+/// The builder's default cost model ([`crate::projection::CostModel`]).
+pub const DEFAULT_COST_MODEL: crate::projection::CostModel = crate::projection::CostModel {
+    monomials: DEFAULT_PROJECTION_LIMIT,
+    amplitude: DEFAULT_ROUNDING_AMPLITUDE,
+    amplification: DEFAULT_ROUNDING_LIMIT,
+};
+
 /// An unsuffixed integer literal (`6`, not `6usize`).
 fn lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)

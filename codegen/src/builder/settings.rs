@@ -8,7 +8,7 @@
 
 use ritz::{Basis, Field, FieldSpec};
 
-use super::{CodegenError, DEFAULT_OPERATION_LIMIT, DEFAULT_PROJECTION_LIMIT, MAX_ORDER, Strategy};
+use super::{CodegenError, DEFAULT_COST_MODEL, DEFAULT_OPERATION_LIMIT, MAX_ORDER, Strategy};
 use crate::emit::Runtime;
 
 /// A model to generate: fields, bases, modes, orders and strategy.
@@ -34,7 +34,7 @@ pub struct Model {
     dynamics: bool,
     inertia: crate::projection::Inertia,
     base: ritz::BaseClass,
-    projection_limit: u128,
+    cost: crate::projection::CostModel,
     magnus: Option<Vec<(usize, usize)>>,
     header: String,
     runtime: String,
@@ -55,7 +55,7 @@ pub(super) struct Plan {
     pub(super) dynamics: bool,
     pub(super) inertia: crate::projection::Inertia,
     pub(super) base: ritz::BaseClass,
-    pub(super) projection_limit: u128,
+    pub(super) cost: crate::projection::CostModel,
     pub(super) magnus: Vec<(usize, usize)>,
     pub(super) header: String,
     pub(super) runtime: Runtime,
@@ -121,7 +121,7 @@ impl Model {
                 payload: false,
             },
             base: ritz::BaseClass::Planar,
-            projection_limit: DEFAULT_PROJECTION_LIMIT,
+            cost: DEFAULT_COST_MODEL,
             magnus: None,
             header: "by ritz-codegen (`Model::write_to_out_dir`) from a build script".to_string(),
             runtime: Runtime::default().as_str().to_string(),
@@ -284,9 +284,20 @@ impl Model {
     /// With [`Model::dynamics`]: the largest a-priori size of the projected equations
     /// ([`crate::projection::estimated_monomials`]) for which they are emitted; above it
     /// the model keeps only the Gauss-point assembly (default
-    /// [`DEFAULT_PROJECTION_LIMIT`]).
+    /// [`super::DEFAULT_PROJECTION_LIMIT`]).
     pub fn projection_limit(mut self, monomials: u128) -> Model {
-        self.projection_limit = monomials;
+        self.cost.monomials = monomials;
+        self
+    }
+
+    /// With [`Model::dynamics`]: the projected equations are emitted only while their
+    /// [`crate::projection::rounding_amplification`] at the curvature amplitude
+    /// `amplitude` (rad) is at most `amplification`; otherwise the model keeps the
+    /// Gauss-point assembly (defaults [`super::DEFAULT_ROUNDING_AMPLITUDE`],
+    /// [`super::DEFAULT_ROUNDING_LIMIT`]).
+    pub fn projection_rounding(mut self, amplitude: f64, amplification: f64) -> Model {
+        self.cost.amplitude = amplitude;
+        self.cost.amplification = amplification;
         self
     }
 
@@ -444,7 +455,7 @@ impl Model {
             dynamics: self.dynamics,
             inertia: self.inertia,
             base: self.base,
-            projection_limit: self.projection_limit,
+            cost: self.cost,
             magnus,
             header: self.header.clone(),
             runtime,

@@ -245,13 +245,10 @@ impl Plan {
         if self.dynamics && path == Path::Recursive {
             self.directional_stage(coordinates, order, &mut tally);
         }
-        let projection = (self.dynamics
-            && path == Path::Recursive
-            && crate::projection::estimated_monomials(coordinates.len(), order, self.inertia)
-                <= self.projection_limit)
-            .then(|| {
-                let projection =
-                    crate::projection::project(coordinates, order, self.base, self.inertia);
+        let projection = (self.dynamics && path == Path::Recursive)
+            .then(|| self.cost.admit(coordinates, order, self.base, self.inertia))
+            .flatten()
+            .map(|projection| {
                 let type_ident = format_ident!("{}", type_name(path, order, segments));
                 super::projected::emit_projection(&projection, &type_ident, &self.runtime)
             });
