@@ -130,46 +130,54 @@ pub fn rounding_amplification(
     theta: f64,
 ) -> f64 {
     let n = projection.variables.n;
+    let amplitudes: Vec<f64> = coordinates
+        .iter()
+        .map(|c| theta / mean_magnitude(&c.trial))
+        .collect();
     let mut samples = vec![vec![0.0; n]];
-    for (i, coordinate) in coordinates.iter().enumerate() {
-        let amplitude = theta / mean_magnitude(&coordinate.trial);
+    for (i, amplitude) in amplitudes.iter().enumerate() {
         for k in -FRACTIONS..=FRACTIONS {
             if k != 0 {
                 let mut q = vec![0.0; n];
-                q[i] = amplitude * k as f64 / FRACTIONS as f64;
+                q[i] = amplitude * f64::from(k) / f64::from(FRACTIONS);
                 samples.push(q);
             }
         }
     }
     let mut worst: f64 = 0.0;
+    let mut sizes = vec![(0.0, 0.0); samples.len()];
     for (_, rows) in &projection.groups {
         for row in rows {
-            // The coefficient polynomials: terms grouped by their monomial in y.
-            let mut parts: std::collections::BTreeMap<&[u8], Vec<(&[u8], f64)>> =
+            // The coefficient polynomials: terms grouped by their monomial in y, each
+            // term as its coefficient and the (coordinate, exponent) pairs of its q part.
+            let mut parts: std::collections::BTreeMap<&[u8], Vec<SampledTerm>> =
                 std::collections::BTreeMap::new();
             for (m, c) in &row.value {
                 let (q, y) = m.0.split_at(n);
+                let powers = q
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, e)| **e > 0)
+                    .map(|(i, &e)| (i, i32::from(e)))
+                    .collect();
                 parts
                     .entry(y)
                     .or_default()
-                    .push((q, crate::rational::to_f64(c)));
+                    .push((crate::rational::to_f64(c), powers));
             }
             for terms in parts.values() {
-                let (mut size, mut magnitude): (f64, f64) = (0.0, 0.0);
-                for q in &samples {
-                    let (mut value, mut absolute) = (0.0, 0.0);
-                    for (exponents, c) in terms {
-                        let power: f64 = exponents
-                            .iter()
-                            .zip(q)
-                            .map(|(&e, &x)| x.powi(i32::from(e)))
-                            .product();
-                        value += c * power;
-                        absolute += (c * power).abs();
+                sizes.fill((0.0, 0.0));
+                for (c, powers) in terms {
+                    for (q, (value, absolute)) in samples.iter().zip(sizes.iter_mut()) {
+                        let term = powers.iter().fold(*c, |t, &(i, e)| {
+                            if q[i] == 0.0 { 0.0 } else { t * q[i].powi(e) }
+                        });
+                        *value += term;
+                        *absolute += term.abs();
                     }
-                    size = size.max(value.abs());
-                    magnitude = magnitude.max(absolute);
                 }
+                let size = sizes.iter().fold(0.0_f64, |m, s| m.max(s.0.abs()));
+                let magnitude = sizes.iter().fold(0.0_f64, |m, s| m.max(s.1));
                 if size > 0.0 {
                     worst = worst.max(magnitude / size);
                 }
@@ -178,6 +186,10 @@ pub fn rounding_amplification(
     }
     worst
 }
+
+/// A term of a coefficient polynomial in [`rounding_amplification`]: its coefficient and
+/// the `(coordinate, exponent)` pairs of its monomial in `q`.
+type SampledTerm = (f64, Vec<(usize, i32)>);
 
 /// Sample amplitudes per sign and coordinate in [`rounding_amplification`].
 const FRACTIONS: i32 = 8;

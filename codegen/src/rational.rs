@@ -30,8 +30,25 @@ pub fn to_exact_string(r: &Rational) -> String {
 ///
 /// Works on the exact integers: with `E = ⌊log2 |r|⌋` and the quantum
 /// `2^e`, `e = max(E − 52, −1074)`, it rounds `|r| / 2^e` to an integer `N ≤ 2^53` once,
-/// using the exact remainder, and returns `N · 2^e` (exact in `f64`).
+/// using the exact remainder, and returns `N · 2^e` (exact in `f64`). When numerator and
+/// denominator both have at most 53 bits they are exact in `f64`, and their IEEE quotient
+/// is the correctly rounded value: that is the fast path.
 pub fn to_f64(r: &Rational) -> f64 {
+    if r.is_zero() {
+        return 0.0;
+    }
+    if r.numer().bits() <= 53
+        && r.denom().bits() <= 53
+        && let (Some(p), Some(q)) = (r.numer().to_i64(), r.denom().to_i64())
+    {
+        return p as f64 / q as f64;
+    }
+    rounded(r)
+}
+
+/// [`to_f64`] on the exact integers alone (the path for numerators or denominators
+/// beyond 53 bits).
+fn rounded(r: &Rational) -> f64 {
     if r.is_zero() {
         return 0.0;
     }
@@ -134,6 +151,8 @@ mod tests {
             let p = (seed >> 11) as i64 - (1 << 52);
             let q = ((seed.rotate_left(29) >> 12) as i64) | 1;
             let expected = p as f64 / q as f64;
+            // The exact path on its own, and the fast one `to_f64` takes here.
+            assert_eq!(rounded(&ratio(p, q)), expected, "{p}/{q}");
             assert_eq!(to_f64(&ratio(p, q)), expected, "{p}/{q}");
         }
     }
