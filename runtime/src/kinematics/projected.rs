@@ -229,32 +229,89 @@ pub struct TabulatedFunction {
     pub slots: usize,
 }
 
-impl TabulatedFunction {
+/// A [`TabulatedFunction`] in contiguous arrays, the form [`TabulatedProjection`] runs:
+/// every sum's and every output's terms in one array each, delimited by end offsets.
+/// The same operations in the same order as the table (and as the emitted code).
+#[derive(Debug, Default)]
+struct FlatFunction {
+    inputs: Vec<u32>,
+    products: Vec<(u32, u32)>,
+    /// `(c, slot)` of every sum, in order.
+    sum_terms: Vec<(f64, u32)>,
+    /// Where each sum's terms end.
+    sum_ends: Vec<u32>,
+    /// `(c, a, b)` of every output, in order.
+    output_terms: Vec<(f64, u32, u32)>,
+    /// Per output: where its terms end, whether it is a Jacobian entry, and its index.
+    outputs: Vec<(u32, bool, u32)>,
+}
+
+impl FlatFunction {
+    fn new(table: &TabulatedFunction) -> FlatFunction {
+        let index = |i: usize| u32::try_from(i).expect("tables index below 2^32");
+        let mut flat = FlatFunction {
+            inputs: table.inputs.iter().map(|&i| index(i)).collect(),
+            products: table
+                .products
+                .iter()
+                .map(|&(a, b)| (index(a), index(b)))
+                .collect(),
+            ..FlatFunction::default()
+        };
+        for sum in &table.sums {
+            flat.sum_terms
+                .extend(sum.iter().map(|&(c, k)| (c, index(k))));
+            flat.sum_ends.push(index(flat.sum_terms.len()));
+        }
+        for output in &table.outputs {
+            flat.output_terms.extend(
+                output
+                    .terms
+                    .iter()
+                    .map(|&(c, a, b)| (c, index(a), index(b))),
+            );
+            flat.outputs.push((
+                index(flat.output_terms.len()),
+                output.jacobian,
+                index(output.index),
+            ));
+        }
+        flat
+    }
+
     fn run(&self, z: &[f64], slots: &mut [f64], values: &mut [f64], jacobian: &mut [f64]) {
         slots[0] = 1.0;
         let mut next = 1;
         for &i in &self.inputs {
-            slots[next] = z[i];
+            slots[next] = z[i as usize];
             next += 1;
         }
         for &(a, b) in &self.products {
-            slots[next] = slots[a] * slots[b];
+            slots[next] = slots[a as usize] * slots[b as usize];
             next += 1;
         }
-        for sum in &self.sums {
-            slots[next] = sum.iter().map(|&(c, k)| c * slots[k]).sum();
-            next += 1;
-        }
-        for output in &self.outputs {
-            let value: f64 = output
-                .terms
+        let mut start = 0;
+        for &end in &self.sum_ends {
+            let end = end as usize;
+            slots[next] = self.sum_terms[start..end]
                 .iter()
-                .map(|&(c, a, b)| c * slots[a] * slots[b])
+                .map(|&(c, k)| c * slots[k as usize])
                 .sum();
-            if output.jacobian {
-                jacobian[output.index] = value;
+            start = end;
+            next += 1;
+        }
+        let mut start = 0;
+        for &(end, is_jacobian, index) in &self.outputs {
+            let end = end as usize;
+            let value: f64 = self.output_terms[start..end]
+                .iter()
+                .map(|&(c, a, b)| c * slots[a as usize] * slots[b as usize])
+                .sum();
+            start = end;
+            if is_jacobian {
+                jacobian[index as usize] = value;
             } else {
-                values[output.index] = value;
+                values[index as usize] = value;
             }
         }
     }
@@ -267,7 +324,7 @@ impl TabulatedFunction {
 pub struct TabulatedProjection {
     layout: &'static ProjectedLayout,
     /// Per group: forces with tangent, hub, hub with tangent, energies, all rows.
-    functions: Vec<[TabulatedFunction; PROJECTED_FUNCTIONS]>,
+    functions: Vec<[FlatFunction; PROJECTED_FUNCTIONS]>,
     scratch: std::sync::Mutex<Vec<f64>>,
 }
 
@@ -286,7 +343,10 @@ impl TabulatedProjection {
             .unwrap_or(0);
         TabulatedProjection {
             layout: Box::leak(Box::new(layout)),
-            functions,
+            functions: functions
+                .iter()
+                .map(|group| std::array::from_fn(|k| FlatFunction::new(&group[k])))
+                .collect(),
             scratch: std::sync::Mutex::new(vec![0.0; slots]),
         }
     }
