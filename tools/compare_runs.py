@@ -7,13 +7,20 @@ For each scene under scenes/: the median `wall_time_s` (and `setup_s` where the 
 reports it) of `--repeat` runs of each binary, run alternately; `newton_iterations /
 steps`; and the largest difference of the two `series.csv`, column by column, relative to
 the column's largest value. With `--tolerance T` both run on copies of the scenes with
-`newton_tolerance = T` under `[simulation]`. Prints a Markdown table.
+`newton_tolerance = T` under `[simulation]`. Prints a Markdown table; a scene on which a
+binary fails (Newton, a bad scene) gets a row saying so.
 """
 import argparse, csv, json, os, statistics, subprocess, sys, tempfile, pathlib, re
 
 def run(binary, scene, out):
-    subprocess.run([binary, "run", str(scene), "--out", str(out)], check=False,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    """The run's summary.json, or None when the run failed (it writes no outputs then)."""
+    if out.exists():
+        for f in out.iterdir():
+            f.unlink()
+    done = subprocess.run([binary, "run", str(scene), "--out", str(out)], check=False,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        return {"failed": done.stderr.strip().splitlines()[-1] if done.stderr.strip() else "failed"}
     with open(out / "summary.json") as f:
         return json.load(f)
 
@@ -64,10 +71,19 @@ def main():
             for which, binary in (("old", args.old), ("new", args.new)):
                 out = root / f"{scene.stem}-{which}"
                 s = run(binary, path, out)
+                summaries[which] = s
+                if "failed" in s:
+                    continue
                 times[which].append(s["wall_time_s"])
                 if which == "new" and "setup_s" in s:
                     setups.append(s["setup_s"])
                 summaries[which] = s
+        failed = [w for w in ("old", "new") if "failed" in summaries[w]]
+        if failed:
+            for w in failed:
+                print(f"| {scene.name} | {w} binary failed: {summaries[w]['failed']} |")
+            sys.stdout.flush()
+            continue
         d, col = difference(root / f"{scene.stem}-old" / "series.csv", root / f"{scene.stem}-new" / "series.csv")
         o, n = statistics.median(times["old"]), statistics.median(times["new"])
         it = lambda s: s["newton_iterations"] / max(s["steps"], 1)

@@ -617,6 +617,9 @@ impl SecondOrderSystem for Logged<'_> {
     fn dimension(&self) -> usize {
         self.link.dimension()
     }
+    fn largest_residual_term(&self) -> f64 {
+        self.link.largest_residual_term()
+    }
     fn residual(
         &mut self,
         t: f64,

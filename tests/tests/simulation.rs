@@ -56,6 +56,44 @@ fn run(scene: &Scene, duration: f64, mut each: impl FnMut(&FlexibleLink, &State)
     (state.t, false)
 }
 
+/// Newton's scale takes the largest term the residual sums
+/// (`SecondOrderSystem::largest_residual_term`). While the spin-up's hub accelerates, its
+/// centrifugal and elastic forces cancel to about 1e-3 of themselves, so a scale from the
+/// residual's extrapolation alone is 1e-3 of the terms, and a tolerance near round-off
+/// cannot be met (it stalled at 5.8e-13 at t = 1.485 s). With the terms' size in the
+/// scale, 3 s of spin-up converge at `tolerance = 1e-13`, on the projected and the fused
+/// assembly, at one correction a step.
+#[test]
+fn spin_up_converges_at_a_tolerance_near_round_off() {
+    let scene = load("spin_up.toml", |text| text);
+    let newton = Newton {
+        tolerance: 1e-13,
+        max_iterations: 20,
+    };
+    for fused in [false, true] {
+        let mut link = link(&scene);
+        if fused {
+            assert!(link.use_fused(), "spin-up is at order 2");
+        }
+        let (q0, v0) = link.initial_state();
+        let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
+        let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
+        let steps = 600;
+        let mut corrections = 0;
+        for _ in 0..steps {
+            let report = integrator
+                .step(&mut link, &mut state, scene.simulation.step, &newton)
+                .unwrap_or_else(|e| panic!("fused {fused}: {e}"));
+            corrections += report.iterations;
+        }
+        let per_step = corrections as f64 / steps as f64;
+        eprintln!(
+            "spin-up to 3 s at tolerance 1e-13, fused {fused}: {per_step:.3} corrections a step"
+        );
+        assert!(per_step <= 1.1, "{per_step}");
+    }
+}
+
 #[test]
 fn free_vibration_keeps_energy_within_1e_6_over_100_periods() {
     let scene = load("free_vibration.toml", |t| t);

@@ -105,6 +105,15 @@ pub trait SecondOrderSystem {
         self.iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, matrix);
     }
 
+    /// The size of the largest term the last [`SecondOrderSystem::residual`] (or
+    /// [`SecondOrderSystem::residual_and_iteration_matrix`]) summed, `‖·‖∞` over its parts
+    /// (say inertia, elastic and applied forces): its round-off is about `ε` times this,
+    /// so Newton's scale is at least this (see [`Newton`]). The default, `0`, leaves the
+    /// scale to the residual's linear extrapolation alone.
+    fn largest_residual_term(&self) -> f64 {
+        0.0
+    }
+
     /// The iteration matrix [`GeneralizedAlpha::step`] falls back to when Newton does not
     /// contract on [`SecondOrderSystem::iteration_matrix`] (an approximate tangent): by
     /// default [`finite_difference_iteration_matrix`], accurate to about `1e-10` relative.
@@ -245,8 +254,14 @@ impl Error for IntegratorError {}
 /// Iterate `k` (from `a⁰ = a_n`) is accepted when
 ///
 /// ```text
-/// ‖r(aᵏ)‖∞ ≤ tolerance · s,   s = max(‖r̂‖∞, ‖r(a⁰) − r̂‖∞),   r̂ = r(a⁰) − S(a⁰) a⁰,
+/// ‖r(aᵏ)‖∞ ≤ tolerance · s,   s = max(‖r̂‖∞, ‖r(a⁰) − r̂‖∞, t),   r̂ = r(a⁰) − S(a⁰) a⁰,
 /// ```
+///
+/// with `t` the largest term the residual sums at `a⁰`
+/// ([`SecondOrderSystem::largest_residual_term`], `0` unless the system says): where
+/// large terms cancel (a spinning beam's centrifugal and elastic forces), `r̂` is small
+/// but the residual's round-off is `ε t`, and a tolerance near round-off must be relative
+/// to `t`.
 ///
 /// `r̂` the residual extrapolated linearly from the first iterate to `a_{n+1} = 0` with the
 /// iteration matrix there: minus the force at the state the step reaches with
@@ -460,7 +475,9 @@ impl GeneralizedAlpha {
                     w.r.iter()
                         .zip(w.r_hat.iter())
                         .fold(0.0_f64, |m, (r, r0)| m.max((r - r0).abs()));
-                scale = norm_inf(&w.r_hat).max(change);
+                scale = norm_inf(&w.r_hat)
+                    .max(change)
+                    .max(system.largest_residual_term());
             }
             if norm <= newton.tolerance * scale {
                 break;

@@ -312,7 +312,9 @@ impl FlexibleLink {
         };
         for i in 0..self.n {
             let w_i = axial_of_product(&r, &d_rotation[i]);
-            out[i] -= self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
+            let load = self.length * d_displacement[i].dot(&force_body) + w_i.dot(&moment_section);
+            self.note_terms(load.abs());
+            out[i] -= load;
         }
     }
 }

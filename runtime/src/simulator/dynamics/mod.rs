@@ -154,6 +154,8 @@ pub struct FlexibleLink {
     gauss_work: RefCell<(Vec<f64>, Vec<f64>)>,
     /// The hub row and energies the last residual evaluation computed, with its state.
     last_evaluation: RefCell<LastEvaluation>,
+    /// The largest term the last residual summed (`largest_residual_term`).
+    largest_term: std::cell::Cell<f64>,
     /// Whether the Gauss-point loops run their AVX2 build where the CPU has it
     /// ([`FlexibleLink::use_wide_registers`]).
     wide_registers: bool,
@@ -255,6 +257,11 @@ fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
     0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
 }
 
+/// `‖x‖∞`.
+fn norm_inf(x: &[f64]) -> f64 {
+    x.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
 fn axial(a: &Matrix3<f64>) -> Vector3<f64> {
     0.5 * Vector3::new(
@@ -265,6 +272,11 @@ fn axial(a: &Matrix3<f64>) -> Vector3<f64> {
 }
 
 impl FlexibleLink {
+    /// Raises the largest residual term (`largest_residual_term`) to `size`.
+    fn note_terms(&self, size: f64) {
+        self.largest_term.set(self.largest_term.get().max(size));
+    }
+
     /// The flexible link `link` with the given kinematics (which must support
     /// `Kinematics::directional_at`: a model generated with dynamics, or the generic
     /// evaluator) and their coordinates. A compiled model is passed as
@@ -376,6 +388,7 @@ impl FlexibleLink {
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
             last_evaluation: RefCell::new(LastEvaluation::default()),
+            largest_term: std::cell::Cell::new(0.0),
             wide_registers: true,
         };
         flexible.projected = flexible
@@ -584,6 +597,12 @@ impl SecondOrderSystem for FlexibleLink {
 
     /// `r = inertia forces + K q + c K q̇ − Q_ext` (and, with a torque-driven hub,
     /// `I_h θ̈ + hub inertia − τ(t)`).
+    /// The largest of the inertia rows (each group's, on the projected path), the tip
+    /// load's, the elastic forces `K (q + c q̇)` and the hub's terms.
+    fn largest_residual_term(&self) -> f64 {
+        self.largest_term.get()
+    }
+
     fn residual(
         &mut self,
         t: f64,
@@ -593,12 +612,14 @@ impl SecondOrderSystem for FlexibleLink {
         out: &mut DVector<f64>,
     ) {
         let n = self.n;
+        self.largest_term.set(0.0);
         if self.projected.is_some() {
             let (angle, rate, acceleration) = self.hub_state(t, q, v, a);
             let base = self.hub_kinematics(angle, rate, acceleration);
             let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
             let sums =
                 self.projected_all_rows(t, &base, (qe, ve, ae), &mut out.as_mut_slice()[..n]);
+            self.note_terms(sums.largest_term);
             self.last_evaluation.get_mut().remember(
                 t,
                 (q.as_slice(), v.as_slice(), a.as_slice()),
@@ -616,6 +637,7 @@ impl SecondOrderSystem for FlexibleLink {
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
         let (hub_row, energies) =
             self.gauss_inertia_into(&base, qe, ve, ae, &mut out.as_mut_slice()[..n]);
+        self.note_terms(norm_inf(&out.as_slice()[..n]).max(hub_row.abs()));
         self.last_evaluation.get_mut().remember(
             t,
             (q.as_slice(), v.as_slice(), a.as_slice()),
@@ -663,6 +685,7 @@ impl SecondOrderSystem for FlexibleLink {
         matrix: &mut DMatrix<f64>,
     ) {
         if self.projected.is_some() {
+            self.largest_term.set(0.0);
             self.projected_iteration_matrix(
                 t,
                 q,

@@ -91,6 +91,8 @@ impl ProjectedWork {
 pub(super) struct ProjectedSums {
     pub hub_row: f64,
     pub energies: Energies,
+    /// The largest of the groups' force and hub rows, each times its factor.
+    pub largest_term: f64,
 }
 
 impl FlexibleLink {
@@ -175,10 +177,14 @@ impl FlexibleLink {
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
             equations.all_rows(index, &work.z, &mut work.values);
             for (f, r) in forces.iter_mut().zip(&work.values[first..first + n]) {
-                *f += factor * r;
+                let term = factor * r;
+                sums.largest_term = sums.largest_term.max(term.abs());
+                *f += term;
             }
             if !ProjectedWork::is_load(kind) {
-                sums.hub_row += factor * work.values[first + n];
+                let term = factor * work.values[first + n];
+                sums.largest_term = sums.largest_term.max(term.abs());
+                sums.hub_row += term;
                 self.add_energy_rows(kind, factor, base, &work.values[first..], &mut sums);
             }
         }
@@ -248,16 +254,21 @@ impl FlexibleLink {
         let n = self.n;
         let (stiffness, c) = (self.stiffness.as_slice(), self.damping);
         // K is exactly symmetric (ψ_i ψ_k = ψ_k ψ_i in its sums): row i is column i.
+        let mut largest: f64 = 0.0;
         for (i, row) in stiffness.chunks_exact(n).enumerate() {
             let mut elastic = 0.0;
             for ((k_ik, q), v) in row.iter().zip(qe).zip(ve) {
                 elastic += k_ik * (q + c * v);
             }
+            largest = largest.max(elastic.abs());
             r[i] += elastic;
         }
         if let HubDrive::Torque { profile, inertia } = &self.hub {
-            r[n] += inertia * acceleration - profile.torque(t);
+            let (hub, torque) = (inertia * acceleration, profile.torque(t));
+            largest = largest.max(hub.abs()).max(torque.abs());
+            r[n] += hub - torque;
         }
+        self.note_terms(largest);
     }
 
     /// The exact iteration matrix of the projected path into `out` (zero-filled), and
@@ -301,7 +312,9 @@ impl FlexibleLink {
             };
             if let Some(r) = residual.as_deref_mut() {
                 for i in 0..rows {
-                    r[i] += factor * work.values[first + i];
+                    let term = factor * work.values[first + i];
+                    self.note_terms(term.abs());
+                    r[i] += term;
                 }
             }
             for i in 0..rows {
