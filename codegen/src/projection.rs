@@ -119,11 +119,13 @@ impl CostModel {
 ///
 /// The samples are `q = 0` and each coordinate alone at `k/8` of `±θ / ∫₀¹|ψ_i| dξ`,
 /// `k = 1 … 8` (at the last its field's total curvature is `∫|K| dξ = θ`): the
-/// polynomial's size is taken over the whole range, not where it happens to vanish. Summing `C_β` in `f64` errs by at most about
-/// `k ε Σ_α |c_α q^α|` (`k` terms), so `ε κ` bounds the relative rounding of the emitted
-/// sums, up to that factor, where the cancellation of large terms is worst: the
-/// roll-up's, whose terms grow like `θ^j / j!` before they cancel (docs/HARD_CASES.md).
-/// Evaluated in `f64`; a part that vanishes at every sample is skipped.
+/// polynomial's size is taken over the whole range, not where it happens to vanish.
+/// Summing `C_β` in `f64` errs by at most about `k ε Σ_α |c_α q^α|` (`k` terms), so `ε κ`
+/// bounds the relative rounding of the emitted sums, up to that factor, where the
+/// cancellation of large terms is worst: the roll-up's, whose terms grow like `θ^j / j!`
+/// before they cancel (docs/HARD_CASES.md). Evaluated in `f64`; a part that vanishes at
+/// every sample is skipped. Monomials that mix coordinates vanish at these samples: the
+/// measure sees each coordinate's own cancellation, as in the roll-up.
 pub fn rounding_amplification(
     projection: &Projection,
     coordinates: &[CoordinateSpec],
