@@ -131,16 +131,7 @@ fn choose(compiled: &'static [CompiledScene], scene: &Scene) -> Result<Chosen, F
 /// The generic evaluator (with its second-order jets) for a model that is not compiled:
 /// the coordinates come from the exact bases, as the build script would emit them.
 fn generic(scene: &Scene, _key: &str) -> Result<Chosen, Failure> {
-    let fields: Vec<ritz::FieldSpec> = scene
-        .model
-        .fields()
-        .into_iter()
-        .map(|field| ritz::FieldSpec {
-            field,
-            basis: scene.model.basis,
-            modes: scene.model.modes,
-        })
-        .collect();
+    let fields = scene.model.field_specs();
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
     let kinematics =
         ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)

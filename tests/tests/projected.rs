@@ -1093,17 +1093,7 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
     let default = ritz_codegen::builder::DEFAULT_COST_MODEL;
     assert!(default.admit(&rollup, 32, planar, translation).is_some());
     for (name, scene, kinematics, _) in shipped() {
-        let fields: Vec<ritz::FieldSpec> = scene
-            .model
-            .fields()
-            .into_iter()
-            .map(|field| ritz::FieldSpec {
-                field,
-                basis: scene.model.basis,
-                modes: scene.model.modes,
-            })
-            .collect();
-        let exact = ritz_codegen::series::coordinates(&fields);
+        let exact = ritz_codegen::series::coordinates(&scene.model.field_specs());
         let inertia = Inertia {
             rotary: scene.model.has(ritz::scene::Effect::RotaryInertia),
             payload: scene.model.has(ritz::scene::Effect::Payload),

@@ -166,16 +166,8 @@ fn spin_up_generic(modes: usize, rate: f64) -> (f64, f64) {
         t.replace("modes = 4", &format!("modes = {modes}"))
             .replace("rate = 6.0", &format!("rate = {rate:?}"))
     });
-    let fields: Vec<ritz::FieldSpec> = scene
-        .model
-        .fields()
-        .into_iter()
-        .map(|field| ritz::FieldSpec {
-            field,
-            basis: scene.model.basis,
-            modes,
-        })
-        .collect();
+    assert_eq!(scene.model.modes, modes);
+    let fields = scene.model.field_specs();
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
     let kinematics =
         ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use super::errors::{SceneError, format_numbers, shorten};
 use crate::simulator::{LoadProfile, TorqueProfile};
-use crate::{BaseClass, Basis, Field};
+use crate::{BaseClass, Basis, Field, FieldSpec};
 
 /// A validated scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -163,6 +163,19 @@ impl ModelSpec {
                 Field::K3 => self.has(Effect::BendingZ),
                 Field::Phi12 => self.has(Effect::Shear) && self.has(Effect::BendingZ),
                 Field::Phi13 => self.has(Effect::Shear) && self.has(Effect::BendingY),
+            })
+            .collect()
+    }
+
+    /// The active fields ([`ModelSpec::fields`]), each with the model's basis and modes:
+    /// what the build script and the uncompiled path discretise.
+    pub fn field_specs(&self) -> Vec<FieldSpec> {
+        self.fields()
+            .into_iter()
+            .map(|field| FieldSpec {
+                field,
+                basis: self.basis,
+                modes: self.modes,
             })
             .collect()
     }
