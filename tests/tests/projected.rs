@@ -1011,7 +1011,8 @@ fn the_wide_register_build_gives_the_same_bits() {
 
 /// The cost model's rounding amplification (`projection::rounding_amplification`),
 /// against the same quantity in exact arithmetic: the roll-up (one `K3` Legendre mode
-/// `ψ = 1`, so the samples are `k/8` of `±θ`) at orders 16 and 32, at 2π and 4π. And the
+/// `ψ = 1`, so the samples are `k/8` of `±θ`) at order 32, just under 2π and 4π; the
+/// values at 2π and 4π, orders 16 and 32, are printed (docs/THEORY.md). And the
 /// rule: the default limit admits the roll-up at 4π and every shipped scene's model; a
 /// limit below the roll-up's amplification sends it to the Gauss points.
 #[test]
@@ -1031,37 +1032,42 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
         payload: false,
     };
     let planar = ritz::BaseClass::Planar;
-    // max over parts C_β and samples of Σ|c q^k| / max |C|, exactly (n = 1).
+    // max over parts C_β and samples of Σ|c q^k| / max |C|, exactly (n = 1): Horner's
+    // rule on the coefficients for C(q), on their magnitudes at |q| for Σ|c q^k|.
     let exact_amplification = |projection: &ritz_codegen::projection::Projection, theta: f64| {
         let samples: Vec<Rational> = (-8..=8)
             .map(|k| ritz_tests::rational(theta * f64::from(k) / 8.0))
             .collect();
+        let zero = || Rational::from_integer(0.into());
+        let horner = |coefficients: &[Rational], x: &Rational| {
+            coefficients
+                .iter()
+                .rev()
+                .fold(zero(), |acc, c| acc * x + c)
+        };
         let mut worst: f64 = 0.0;
         for (_, rows) in &projection.groups {
             for row in rows {
-                let mut parts: std::collections::BTreeMap<Vec<u8>, Vec<(u8, Rational)>> =
+                let mut parts: std::collections::BTreeMap<Vec<u8>, Vec<Rational>> =
                     std::collections::BTreeMap::new();
                 for (m, c) in &row.value {
-                    parts
-                        .entry(m.0[1..].to_vec())
-                        .or_default()
-                        .push((m.0[0], c.clone()));
+                    let coefficients = parts.entry(m.0[1..].to_vec()).or_default();
+                    let e = usize::from(m.0[0]);
+                    if coefficients.len() <= e {
+                        coefficients.resize(e + 1, zero());
+                    }
+                    coefficients[e] += c;
                 }
-                for terms in parts.values() {
+                for coefficients in parts.values() {
+                    let magnitudes: Vec<Rational> = coefficients
+                        .iter()
+                        .map(|c| if *c < zero() { -c.clone() } else { c.clone() })
+                        .collect();
                     let (mut size, mut magnitude) = (0.0_f64, 0.0_f64);
                     for q in &samples {
-                        // The value exactly; the sum of magnitudes (positive terms) in f64.
-                        let (mut value, mut absolute) = (Rational::from_integer(0.into()), 0.0);
-                        for (e, c) in terms {
-                            let mut term = c.clone();
-                            for _ in 0..*e {
-                                term *= q;
-                            }
-                            absolute += to_f64(&term).abs();
-                            value += term;
-                        }
-                        size = size.max(to_f64(&value).abs());
-                        magnitude = magnitude.max(absolute);
+                        let q_abs = if *q < zero() { -q.clone() } else { q.clone() };
+                        size = size.max(to_f64(&horner(coefficients, q)).abs());
+                        magnitude = magnitude.max(to_f64(&horner(&magnitudes, &q_abs)));
                     }
                     if size > 0.0 {
                         worst = worst.max(magnitude / size);
@@ -1072,19 +1078,25 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
         worst
     };
     let rollup = k3(1);
+    // The amplitudes 6.25 and 12.5 (just under 2π and 4π) have short binary expansions,
+    // which keeps the exact powers small; the function is the same at every θ.
+    let projection = project(&rollup, 32, planar, translation);
+    for theta in [6.25, 12.5] {
+        let computed = rounding_amplification(&projection, &rollup, theta);
+        let exact = exact_amplification(&projection, theta);
+        let difference = (computed - exact).abs() / exact;
+        eprintln!(
+            "roll-up order 32, θ = {theta}: amplification {computed:.4e} (exact {exact:.4e}, \
+             relative difference {difference:.1e})"
+        );
+        assert!(difference <= 5e-15, "{computed:e} vs {exact:e}");
+    }
     for order in [16, 32] {
         let projection = project(&rollup, order, planar, translation);
         for theta in [TAU, 2.0 * TAU] {
-            let computed = rounding_amplification(&projection, &rollup, theta);
-            let exact = exact_amplification(&projection, theta);
             eprintln!(
-                "roll-up order {order}, θ = {theta:.2}: amplification {computed:.4e} (exact {exact:.4e}, \
-                 relative difference {:.1e})",
-                (computed - exact).abs() / exact
-            );
-            assert!(
-                (computed - exact).abs() <= 1e-13 * exact,
-                "{computed:e} vs {exact:e}"
+                "roll-up order {order}, θ = {theta:.2}: amplification {:.4e}",
+                rounding_amplification(&projection, &rollup, theta)
             );
         }
     }
