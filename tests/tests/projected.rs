@@ -1040,10 +1040,7 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
             .collect();
         let zero = || Rational::from_integer(0.into());
         let horner = |coefficients: &[Rational], x: &Rational| {
-            coefficients
-                .iter()
-                .rev()
-                .fold(zero(), |acc, c| acc * x + c)
+            coefficients.iter().rev().fold(zero(), |acc, c| acc * x + c)
         };
         let mut worst: f64 = 0.0;
         for (_, rows) in &projection.groups {
