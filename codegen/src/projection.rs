@@ -171,9 +171,7 @@ pub fn rounding_amplification(
                 sizes.fill((0.0, 0.0));
                 for (c, powers) in terms {
                     for (q, (value, absolute)) in samples.iter().zip(sizes.iter_mut()) {
-                        let term = powers.iter().fold(*c, |t, &(i, e)| {
-                            if q[i] == 0.0 { 0.0 } else { t * q[i].powi(e) }
-                        });
+                        let term = powers.iter().fold(*c, |t, &(i, e)| t * q[i].powi(e));
                         *value += term;
                         *absolute += term.abs();
                     }

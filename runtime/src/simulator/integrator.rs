@@ -459,7 +459,7 @@ impl GeneralizedAlpha {
             if !(all_finite(&w.r) && all_finite(&w.q) && all_finite(&w.v)) {
                 return Err(IntegratorError::NonFinite { t: t1 });
             }
-            let norm = norm_inf(&w.r);
+            let norm = norm_inf(w.r.as_slice());
             if iterations == 0 {
                 // r̂ by linear extrapolation from the first iterate: r(a⁰) − S(a⁰) a⁰.
                 w.r_hat.copy_from(&w.r);
@@ -475,7 +475,7 @@ impl GeneralizedAlpha {
                     w.r.iter()
                         .zip(w.r_hat.iter())
                         .fold(0.0_f64, |m, (r, r0)| m.max((r - r0).abs()));
-                scale = norm_inf(&w.r_hat)
+                scale = norm_inf(w.r_hat.as_slice())
                     .max(change)
                     .max(system.largest_residual_term());
             }
@@ -652,7 +652,7 @@ impl State {
         let mut factors = Factors::with_dimension(n);
         factors.factor(&work.s, t0)?;
         work.r.copy_from(&work.r_hat);
-        let (mut norm, mut scale) = (norm_inf(&work.r), norm_inf(&work.r_hat));
+        let (mut norm, mut scale) = (norm_inf(work.r.as_slice()), norm_inf(work.r_hat.as_slice()));
         for _ in 0..=INITIAL_REFINEMENTS {
             factors.solve(&work.r, &mut work.delta)?;
             a += &work.delta;
@@ -661,8 +661,8 @@ impl State {
                 return Err(IntegratorError::NonFinite { t: t0 });
             }
             // max(‖f‖∞, ‖M a‖∞)
-            scale = norm_inf(&work.r_hat).max(max_difference(&work.r, &work.r_hat));
-            let previous = std::mem::replace(&mut norm, norm_inf(&work.r));
+            scale = norm_inf(work.r_hat.as_slice()).max(max_difference(&work.r, &work.r_hat));
+            let previous = std::mem::replace(&mut norm, norm_inf(work.r.as_slice()));
             if norm <= 1e-14 * scale || norm > 0.5 * previous {
                 break;
             }
@@ -706,8 +706,9 @@ fn all_finite(x: &DVector<f64>) -> bool {
     x.iter().all(|x| x.is_finite())
 }
 
+/// `‖x‖∞`.
 #[inline]
-fn norm_inf(x: &DVector<f64>) -> f64 {
+pub(crate) fn norm_inf(x: &[f64]) -> f64 {
     x.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 

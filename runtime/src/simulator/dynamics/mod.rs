@@ -39,7 +39,7 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::reference::generic::GenericEvaluator;
-use crate::simulator::integrator::SecondOrderSystem;
+use crate::simulator::integrator::{SecondOrderSystem, norm_inf};
 use crate::simulator::motion::BaseMotion;
 use crate::simulator::{HubDrive, InitialShape, Link, TipLoad};
 use crate::{Coordinate, Field, Kinematics, Pose};
@@ -255,11 +255,6 @@ struct Station {
 fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
     let p = |k: usize, l: usize| a.column(k).dot(&b.column(l));
     0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
-}
-
-/// `‖x‖∞`.
-fn norm_inf(x: &[f64]) -> f64 {
-    x.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
@@ -595,14 +590,14 @@ impl SecondOrderSystem for FlexibleLink {
         FlexibleLink::dimension(self)
     }
 
-    /// `r = inertia forces + K q + c K q̇ − Q_ext` (and, with a torque-driven hub,
-    /// `I_h θ̈ + hub inertia − τ(t)`).
     /// The largest of the inertia rows (each group's, on the projected path), the tip
     /// load's, the elastic forces `K (q + c q̇)` and the hub's terms.
     fn largest_residual_term(&self) -> f64 {
         self.largest_term.get()
     }
 
+    /// `r = inertia forces + K q + c K q̇ − Q_ext` (and, with a torque-driven hub,
+    /// `I_h θ̈ + hub inertia − τ(t)`).
     fn residual(
         &mut self,
         t: f64,
