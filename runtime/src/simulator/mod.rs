@@ -8,6 +8,8 @@
 //! - [`integrator`]: generalized-α with Newton iterations for any
 //!   [`integrator::SecondOrderSystem`].
 //! - [`driver`]: the fixed-step run behind `ritz run`, sampling and divergence detection.
+//! - [`statics`]: the static (relative) equilibrium, by Newton on the exact tangent with
+//!   continuation in the load factor.
 //!
 //! The simulator is configured by plain values ([`Link`], [`Integration`]): it never sees
 //! a scene file or its TOML types. `crate::scene` converts a validated scene into them
@@ -18,6 +20,7 @@ pub mod dynamics;
 pub mod integrator;
 mod link;
 pub mod motion;
+pub mod statics;
 
 pub use link::{
     HubDrive, InitialShape, Integration, Link, LoadProfile, Stiffness, TipLoad, TipMass,

@@ -283,7 +283,7 @@ impl FlexibleLink {
     /// (scaled by the profile); `None` without a load or while the profile is zero.
     pub(super) fn tip_load_at(&self, t: f64) -> Option<(bool, Vector3<f64>, Vector3<f64>)> {
         let load = self.load.as_ref()?;
-        let factor = load.profile.factor(t);
+        let factor = load.profile.factor(t) * self.load_factor;
         (factor != 0.0).then(|| {
             (
                 load.follower,

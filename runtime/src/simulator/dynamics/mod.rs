@@ -159,6 +159,9 @@ pub struct FlexibleLink {
     /// Whether the Gauss-point loops run their AVX2 build where the CPU has it
     /// ([`FlexibleLink::use_wide_registers`]).
     wide_registers: bool,
+    /// The static load factor `λ` ([`FlexibleLink::set_load_factor`]): the tip load and
+    /// gravity times `λ`, the hub's rate times `√λ` (so the centrifugal load times `λ`).
+    load_factor: f64,
 }
 
 /// What a residual evaluation computes beside the forces — the hub row `Σ ∫ (e3 × p)·A`
@@ -385,6 +388,7 @@ impl FlexibleLink {
             last_evaluation: RefCell::new(LastEvaluation::default()),
             largest_term: std::cell::Cell::new(0.0),
             wide_registers: true,
+            load_factor: 1.0,
         };
         flexible.projected = flexible
             .kinematics
@@ -506,6 +510,40 @@ impl FlexibleLink {
         0.5 * u
     }
 
+    /// Scales the loads by `λ` from now on (continuation in the load factor, for the
+    /// static equilibrium): the tip load and gravity by `λ`, the hub's rate by `√λ`; `1`
+    /// restores the scene's loads.
+    pub fn set_load_factor(&mut self, factor: f64) {
+        self.load_factor = factor;
+        self.last_evaluation.get_mut().valid = false;
+    }
+
+    /// The exact iteration matrix `S = ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q` on every assembly
+    /// (on the Gauss-point path the polarised reference, whatever Newton uses in time).
+    #[allow(clippy::too_many_arguments)]
+    pub fn exact_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        out.fill(0.0);
+        if self.projected.is_some() {
+            self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
+        } else {
+            self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        }
+    }
+
+    /// The load factor `λ` ([`FlexibleLink::set_load_factor`]).
+    pub fn load_factor(&self) -> f64 {
+        self.load_factor
+    }
+
     /// Number of second-order coordinates: the elastic ones, plus the hub angle (last)
     /// when the hub is torque-driven.
     pub fn dimension(&self) -> usize {
@@ -566,9 +604,20 @@ impl FlexibleLink {
         }
     }
 
-    /// The base motion of this hub: rotation about `e3` by `θ(t)`, origin fixed.
+    /// The base motion of this hub: rotation about `e3` by `θ(t)`, origin fixed (with the
+    /// load factor's scaling of gravity and of the rate).
     fn hub_kinematics(&self, angle: f64, rate: f64, acceleration: f64) -> BaseMotion {
-        let gravity_body = match self.gravity {
+        let factor = self.load_factor;
+        let (rate, acceleration, gravity) = if factor == 1.0 {
+            (rate, acceleration, self.gravity)
+        } else {
+            (
+                rate * factor.sqrt(),
+                acceleration * factor,
+                self.gravity.map(|g| g * factor),
+            )
+        };
+        let gravity_body = match gravity {
             // g_b = R_z(θ)ᵀ g.
             Some(g) => {
                 let (s, c) = angle.sin_cos();

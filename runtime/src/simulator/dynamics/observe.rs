@@ -43,6 +43,12 @@ impl FlexibleLink {
         }
     }
 
+    /// The tip section's pose at `q` (its elastic coordinates first): `R_ek(1)` and
+    /// `u_k(1)` of the unit-length beam (times `L` for metres).
+    pub fn tip_pose(&self, q: &[f64]) -> crate::Pose {
+        self.kinematics.tip(&q[..self.n])
+    }
+
     /// Recorded quantities at `(t, q, q̇, q̈)`.
     pub fn observe(
         &self,

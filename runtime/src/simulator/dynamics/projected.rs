@@ -124,7 +124,7 @@ impl FlexibleLink {
         z[vars.rho()] = self.radius / l;
         let (force, moment) = match &self.load {
             Some(load) => {
-                let factor = load.profile.factor(t);
+                let factor = load.profile.factor(t) * self.load_factor;
                 (
                     Vector3::from(load.force) * (factor * l),
                     Vector3::from(load.moment) * factor,

@@ -1,0 +1,134 @@
+//! Static equilibrium (`ritz::simulator::statics`) against independent references: the
+//! cantilever elastica under a dead tip load, by shooting on its ODE with RK4 (no ritz
+//! kinematics), and the tangent `K_eff` against central differences of the residual.
+
+use ritz::nalgebra::DVector;
+use ritz::scene;
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::statics::{self, StaticSettings};
+
+/// A planar cantilever (`bending_z`, Legendre) at `order` with `modes`, under the dead tip
+/// force `P` along `e2` with `PL²/EI = alpha`, on the generic evaluator (the uncompiled
+/// path, Gauss points with the exact polarised tangent).
+fn cantilever(alpha: f64, order: usize, modes: usize) -> FlexibleLink {
+    let text = format!(
+        "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+         [model]\norder = {order}\nmodes = {modes}\neffects = [\"bending_z\"]\n\
+         [hub]\nmotion = {{ kind = \"fixed\" }}\n\
+         [load]\nforce = [0.0, {alpha}, 0.0]\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n"
+    );
+    let scene = scene::parse(&text, std::path::Path::new("elastica.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, order).expect("order");
+    let link = statics::static_link(&scene.link()).expect("a static problem");
+    FlexibleLink::new(&link, Box::new(kinematics), &coordinates).expect("builds")
+}
+
+/// The elastica `θ'' = −α cos θ`, `θ(0) = 0`, `θ'(1) = 0` (arc length over `L`), by
+/// shooting on `θ'(0)` with RK4 on 4000 steps: the tip `(x, y)` and rotation `θ(1)`.
+fn elastica(alpha: f64) -> (f64, f64, f64) {
+    let integrate = |slope: f64| -> [f64; 4] {
+        // (θ, θ', x, y).
+        let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
+        let mut s = [0.0, slope, 0.0, 0.0];
+        let steps = 4000;
+        let h = 1.0 / steps as f64;
+        let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
+        for _ in 0..steps {
+            let k1 = f(s);
+            let k2 = f(add(s, k1, 0.5 * h));
+            let k3 = f(add(s, k2, 0.5 * h));
+            let k4 = f(add(s, k3, h));
+            s = std::array::from_fn(|i| {
+                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        s
+    };
+    // Secant iterations on θ'(1)(slope) = 0 from the linear slope α.
+    let (mut a, mut b) = (alpha, 0.9 * alpha);
+    let (mut fa, mut fb) = (integrate(a)[1], integrate(b)[1]);
+    for _ in 0..60 {
+        if fb == fa || fb.abs() < 1e-15 {
+            break;
+        }
+        let c = b - fb * (b - a) / (fb - fa);
+        (a, fa) = (b, fb);
+        b = c;
+        fb = integrate(b)[1];
+    }
+    let s = integrate(b);
+    (s[2], s[3], s[0])
+}
+
+/// ritz's tip `(x, y)` (over `L`, `x = 1 + u1`) and rotation at the equilibrium.
+fn ritz_tip(link: &mut FlexibleLink) -> (f64, f64, f64, usize) {
+    let settings = StaticSettings {
+        tolerance: 1e-12,
+        ..StaticSettings::default()
+    };
+    let solution = statics::equilibrium(link, &settings).expect("converges");
+    let pose = link.tip_pose(solution.q.as_slice());
+    let r = pose.rotation;
+    (
+        1.0 + pose.displacement.x,
+        pose.displacement.y,
+        r[(1, 0)].atan2(r[(0, 0)]),
+        solution.iterations,
+    )
+}
+
+#[test]
+fn the_shooting_reference_matches_the_published_elastica() {
+    // Bisshopp & Drucker (1945), PL²/EI = 1: tip deflection 0.30172 L, horizontal
+    // shortening 0.05643 L (printed to five digits).
+    let (x, y, _) = elastica(1.0);
+    println!("elastica α = 1: x = {x:.8}, y = {y:.8}");
+    assert!((y - 0.30172).abs() < 1e-5, "{y}");
+    assert!((1.0 - x - 0.05643).abs() < 1e-5, "{x}");
+}
+
+#[test]
+fn a_dead_tip_load_bends_the_cantilever_into_the_elastica() {
+    // Bounds about 10× the errors measured (1.3e-8 and 1.05e-7).
+    for (alpha, order, modes, bound) in [(1.0, 8, 6, 1.5e-7), (3.0, 10, 8, 1e-6)] {
+        let (x, y, theta) = elastica(alpha);
+        let mut link = cantilever(alpha, order, modes);
+        let (rx, ry, rtheta, iterations) = ritz_tip(&mut link);
+        let error = (rx - x)
+            .abs()
+            .max((ry - y).abs())
+            .max((rtheta - theta).abs());
+        println!(
+            "α = {alpha}, order {order}, {modes} modes: tip ({rx:.9}, {ry:.9}), θ {rtheta:.9}; \
+             reference ({x:.9}, {y:.9}), θ {theta:.9}; error {error:.2e}; {iterations} iterations"
+        );
+        assert!(error < bound, "α = {alpha}: error {error:e}");
+    }
+}
+
+#[test]
+fn the_static_tangent_is_the_derivative_of_the_static_residual() {
+    let mut link = cantilever(3.0, 4, 4);
+    let solution = statics::equilibrium(&mut link, &StaticSettings::default()).expect("converges");
+    let q = solution.q;
+    let n = q.len();
+    let tangent = link.static_tangent(&q);
+    let h = 1e-5;
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let (mut plus, mut minus) = (q.clone(), q.clone());
+        plus[j] += h;
+        minus[j] -= h;
+        let (mut rp, mut rm) = (DVector::zeros(n), DVector::zeros(n));
+        link.static_residual(&plus, &mut rp);
+        link.static_residual(&minus, &mut rm);
+        let column = (rp - rm) / (2.0 * h);
+        worst = worst.max((column - tangent.column(j)).amax() / tangent.amax());
+    }
+    println!("K_eff against central differences: {worst:.2e}");
+    // Measured 1.6e-11 (the differences' truncation and round-off).
+    assert!(worst < 2e-10, "{worst:e}");
+}
