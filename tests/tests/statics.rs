@@ -132,3 +132,44 @@ fn the_static_tangent_is_the_derivative_of_the_static_residual() {
     // Measured 1.6e-11 (the differences' truncation and round-off).
     assert!(worst < 2e-10, "{worst:e}");
 }
+
+/// A torque-driven hub held by the static holding torque stays at rest: the tip load's
+/// moment about the hub axis enters the hub's equation (`Q_θ`), so the torque
+/// `ritz static` reports balances it in the dynamics too.
+#[test]
+fn the_holding_torque_holds_a_torque_driven_hub_at_rest() {
+    let text = "[beam]\nlength = 2.0\nrho_a = 1.0\nei = [1.0, 3.0]\n\
+         [model]\norder = 4\nmodes = 3\neffects = [\"bending_z\"]\n\
+         [hub]\nradius = 0.25\nmotion = { kind = \"torque\", inertia = 2.0, profile = { kind = \"constant\", amplitude = 0.0 } }\n\
+         [load]\nforce = [0.0, 1.5, 0.0]\nmoment = [0.0, 0.0, 0.2]\n\
+         [simulation]\nduration = 0.5\nstep = 0.001\n";
+    let scene = scene::parse(text, std::path::Path::new("held.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics = || {
+        Box::new(ritz::reference::generic::GenericKinematics::new(&coordinates, 4).expect("order"))
+    };
+    let problem = statics::static_link(&scene.link()).expect("a static problem");
+    let mut held = FlexibleLink::new(&problem, kinematics(), &coordinates).expect("builds");
+    let solution = statics::equilibrium(&mut held, &StaticSettings::default()).expect("converges");
+    let zero = DVector::zeros(solution.q.len());
+    let torque = held.observe(0.0, &solution.q, &zero, &zero).hub_torque;
+    let mut link = scene.link();
+    link.hub = ritz::simulator::HubDrive::Torque {
+        inertia: 2.0,
+        profile: ritz::simulator::TorqueProfile::Constant { amplitude: torque },
+    };
+    link.initial = ritz::simulator::InitialShape::Coordinates(solution.q.iter().copied().collect());
+    let mut dynamic = FlexibleLink::new(&link, kinematics(), &coordinates).expect("builds");
+    let run = ritz::simulator::driver::simulate(&mut dynamic, &scene.integration(), 0.5, |_| {})
+        .expect("runs");
+    let drift = run
+        .samples
+        .iter()
+        .map(|s| s.observables.hub_angle.abs())
+        .fold(0.0, f64::max);
+    // Without the load's moment the hub would turn by τ t²/(2 I) ≈ 0.09 rad.
+    println!("holding torque {torque:.6}; largest hub angle over 0.5 s {drift:.2e}");
+    assert!(torque.abs() > 1.0, "{torque}");
+    // Measured 5.3e-17: round-off.
+    assert!(drift < 1e-15, "{drift:e}");
+}

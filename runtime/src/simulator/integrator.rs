@@ -660,8 +660,11 @@ impl State {
             if !(all_finite(&work.r) && all_finite(&a)) {
                 return Err(IntegratorError::NonFinite { t: t0 });
             }
-            // max(‖f‖∞, ‖M a‖∞)
-            scale = norm_inf(work.r_hat.as_slice()).max(max_difference(&work.r, &work.r_hat));
+            // max(‖f‖∞, ‖M a‖∞, the largest term the residual sums): a state at an
+            // equilibrium has ‖f‖ at round-off, which is no scale.
+            scale = norm_inf(work.r_hat.as_slice())
+                .max(max_difference(&work.r, &work.r_hat))
+                .max(system.largest_residual_term());
             let previous = std::mem::replace(&mut norm, norm_inf(work.r.as_slice()));
             if norm <= 1e-14 * scale || norm > 0.5 * previous {
                 break;

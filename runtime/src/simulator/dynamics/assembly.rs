@@ -2,7 +2,7 @@
 //! acceleration of a neutral-axis point, the inertia forces (Kane's form; rotary inertia
 //! and payload by Lagrange's form) with the energies, and the tip load.
 
-use nalgebra::{DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{Energies, FlexibleLink, Station, axial, axial_of_product};
 use crate::Pose;
@@ -291,6 +291,61 @@ impl FlexibleLink {
                 Vector3::from(load.moment) * factor,
             )
         })
+    }
+
+    /// The tip load's generalised force on the hub angle,
+    /// `Q_θ = (e3 × p)·F_b + e3·M_b` (`p = r e1 + L (e1 + u(1))` the tip, `F_b`, `M_b`
+    /// the load's hub-frame components: `R(1) f`, `R(1) m` for a follower load), and into
+    /// `derivative`, when given, `∂Q_θ/∂q_j = (e3 × L u_{,j}(1))·F_b + (e3 × p)·∂F_b/∂q_j +
+    /// e3·∂M_b/∂q_j` (`∂F_b/∂q_j = R_{,j}(1) f` for a follower load, else 0; the same for
+    /// `M_b`). Both vanish without a load. Loads are fixed in the hub or the tip frame, so
+    /// `∂Q/∂θ = 0`.
+    pub(super) fn hub_load(&self, t: f64, q: &[f64], derivative: Option<&mut [f64]>) -> f64 {
+        let Some((follower, force, moment)) = self.tip_load_at(t) else {
+            if let Some(d) = derivative {
+                d.fill(0.0);
+            }
+            return 0.0;
+        };
+        let mut buffers = self.tip_buffers.borrow_mut();
+        let (d_rotation, d_displacement) = &mut *buffers;
+        let pose = self.kinematics.tip_jacobian(q, d_rotation, d_displacement);
+        let r = pose.rotation;
+        let l = self.length;
+        let e3 = Vector3::z();
+        let p = Vector3::new(self.radius + l, 0.0, 0.0) + l * pose.displacement;
+        let (force_body, moment_body) = if follower {
+            (r * force, r * moment)
+        } else {
+            (force, moment)
+        };
+        let arm = e3.cross(&p);
+        if let Some(d) = derivative {
+            for (j, d_j) in d.iter_mut().enumerate() {
+                let mut value = e3.cross(&(l * d_displacement[j])).dot(&force_body);
+                if follower {
+                    value += arm.dot(&(d_rotation[j] * force)) + e3.dot(&(d_rotation[j] * moment));
+                }
+                *d_j = value;
+            }
+        }
+        arm.dot(&force_body) + e3.dot(&moment_body)
+    }
+
+    /// `out[h] −= c_q ∂Q_θ/∂q_j` in the hub row `h` of a torque-driven hub's iteration
+    /// matrix ([`FlexibleLink::hub_load`]).
+    pub(super) fn hub_load_stiffness(&self, t: f64, q: &[f64], cq: f64, out: &mut DMatrix<f64>) {
+        if !self.torque_driven() || cq == 0.0 || self.load.is_none() {
+            return;
+        }
+        let n = self.n;
+        let mut derivative = self.gauss_work.borrow_mut();
+        let d = &mut derivative.1;
+        self.hub_load(t, q, Some(&mut d[..n]));
+        for (j, d_j) in d[..n].iter_mut().enumerate() {
+            out[(n, j)] -= cq * *d_j;
+            *d_j = 0.0;
+        }
     }
 
     pub(super) fn subtract_tip_load(&self, t: f64, q: &[f64], out: &mut [f64]) {

@@ -120,6 +120,7 @@ impl FlexibleLink {
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub_column, &self.hub) {
             out[(h, h)] += inertia;
         }
+        self.hub_load_stiffness(t, &q.as_slice()[..n], cq, out);
     }
 
     /// The mass matrix `M(q) = ∂r/∂a` (exact; see [`FlexibleLink::generated_iteration_matrix`]).

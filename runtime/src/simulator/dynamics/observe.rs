@@ -49,6 +49,12 @@ impl FlexibleLink {
         self.kinematics.tip(&q[..self.n])
     }
 
+    /// The section's pose at `ξ` and `q` (its elastic coordinates first), of the
+    /// unit-length beam.
+    pub fn pose_at(&self, xi: f64, q: &[f64]) -> crate::Pose {
+        self.kinematics.at(xi, &q[..self.n])
+    }
+
     /// Recorded quantities at `(t, q, q̇, q̈)`.
     pub fn observe(
         &self,
@@ -84,6 +90,12 @@ impl FlexibleLink {
                 let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
                 self.gauss_inertia_into(&base, qe, ve, ae, &mut work.0).0
             }
+        };
+        // A prescribed hub's torque is the reaction: the inertia's hub row less the tip
+        // load's moment about the axis.
+        let hub_torque = match &self.hub {
+            HubDrive::Torque { .. } => hub_torque,
+            HubDrive::Prescribed(_) => hub_torque - self.hub_load(t, &q.as_slice()[..self.n], None),
         };
         Observables {
             hub_angle: angle,

@@ -265,8 +265,9 @@ impl FlexibleLink {
         }
         if let HubDrive::Torque { profile, inertia } = &self.hub {
             let (hub, torque) = (inertia * acceleration, profile.torque(t));
-            largest = largest.max(hub.abs()).max(torque.abs());
-            r[n] += hub - torque;
+            let load = self.hub_load(t, qe, None);
+            largest = largest.max(hub.abs()).max(torque.abs()).max(load.abs());
+            r[n] += hub - torque - load;
         }
         self.note_terms(largest);
     }
@@ -342,6 +343,7 @@ impl FlexibleLink {
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub, &self.hub) {
             out[(h, h)] += inertia;
         }
+        self.hub_load_stiffness(t, qe, cq, out);
         if let Some(r) = residual {
             self.add_elastic_and_hub(t, qe, ve, acceleration, r);
         }

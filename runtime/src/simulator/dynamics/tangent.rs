@@ -219,6 +219,7 @@ impl FlexibleLink {
         if let (Some(h), HubDrive::Torque { inertia, .. }) = (hub_column, &self.hub) {
             out[(h, h)] += inertia;
         }
+        self.hub_load_stiffness(t, &q.as_slice()[..n], cq, out);
     }
 
     /// `−c_q ∂Q/∂q` of the tip load into `out`.
