@@ -1,7 +1,7 @@
 //! # ritz-cli
 //!
-//! The `ritz` program: argument definitions and dispatch, the commands (`run`, `eval`,
-//! `demo`, `accuracy`) and the files they write (`output`). The executable itself is
+//! The `ritz` program: argument definitions and dispatch, the commands (`run`, `static`,
+//! `eval`, `demo`, `accuracy`) and the files they write (`output`). The executable itself is
 //! `cli/bin` (crate `ritz-bin`), which hands this crate the models compiled from
 //! `scenes/` (crate `ritz-scenes`): editing a scene recompiles those models and the
 //! five-line executable, never this crate.
@@ -16,6 +16,7 @@ mod eval;
 pub mod output;
 mod request;
 mod run;
+mod statics;
 
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -76,6 +77,24 @@ enum Command {
     /// 1 when the integration fails (Newton, singular matrix) or writing fails.
     #[command(verbatim_doc_comment)]
     Run(RunArgs),
+    /// The static equilibrium of a scene's link: tip displacement, rotation, hub torque
+    ///
+    /// Solves for the equilibrium under the scene's tip load at full amplitude, gravity
+    /// and payload weight (where those effects are on) and the centrifugal load of a hub
+    /// turning at constant rate (a spin-up hub at its final rate; a fixed hub: none), a
+    /// relative equilibrium in the hub frame. A torque-driven hub is held at angle 0 and
+    /// its holding torque reported. Newton on the exact tangent, with the load applied in
+    /// increments (halved where Newton fails; --steps N forces N equal ones).
+    ///
+    /// With --json, stdout holds exactly one JSON object, also on failure:
+    ///   {"status": "converged", "tip_u", "tip_rotation", "q", "iterations",
+    ///    "load_steps", "residual", "truncation_estimate", "hub_torque"}
+    /// With --out DIR: DIR/static.json (the same object) and DIR/shape.svg.
+    ///
+    /// Exit status: 2 for a bad scene or option, or a turning hub with gravity off its
+    /// axis (no relative equilibrium); 1 when Newton finds no equilibrium.
+    #[command(verbatim_doc_comment)]
+    Static(StaticArgs),
     /// Measure every path's tip error and time against the exact reference: write
     /// ACCURACY.md and accuracy.svg
     #[command(disable_help_flag = true)]
@@ -105,6 +124,26 @@ struct RunArgs {
     /// than simulation.step)
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     duration: Option<f64>,
+}
+
+/// The options of `ritz static`.
+#[derive(Debug, Args)]
+struct StaticArgs {
+    /// The scene file (TOML, docs/SCENES.md)
+    #[arg(value_name = "SCENE")]
+    scene: PathBuf,
+
+    /// Print one JSON object on stdout instead of the summary
+    #[arg(long)]
+    json: bool,
+
+    /// Write static.json and shape.svg into this directory (created if missing)
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Apply the load in N equal increments (at least 1)
+    #[arg(long, value_name = "N")]
+    steps: Option<usize>,
 }
 
 /// The options of `ritz eval`.
@@ -200,6 +239,15 @@ pub fn main(compiled: &'static [CompiledScene]) -> ExitCode {
         Some(Command::Run(args)) => {
             run::run(compiled, &args.scene, args.out.as_deref(), args.duration)
         }
+        Some(Command::Static(args)) => statics::main(
+            compiled,
+            &statics::StaticOptions {
+                scene: &args.scene,
+                json: args.json,
+                out: args.out.as_deref(),
+                steps: args.steps,
+            },
+        ),
         Some(Command::Accuracy(args)) => accuracy::main(&args.args),
     };
     match result {

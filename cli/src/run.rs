@@ -27,10 +27,10 @@ use crate::output::{self, Report, Source};
 use crate::Failure;
 
 /// The kinematics a run uses.
-struct Chosen {
-    kinematics: Box<dyn Kinematics>,
-    coordinates: Cow<'static, [Coordinate]>,
-    source: Source,
+pub(crate) struct Chosen {
+    pub(crate) kinematics: Box<dyn Kinematics>,
+    pub(crate) coordinates: Cow<'static, [Coordinate]>,
+    pub(crate) source: Source,
 }
 
 /// Runs `ritz run`.
@@ -102,14 +102,14 @@ fn default_out(scene_file: &Path) -> PathBuf {
 
 /// `initial.q` against the model's elastic coordinates (a torque-driven hub's angle
 /// starts at 0 and is not part of it).
-fn validate_initial(scene: &Scene) -> Result<(), Failure> {
+pub(crate) fn validate_initial(scene: &Scene) -> Result<(), Failure> {
     scene
         .validate_initial(scene.model.n_coordinates())
         .map_err(|e| Failure::Input(e.to_string()))
 }
 
 /// The compiled model of the scene's key, or the generic evaluator.
-fn choose(compiled: &'static [CompiledScene], scene: &Scene) -> Result<Chosen, Failure> {
+pub(crate) fn choose(compiled: &'static [CompiledScene], scene: &Scene) -> Result<Chosen, Failure> {
     let key = scene.model.key();
     if let Some((kinematics, coordinates, variant)) = CompiledScene::find(compiled, &key) {
         return Ok(Chosen {
@@ -327,6 +327,6 @@ fn significant(x: f64) -> String {
     }
 }
 
-fn one_line(text: &str) -> String {
+pub(crate) fn one_line(text: &str) -> String {
     text.replace(['\r', '\n'], " ")
 }
