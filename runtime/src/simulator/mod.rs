@@ -10,6 +10,8 @@
 //! - [`driver`]: the fixed-step run behind `ritz run`, sampling and divergence detection.
 //! - [`statics`]: the static (relative) equilibrium, by Newton on the exact tangent with
 //!   continuation in the load factor.
+//! - [`vibration`]: the equations linearised about an equilibrium and their quadratic
+//!   eigenproblem (frequencies, damping ratios, modes about a spinning state).
 //!
 //! The simulator is configured by plain values ([`Link`], [`Integration`]): it never sees
 //! a scene file or its TOML types. `crate::scene` converts a validated scene into them
@@ -21,6 +23,7 @@ pub mod integrator;
 mod link;
 pub mod motion;
 pub mod statics;
+pub mod vibration;
 
 pub use link::{
     HubDrive, InitialShape, Integration, Link, LoadProfile, Stiffness, TipLoad, TipMass,

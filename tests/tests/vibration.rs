@@ -1,0 +1,169 @@
+//! Small vibrations about an equilibrium (`ritz::simulator::vibration`) against
+//! independent references: the Euler–Bernoulli cantilever's frequency equation
+//! `cos β cosh β = −1`, solved here by Newton's method.
+
+use ritz::scene;
+use ritz::simulator::dynamics::FlexibleLink;
+use ritz::simulator::statics::{self, StaticSettings};
+
+/// The linearised link of `text` (a scene) about its static equilibrium, on the generic
+/// evaluator at its order: the frequencies `Im s > 0`, ascending, rad/s.
+fn frequencies(text: &str) -> Vec<f64> {
+    let scene = scene::parse(text, std::path::Path::new("modes.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)
+            .expect("order");
+    let problem = statics::static_link(&scene.link()).expect("a static problem");
+    let mut link = FlexibleLink::new(&problem, Box::new(kinematics), &coordinates).expect("builds");
+    let q = statics::equilibrium(&mut link, &StaticSettings::default())
+        .expect("converges")
+        .q;
+    let pairs = link.linearise(&q).eigenpairs().expect("M regular");
+    let mut f: Vec<f64> = pairs
+        .iter()
+        .filter(|p| p.value.im > 0.0)
+        .map(|p| p.value.im)
+        .collect();
+    f.sort_by(f64::total_cmp);
+    f
+}
+
+/// The first roots of `cos β cosh β + 1 = 0`, by Newton from `(k − ½) π`.
+fn cantilever_roots(count: usize) -> Vec<f64> {
+    (1..=count)
+        .map(|k| {
+            let mut b = (k as f64 - 0.5) * std::f64::consts::PI;
+            for _ in 0..50 {
+                let f = b.cos() * b.cosh() + 1.0;
+                let df = -b.sin() * b.cosh() + b.cos() * b.sinh();
+                b -= f / df;
+            }
+            b
+        })
+        .collect()
+}
+
+#[test]
+fn the_non_rotating_cantilever_has_the_euler_bernoulli_frequencies() {
+    // EI = 2, ρA = 0.5, L = 1.5: ω_k = (β_k / L)² √(EI/ρA).
+    let roots = cantilever_roots(4);
+    let exact: Vec<f64> = roots.iter().map(|b| (b / 1.5).powi(2) * 2.0).collect();
+    let mut last = Vec::new();
+    for modes in [6, 8, 10, 12] {
+        let text = format!(
+            "[beam]\nlength = 1.5\nrho_a = 0.5\nei = [2.0, 2.0]\n\
+             [model]\norder = 1\nmodes = {modes}\neffects = [\"bending_z\"]\n\
+             [simulation]\nduration = 1.0\nstep = 0.1\n"
+        );
+        let f = frequencies(&text);
+        let errors: Vec<f64> = (0..4).map(|k| (f[k] - exact[k]) / exact[k]).collect();
+        let shown: Vec<String> = errors.iter().map(|e| format!("{e:.2e}")).collect();
+        println!("{modes:2} modes: relative errors {}", shown.join(", "));
+        // Rayleigh–Ritz: from above, to the eigenproblem's round-off (the integrated
+        // Legendre basis is ill-conditioned at many modes: about 1e-10 here).
+        assert!(errors.iter().all(|&e| e > -1e-10), "{errors:?}");
+        last = errors;
+    }
+    // 12 modes, measured: 8.8e-11, −6.5e-13, 7.0e-13 (round-off), 7.3e-8 (bounds about
+    // 10×).
+    for (k, bound) in [1e-9, 1e-11, 1e-11, 8e-7].into_iter().enumerate() {
+        assert!(last[k].abs() < bound, "mode {}: {:e}", k + 1, last[k]);
+    }
+}
+
+/// The flapwise frequencies `ω √(ρA L⁴/EI)` of the uniform rotating cantilever (no hub
+/// radius) at the rate `γ = Ω √(ρA L⁴/EI)`, by an independent Rayleigh–Ritz on the
+/// classical linear equation `EI w'''' − (T w')' = ρA ω² w`, `T = ρA Ω² (L² − x²)/2`:
+/// displacement trial functions `x² P_k(2x − 1)` (`k < terms`, shifted Legendre), the
+/// integrals by a 48-point Gauss rule (exact for these polynomials), `K φ = λ² M φ` by
+/// Cholesky. No ritz kinematics.
+fn rotating_flap_reference(gamma: f64, terms: usize) -> Vec<f64> {
+    let rule = ritz::simulator::dynamics::gauss_legendre(48);
+    // (φ, φ', φ'') of every trial function at x.
+    let trial = |x: f64| -> Vec<[f64; 3]> {
+        let y = 2.0 * x - 1.0;
+        // P_k, P_k', P_k'' in y by the three-term recurrence and its derivatives.
+        let (mut p, mut dp, mut ddp) = (vec![1.0, y], vec![0.0, 1.0], vec![0.0, 0.0]);
+        for k in 1..terms {
+            let kf = k as f64;
+            p.push(((2.0 * kf + 1.0) * y * p[k] - kf * p[k - 1]) / (kf + 1.0));
+            dp.push(((2.0 * kf + 1.0) * (p[k] + y * dp[k]) - kf * dp[k - 1]) / (kf + 1.0));
+            ddp.push(
+                ((2.0 * kf + 1.0) * (2.0 * dp[k] + y * ddp[k]) - kf * ddp[k - 1]) / (kf + 1.0),
+            );
+        }
+        (0..terms)
+            .map(|k| {
+                // d/dx = 2 d/dy.
+                let (p, dp, ddp) = (p[k], 2.0 * dp[k], 4.0 * ddp[k]);
+                [
+                    x * x * p,
+                    2.0 * x * p + x * x * dp,
+                    2.0 * p + 4.0 * x * dp + x * x * ddp,
+                ]
+            })
+            .collect()
+    };
+    let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
+    let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
+    for &(x, w) in &rule {
+        let phi = trial(x);
+        let tension = 0.5 * gamma * gamma * (1.0 - x * x);
+        for i in 0..terms {
+            for j in 0..terms {
+                k[(i, j)] += w * (phi[i][2] * phi[j][2] + tension * phi[i][1] * phi[j][1]);
+                m[(i, j)] += w * phi[i][0] * phi[j][0];
+            }
+        }
+    }
+    let l = m.cholesky().expect("M is positive definite").l();
+    let l_inv = l.try_inverse().expect("regular");
+    let reduced = &l_inv * k * l_inv.transpose();
+    let mut values: Vec<f64> =
+        ritz::nalgebra::SymmetricEigen::new((&reduced + reduced.transpose()) * 0.5)
+            .eigenvalues
+            .iter()
+            .map(|&l| l.sqrt())
+            .collect();
+    values.sort_by(f64::total_cmp);
+    values
+}
+
+fn rotating(effect: &str, gamma: f64) -> String {
+    format!(
+        "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+         [model]\norder = 2\nmodes = 10\neffects = [\"{effect}\"]\n\
+         [hub]\nmotion = {{ kind = \"constant_rate\", rate = {gamma} }}\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n"
+    )
+}
+
+#[test]
+fn the_rotating_cantilever_stiffens_in_flap_and_in_lag() {
+    // Lag (in plane) of the inextensible beam: ω_lag² = ω_flap² − Ω², mode by mode (the
+    // in-plane centrifugal term −ρA Ω² v; no Coriolis coupling at the straight state).
+    let mut worst: f64 = 0.0;
+    for gamma in [0.0, 1.0, 2.0, 5.0, 10.0] {
+        let reference = rotating_flap_reference(gamma, 16);
+        let flap = frequencies(&rotating("bending_y", gamma));
+        let lag = frequencies(&rotating("bending_z", gamma));
+        let mut row = format!("γ = {gamma:4}:");
+        for k in 0..3 {
+            let lag_reference = (reference[k].powi(2) - gamma * gamma).sqrt();
+            let (ef, el) = (
+                (flap[k] - reference[k]) / reference[k],
+                (lag[k] - lag_reference) / lag_reference,
+            );
+            row += &format!(
+                " flap {:.6} ({ef:.1e}), lag {:.6} ({el:.1e});",
+                flap[k], lag[k]
+            );
+            worst = worst.max(ef.abs()).max(el.abs());
+        }
+        println!("{row}");
+    }
+    println!("largest relative difference {worst:.2e}");
+    // Measured 1.1e-8 (the third modes at γ = 10).
+    assert!(worst < 1.2e-7, "{worst:e}");
+}
