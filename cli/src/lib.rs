@@ -1,7 +1,7 @@
 //! # ritz-cli
 //!
 //! The `ritz` program: argument definitions and dispatch, the commands (`run`, `static`,
-//! `eval`, `demo`, `accuracy`) and the files they write (`output`). The executable itself is
+//! `modes`, `eval`, `demo`, `accuracy`) and the files they write (`output`). The executable itself is
 //! `cli/bin` (crate `ritz-bin`), which hands this crate the models compiled from
 //! `scenes/` (crate `ritz-scenes`): editing a scene recompiles those models and the
 //! five-line executable, never this crate.
@@ -13,6 +13,7 @@
 mod accuracy;
 mod demo;
 mod eval;
+mod modes;
 pub mod output;
 mod request;
 mod run;
@@ -95,6 +96,28 @@ enum Command {
     /// axis (no relative equilibrium); 1 when Newton finds no equilibrium.
     #[command(verbatim_doc_comment)]
     Static(StaticArgs),
+    /// Frequencies, damping ratios and modes about the static equilibrium; Campbell diagrams
+    ///
+    /// Linearises the scene's link about the equilibrium `ritz static` finds (loads,
+    /// gravity, centrifugal softening and stiffening included) and solves the quadratic
+    /// eigenproblem with the gyroscopic matrix, (s² M + s (D + G) + K_eff) φ = 0. For each
+    /// eigenvalue with Im s > 0: the frequency Im s (rad/s), the damping ratio −Re s/|s|
+    /// and the mode (coordinates, tip displacement). Real eigenvalues are listed apart,
+    /// with "stable": false where one has Re s > 0. A torque-driven hub's free rotation
+    /// (a double zero) is left out, with a note.
+    ///
+    /// --rate R replaces the hub's motion by the constant rate R (rad/s, any sign);
+    /// --rate A:B:S sweeps A, A + S, … up to B (and B itself), the equilibrium recomputed
+    /// at each rate. With --out DIR: DIR/modes.json (the stdout object) and, for a sweep,
+    /// DIR/campbell.svg.
+    ///
+    /// With --json, stdout holds exactly one JSON object: {"rate", "frequencies",
+    /// "damping_ratios", "modes": [{"frequency", "tip", "q"}], "real_eigenvalues",
+    /// "stable"}, or for a sweep {"sweep": [{"rate", "frequencies", "damping_ratios"}]}.
+    ///
+    /// Exit status: 2 for a bad scene or option; 1 when no equilibrium is found.
+    #[command(verbatim_doc_comment)]
+    Modes(ModesArgs),
     /// Measure every path's tip error and time against the exact reference: write
     /// ACCURACY.md and accuracy.svg
     #[command(disable_help_flag = true)]
@@ -144,6 +167,30 @@ struct StaticArgs {
     /// Apply the load in N equal increments (at least 1)
     #[arg(long, value_name = "N")]
     steps: Option<usize>,
+}
+
+/// The options of `ritz modes`.
+#[derive(Debug, Args)]
+struct ModesArgs {
+    /// The scene file (TOML, docs/SCENES.md)
+    #[arg(value_name = "SCENE")]
+    scene: PathBuf,
+
+    /// How many frequencies [default: min(6, coordinates)]
+    #[arg(long, value_name = "K")]
+    count: Option<usize>,
+
+    /// A constant hub rate R (rad/s), or a sweep A:B:S
+    #[arg(long, value_name = "R|A:B:S", allow_hyphen_values = true)]
+    rate: Option<String>,
+
+    /// Print one JSON object on stdout instead of the table
+    #[arg(long)]
+    json: bool,
+
+    /// Write modes.json (and campbell.svg for a sweep) into this directory
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 /// The options of `ritz eval`.
@@ -246,6 +293,16 @@ pub fn main(compiled: &'static [CompiledScene]) -> ExitCode {
                 json: args.json,
                 out: args.out.as_deref(),
                 steps: args.steps,
+            },
+        ),
+        Some(Command::Modes(args)) => modes::main(
+            compiled,
+            &modes::ModesOptions {
+                scene: &args.scene,
+                count: args.count,
+                rate: args.rate.as_deref(),
+                json: args.json,
+                out: args.out.as_deref(),
             },
         ),
         Some(Command::Accuracy(args)) => accuracy::main(&args.args),

@@ -539,6 +539,21 @@ impl FlexibleLink {
         }
     }
 
+    /// Replaces a prescribed hub's motion (`Err` for a torque-driven hub, whose angle is a
+    /// coordinate): e.g. each rate of a sweep of the modes about a spinning state.
+    pub fn set_hub_motion(
+        &mut self,
+        motion: crate::simulator::motion::Prescribed,
+    ) -> Result<(), String> {
+        if self.torque_driven() {
+            return Err("the hub is torque-driven: its motion is not prescribed".into());
+        }
+        self.hub = HubDrive::Prescribed(motion);
+        self.hub_cache.set(None);
+        self.last_evaluation.get_mut().valid = false;
+        Ok(())
+    }
+
     /// The load factor `λ` ([`FlexibleLink::set_load_factor`]).
     pub fn load_factor(&self) -> f64 {
         self.load_factor

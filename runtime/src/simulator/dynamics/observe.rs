@@ -55,6 +55,17 @@ impl FlexibleLink {
         self.kinematics.at(xi, &q[..self.n])
     }
 
+    /// The tip displacement's Jacobian columns at `q`, `L ∂u_k(1)/∂q_i` (m), for the
+    /// elastic coordinates.
+    pub fn tip_displacement_columns(&self, q: &[f64]) -> Vec<nalgebra::Vector3<f64>> {
+        let n = self.n;
+        let mut d_rotation = vec![Matrix3::zeros(); n];
+        let mut d_displacement = vec![nalgebra::Vector3::zeros(); n];
+        self.kinematics
+            .tip_jacobian(&q[..n], &mut d_rotation, &mut d_displacement);
+        d_displacement.iter().map(|c| self.length * c).collect()
+    }
+
     /// Recorded quantities at `(t, q, q̇, q̈)`.
     pub fn observe(
         &self,
