@@ -27,9 +27,11 @@ fn cantilever(alpha: f64, order: usize, modes: usize) -> FlexibleLink {
 }
 
 /// The elastica `θ'' = −α cos θ`, `θ(0) = 0`, `θ'(1) = 0` (arc length over `L`), by
-/// shooting on `θ'(0)` with RK4 on 4000 steps: the tip `(x, y)` and rotation `θ(1)`.
+/// shooting on `θ'(0)` with RK4 on 4000 steps, continued in `α` from 0 (secant
+/// iterations at each of 20 increments, from the last slope): the tip `(x, y)` and
+/// rotation `θ(1)`.
 fn elastica(alpha: f64) -> (f64, f64, f64) {
-    let integrate = |slope: f64| -> [f64; 4] {
+    let integrate = |alpha: f64, slope: f64| -> [f64; 4] {
         // (θ, θ', x, y).
         let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
         let mut s = [0.0, slope, 0.0, 0.0];
@@ -47,19 +49,23 @@ fn elastica(alpha: f64) -> (f64, f64, f64) {
         }
         s
     };
-    // Secant iterations on θ'(1)(slope) = 0 from the linear slope α.
-    let (mut a, mut b) = (alpha, 0.9 * alpha);
-    let (mut fa, mut fb) = (integrate(a)[1], integrate(b)[1]);
-    for _ in 0..60 {
-        if fb == fa || fb.abs() < 1e-15 {
-            break;
+    let mut slope = 0.0;
+    for k in 1..=20 {
+        let a = alpha * k as f64 / 20.0;
+        let (mut x0, mut x1) = (slope, slope + 0.05 * alpha / 20.0 + 1e-3);
+        let (mut f0, mut f1) = (integrate(a, x0)[1], integrate(a, x1)[1]);
+        for _ in 0..60 {
+            if f1 == f0 || f1.abs() < 1e-15 {
+                break;
+            }
+            let x2 = x1 - f1 * (x1 - x0) / (f1 - f0);
+            (x0, f0) = (x1, f1);
+            x1 = x2;
+            f1 = integrate(a, x1)[1];
         }
-        let c = b - fb * (b - a) / (fb - fa);
-        (a, fa) = (b, fb);
-        b = c;
-        fb = integrate(b)[1];
+        slope = x1;
     }
-    let s = integrate(b);
+    let s = integrate(alpha, slope);
     (s[2], s[3], s[0])
 }
 
@@ -92,8 +98,12 @@ fn the_shooting_reference_matches_the_published_elastica() {
 
 #[test]
 fn a_dead_tip_load_bends_the_cantilever_into_the_elastica() {
-    // Bounds about 10× the errors measured (1.3e-8 and 1.05e-7).
-    for (alpha, order, modes, bound) in [(1.0, 8, 6, 1.5e-7), (3.0, 10, 8, 1e-6)] {
+    // Bounds about 10× the errors measured (1.3e-8, 1.05e-7 and 5.1e-11).
+    for (alpha, order, modes, bound) in [
+        (1.0, 8, 6, 1.5e-7),
+        (3.0, 10, 8, 1e-6),
+        (10.0, 16, 10, 5e-10),
+    ] {
         let (x, y, theta) = elastica(alpha);
         let mut link = cantilever(alpha, order, modes);
         let (rx, ry, rtheta, iterations) = ritz_tip(&mut link);
@@ -172,4 +182,140 @@ fn the_holding_torque_holds_a_torque_driven_hub_at_rest() {
     assert!(torque.abs() > 1.0, "{torque}");
     // Measured 5.3e-17: round-off.
     assert!(drift < 1e-15, "{drift:e}");
+}
+
+/// The static link of a scene `text` on the generic evaluator at its order.
+fn static_problem(text: &str) -> FlexibleLink {
+    let scene = scene::parse(text, std::path::Path::new("static.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, scene.model.order)
+            .expect("order");
+    let link = statics::static_link(&scene.link()).expect("a static problem");
+    FlexibleLink::new(&link, Box::new(kinematics), &coordinates).expect("builds")
+}
+
+#[test]
+fn a_tip_moment_rolls_the_cantilever_up_to_a_half_and_a_full_circle() {
+    // M = κ EI bends the beam into an arc of curvature κ: the tip at
+    // (sin κL / κ, (1 − cos κL)/κ), rotated by κL. One constant curvature mode; the
+    // series to order 30 (its tail at 2π: (2π)³¹/31! ≈ 2e-9).
+    // Measured 1.6e-15 (half) and 2.0e-8 (full: the series' truncation at order 30).
+    for (turn, bound) in [(0.5, 1e-14), (1.0, 2e-7)] {
+        let kappa = std::f64::consts::TAU * turn;
+        let text = format!(
+            "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [2.0, 2.0]\n\
+             [model]\norder = 30\nmodes = 1\neffects = [\"bending_z\"]\n\
+             [load]\nmoment = [0.0, 0.0, {}]\n\
+             [simulation]\nduration = 1.0\nstep = 0.1\n",
+            2.0 * kappa
+        );
+        let mut link = static_problem(&text);
+        let solution =
+            statics::equilibrium(&mut link, &StaticSettings::default()).expect("converges");
+        let pose = link.tip_pose(solution.q.as_slice());
+        let (x, y) = (1.0 + pose.displacement.x, pose.displacement.y);
+        let (ex, ey) = (kappa.sin() / kappa, (1.0 - kappa.cos()) / kappa);
+        let r = pose.rotation;
+        let rotation_error = (r - ritz::nalgebra::Rotation3::from_axis_angle(
+            &ritz::nalgebra::Vector3::z_axis(),
+            kappa,
+        )
+        .into_inner())
+        .amax();
+        let error = (x - ex).abs().max((y - ey).abs()).max(rotation_error);
+        println!(
+            "κL = {kappa:.6}: tip ({x:.3e}, {y:.12}) against ({ex:.3e}, {ey:.12}); error {error:.2e}; {} iterations, {} load steps",
+            solution.iterations, solution.load_steps
+        );
+        assert!(error < bound, "κL = {kappa}: {error:e}");
+    }
+}
+
+/// The cantilever under a follower tip force normal to the tip section, `PL²/EI = α`:
+/// `θ'' = −α cos(θ − θ(1))`, `θ(0) = 0`, `θ'(1) = 0`, by RK4 shooting on
+/// `(θ'(0), θ(1))` (Newton with a difference Jacobian, continued in `α`).
+fn follower_elastica(alpha: f64) -> (f64, f64, f64) {
+    let integrate = |alpha: f64, slope: f64, phase: f64| -> [f64; 4] {
+        let f = |s: [f64; 4]| [s[1], -alpha * (s[0] - phase).cos(), s[0].cos(), s[0].sin()];
+        let mut s = [0.0, slope, 0.0, 0.0];
+        let steps = 4000;
+        let h = 1.0 / steps as f64;
+        let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
+        for _ in 0..steps {
+            let k1 = f(s);
+            let k2 = f(add(s, k1, 0.5 * h));
+            let k3 = f(add(s, k2, 0.5 * h));
+            let k4 = f(add(s, k3, h));
+            s = std::array::from_fn(|i| {
+                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        s
+    };
+    let residual = |alpha: f64, x: [f64; 2]| {
+        let s = integrate(alpha, x[0], x[1]);
+        [s[1], s[0] - x[1]]
+    };
+    let mut x = [0.0, 0.0];
+    for k in 1..=20 {
+        let a = alpha * k as f64 / 20.0;
+        for _ in 0..30 {
+            let r = residual(a, x);
+            if r[0].abs().max(r[1].abs()) < 1e-14 {
+                break;
+            }
+            let h = 1e-7;
+            let column = |i: usize| {
+                let mut p = x;
+                p[i] += h;
+                let rp = residual(a, p);
+                [(rp[0] - r[0]) / h, (rp[1] - r[1]) / h]
+            };
+            let (c0, c1) = (column(0), column(1));
+            let det = c0[0] * c1[1] - c1[0] * c0[1];
+            x[0] -= (r[0] * c1[1] - c1[0] * r[1]) / det;
+            x[1] -= (c0[0] * r[1] - r[0] * c0[1]) / det;
+        }
+    }
+    let s = integrate(alpha, x[0], x[1]);
+    (s[2], s[3], s[0])
+}
+
+#[test]
+fn a_follower_tip_force_bends_the_cantilever_by_its_own_elastica() {
+    let alpha = 2.0;
+    let (x, y, theta) = follower_elastica(alpha);
+    let text = format!(
+        "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+         [model]\norder = 12\nmodes = 8\neffects = [\"bending_z\"]\n\
+         [load]\nforce = [0.0, {alpha}, 0.0]\nfollower = true\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n"
+    );
+    let mut link = static_problem(&text);
+    let solution = statics::equilibrium(
+        &mut link,
+        &StaticSettings {
+            tolerance: 1e-12,
+            ..StaticSettings::default()
+        },
+    )
+    .expect("converges");
+    let pose = link.tip_pose(solution.q.as_slice());
+    let r = pose.rotation;
+    let (rx, ry, rtheta) = (
+        1.0 + pose.displacement.x,
+        pose.displacement.y,
+        r[(1, 0)].atan2(r[(0, 0)]),
+    );
+    let error = (rx - x)
+        .abs()
+        .max((ry - y).abs())
+        .max((rtheta - theta).abs());
+    println!(
+        "follower α = {alpha}: tip ({rx:.9}, {ry:.9}), θ {rtheta:.9}; reference ({x:.9}, {y:.9}), θ {theta:.9}; error {error:.2e}; {} iterations",
+        solution.iterations
+    );
+    // Measured 4.7e-10.
+    assert!(error < 5e-9, "{error:e}");
 }

@@ -186,17 +186,33 @@ impl FlexibleLink {
         let base = self.hub_kinematics(angle, rate, acceleration);
         let (qe, ve, ae) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
         out.fill(0.0);
-        // The fused table, else polarised here (the reference: this allocates).
+        // The fused table, else polarised here (the reference: this allocates). At rest
+        // (q̇ = q̈ = 0) every term that reads them is a multiple of c_q, and of the base's
+        // motion or gravity too, except the tip load's: skip what cannot contribute (the
+        // mass and gyroscopic matrices, a static tangent on a hub at rest).
+        let tip = self.gauss.len();
+        let at_rest = ve.iter().chain(ae).all(|&x| x == 0.0);
+        let still = base.omega == Vector3::zeros()
+            && base.alpha == Vector3::zeros()
+            && base.gravity == Vector3::zeros()
+            && base.origin_acceleration == Vector3::zeros();
+        let stations_need = !(at_rest && (cq == 0.0 || still));
+        let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
         let computed: Vec<SecondDerivatives> = match &self.taylor {
             Some(_) => Vec::new(),
             None => self
                 .tangent_stations()
-                .map(|xi| self.second_derivatives_at(xi, qe, ve))
+                .enumerate()
+                .map(
+                    |(g, xi)| match (g < tip && stations_need) || (g == tip && tip_needs) {
+                        true => self.second_derivatives_at(xi, qe, ve),
+                        false => SecondDerivatives::zeros(n),
+                    },
+                )
                 .collect(),
         };
         let second = |g: usize| self.second_at(&computed, g);
         let stations = self.stations(qe, ve);
-        let tip = self.gauss.len();
         let mut scratch = self.tangent_work.borrow_mut();
         let inputs = StationInputs {
             base: &base,
