@@ -167,3 +167,167 @@ fn the_rotating_cantilever_stiffens_in_flap_and_in_lag() {
     // Measured 1.1e-8 (the third modes at γ = 10).
     assert!(worst < 1.2e-7, "{worst:e}");
 }
+
+/// `P_k(2x − 1)` and its first two `x`-derivatives for `k < terms`.
+fn shifted_legendre(x: f64, terms: usize) -> Vec<[f64; 3]> {
+    let y = 2.0 * x - 1.0;
+    let (mut p, mut dp, mut ddp) = (vec![1.0, y], vec![0.0, 1.0], vec![0.0, 0.0]);
+    for k in 1..terms {
+        let kf = k as f64;
+        p.push(((2.0 * kf + 1.0) * y * p[k] - kf * p[k - 1]) / (kf + 1.0));
+        dp.push(((2.0 * kf + 1.0) * (p[k] + y * dp[k]) - kf * dp[k - 1]) / (kf + 1.0));
+        ddp.push(((2.0 * kf + 1.0) * (2.0 * dp[k] + y * ddp[k]) - kf * ddp[k - 1]) / (kf + 1.0));
+    }
+    (0..terms)
+        .map(|k| [p[k], 2.0 * dp[k], 4.0 * ddp[k]])
+        .collect()
+}
+
+/// `√λ` of `K φ = λ M φ` (symmetric, `M` positive definite), ascending.
+fn generalized_frequencies(
+    k: &ritz::nalgebra::DMatrix<f64>,
+    m: &ritz::nalgebra::DMatrix<f64>,
+) -> Vec<f64> {
+    let l_inv = m
+        .clone()
+        .cholesky()
+        .expect("M is positive definite")
+        .l()
+        .try_inverse()
+        .expect("regular");
+    let reduced = &l_inv * k * l_inv.transpose();
+    let mut values: Vec<f64> =
+        ritz::nalgebra::SymmetricEigen::new((&reduced + reduced.transpose()) * 0.5)
+            .eigenvalues
+            .iter()
+            .map(|&l| l.sqrt())
+            .collect();
+    values.sort_by(f64::total_cmp);
+    values
+}
+
+/// The Timoshenko cantilever's frequencies by an independent Rayleigh–Ritz on
+/// `T = ½∫(ρA ẇ² + ρI ψ̇²)`, `U = ½∫(EI ψ'² + κGA (w' − ψ)²)` (`L = 1`), with
+/// `w, ψ ∈ span{x P_k(2x − 1)}`: no ritz kinematics.
+fn timoshenko_reference(ei: f64, kga: f64, rho_a: f64, rho_i: f64, terms: usize) -> Vec<f64> {
+    let rule = ritz::simulator::dynamics::gauss_legendre(48);
+    let size = 2 * terms;
+    let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(size, size);
+    let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(size, size);
+    for &(x, weight) in &rule {
+        // (φ, φ') of x P_k: w in 0..terms, ψ in terms..2 terms.
+        let p = shifted_legendre(x, terms);
+        let phi: Vec<[f64; 2]> = p.iter().map(|p| [x * p[0], p[0] + x * p[1]]).collect();
+        for a in 0..size {
+            for b in 0..size {
+                let (fa, fb) = (phi[a % terms], phi[b % terms]);
+                let (wa, wb) = (a < terms, b < terms);
+                // w' − ψ of each trial function.
+                let shear = |f: [f64; 2], w: bool| if w { f[1] } else { -f[0] };
+                let mut stiffness = kga * shear(fa, wa) * shear(fb, wb);
+                let mut mass = 0.0;
+                if !wa && !wb {
+                    stiffness += ei * fa[1] * fb[1];
+                    mass += rho_i * fa[0] * fb[0];
+                }
+                if wa && wb {
+                    mass += rho_a * fa[0] * fb[0];
+                }
+                k[(a, b)] += weight * stiffness;
+                m[(a, b)] += weight * mass;
+            }
+        }
+    }
+    generalized_frequencies(&k, &m)
+}
+
+#[test]
+fn the_timoshenko_cantilever_with_shear_and_rotary_inertia() {
+    // EI/(κGA L²) = 0.01 and ρI/(ρA L²) = 1e-3: shear and rotary inertia lower the first
+    // frequencies by 2.5 %, 14 % and 26 % against Euler–Bernoulli.
+    let (ei, kga, rho_a, rho_i) = (1.0, 100.0, 1.0, 1e-3);
+    let reference = timoshenko_reference(ei, kga, rho_a, rho_i, 16);
+    let text = format!(
+        "[beam]\nlength = 1.0\nrho_a = {rho_a}\nrho_i = [{}, {rho_i}, {rho_i}]\nei = [{ei}, {ei}]\nkga = [{kga}, {kga}]\n\
+         [model]\norder = 1\nmodes = 10\neffects = [\"bending_z\", \"shear\", \"rotary_inertia\"]\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n",
+        2.0 * rho_i
+    );
+    let f = frequencies(&text);
+    let roots = cantilever_roots(3);
+    let mut worst: f64 = 0.0;
+    for k in 0..3 {
+        let error = (f[k] - reference[k]) / reference[k];
+        let euler = roots[k].powi(2);
+        println!(
+            "mode {}: {:.9} rad/s, reference {:.9} ({error:.1e}); Euler–Bernoulli {euler:.6}",
+            k + 1,
+            f[k],
+            reference[k]
+        );
+        worst = worst.max(error.abs());
+    }
+    // Measured 8.8e-9 (the third mode).
+    assert!(worst < 1e-7, "{worst:e}");
+}
+
+#[test]
+fn a_tip_mass_on_the_rotating_cantilever() {
+    // Flap with a tip mass m (no rotary inertia): the reference adds m w(1)² to the mass
+    // and the tip mass's centrifugal pull m Ω² L to the tension.
+    let (mass, terms) = (0.5, 16);
+    let rule = ritz::simulator::dynamics::gauss_legendre(48);
+    let mut worst: f64 = 0.0;
+    for gamma in [0.0, 2.0, 6.0] {
+        let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
+        let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
+        let trial = |x: f64| -> Vec<[f64; 3]> {
+            shifted_legendre(x, terms)
+                .iter()
+                .map(|p| {
+                    [
+                        x * x * p[0],
+                        2.0 * x * p[0] + x * x * p[1],
+                        2.0 * p[0] + 4.0 * x * p[1] + x * x * p[2],
+                    ]
+                })
+                .collect()
+        };
+        for &(x, w) in &rule {
+            let phi = trial(x);
+            let tension = gamma * gamma * (0.5 * (1.0 - x * x) + mass);
+            for i in 0..terms {
+                for j in 0..terms {
+                    k[(i, j)] += w * (phi[i][2] * phi[j][2] + tension * phi[i][1] * phi[j][1]);
+                    m[(i, j)] += w * phi[i][0] * phi[j][0];
+                }
+            }
+        }
+        let tip = trial(1.0);
+        for i in 0..terms {
+            for j in 0..terms {
+                m[(i, j)] += mass * tip[i][0] * tip[j][0];
+            }
+        }
+        let reference = generalized_frequencies(&k, &m);
+        let text = format!(
+            "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+             [model]\norder = 2\nmodes = 10\neffects = [\"bending_y\", \"payload\"]\n\
+             [payload]\nmass = {mass}\n\
+             [hub]\nmotion = {{ kind = \"constant_rate\", rate = {gamma} }}\n\
+             [simulation]\nduration = 1.0\nstep = 0.1\n"
+        );
+        let f = frequencies(&text);
+        for k in 0..3 {
+            let error = (f[k] - reference[k]) / reference[k];
+            worst = worst.max(error.abs());
+        }
+        println!(
+            "γ = {gamma}: flap with a tip mass {:.6} {:.6} {:.6}, reference {:.6} {:.6} {:.6}",
+            f[0], f[1], f[2], reference[0], reference[1], reference[2]
+        );
+    }
+    println!("largest relative difference {worst:.2e}");
+    // Measured 2.4e-9.
+    assert!(worst < 2.5e-8, "{worst:e}");
+}
