@@ -319,3 +319,108 @@ fn a_follower_tip_force_bends_the_cantilever_by_its_own_elastica() {
     // Measured 4.7e-10.
     assert!(error < 5e-9, "{error:e}");
 }
+
+/// The geometrically exact (Kirchhoff) cantilever under a dead tip force `f` (unit
+/// length), by shooting: `R' = R K̃`, `p' = R e1`, the moment `m' = −(R e1) × f` (global
+/// components; the internal force is `f` everywhere), `K = C⁻¹ Rᵀ m` with
+/// `C = diag(GJ, EI2, EI3)`; the unknown `m(0)` by Newton (difference Jacobian) so that
+/// `m(1) = 0`, continued in the load; RK4 on 2000 steps. No ritz kinematics. Returns
+/// the tip position and rotation.
+fn kirchhoff_cantilever(
+    f: ritz::nalgebra::Vector3<f64>,
+    c: ritz::nalgebra::Vector3<f64>,
+) -> (ritz::nalgebra::Vector3<f64>, ritz::nalgebra::Matrix3<f64>) {
+    use ritz::nalgebra::{Matrix3, Vector3};
+    type State = (Matrix3<f64>, Vector3<f64>, Vector3<f64>);
+    let rate = |s: &State, f: &Vector3<f64>| -> State {
+        let (r, _, m) = s;
+        let k = (r.transpose() * m).component_div(&c);
+        (
+            r * k.cross_matrix(),
+            r.column(0).into_owned(),
+            -r.column(0).cross(f),
+        )
+    };
+    let shoot = |m0: Vector3<f64>, f: &Vector3<f64>| -> State {
+        let mut s: State = (Matrix3::identity(), Vector3::zeros(), m0);
+        let steps = 2000;
+        let h = 1.0 / steps as f64;
+        let add = |s: &State, d: &State, c: f64| -> State {
+            (s.0 + d.0 * c, s.1 + d.1 * c, s.2 + d.2 * c)
+        };
+        for _ in 0..steps {
+            let k1 = rate(&s, f);
+            let k2 = rate(&add(&s, &k1, 0.5 * h), f);
+            let k3 = rate(&add(&s, &k2, 0.5 * h), f);
+            let k4 = rate(&add(&s, &k3, h), f);
+            s = (
+                s.0 + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (h / 6.0),
+                s.1 + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (h / 6.0),
+                s.2 + (k1.2 + k2.2 * 2.0 + k3.2 * 2.0 + k4.2) * (h / 6.0),
+            );
+        }
+        s
+    };
+    // The linear guess: m(0) = e1 × f (the moment of the tip force about the root).
+    let mut m0 = Vector3::x().cross(&f) * (1.0 / 20.0);
+    for k in 1..=20 {
+        let load = f * (k as f64 / 20.0);
+        for _ in 0..30 {
+            let r = shoot(m0, &load).2;
+            if r.amax() < 1e-13 {
+                break;
+            }
+            let h = 1e-7;
+            let mut jacobian = Matrix3::zeros();
+            for i in 0..3 {
+                let mut p = m0;
+                p[i] += h;
+                jacobian.set_column(i, &((shoot(p, &load).2 - r) / h));
+            }
+            m0 -= jacobian.lu().solve(&r).expect("regular");
+        }
+    }
+    let s = shoot(m0, &f);
+    (s.1, s.0)
+}
+
+#[test]
+fn an_oblique_tip_load_bends_in_two_planes_and_twists() {
+    // A dead tip force with components along e2 and e3 on a beam with unequal bending
+    // stiffnesses: the two bendings couple to twist at second order and beyond.
+    use ritz::nalgebra::Vector3;
+    let force = Vector3::new(0.3, 1.2, 0.9);
+    let stiffness = Vector3::new(0.8, 1.0, 2.0); // GJ, EI2, EI3
+    let (position, rotation) = kirchhoff_cantilever(force, stiffness);
+    let text = format!(
+        "[beam]\nlength = 1.0\nrho_a = 1.0\nrho_i = [2e-3, 1e-3, 1e-3]\nei = [{}, {}]\ngj = {}\n\
+         [model]\norder = 12\nmodes = 6\neffects = [\"torsion\", \"bending_y\", \"bending_z\", \"rotary_inertia\"]\n\
+         [load]\nforce = [{}, {}, {}]\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n",
+        stiffness.y, stiffness.z, stiffness.x, force.x, force.y, force.z
+    );
+    let mut link = static_problem(&text);
+    let solution = statics::equilibrium(
+        &mut link,
+        &StaticSettings {
+            tolerance: 1e-12,
+            ..StaticSettings::default()
+        },
+    )
+    .expect("converges");
+    let pose = link.tip_pose(solution.q.as_slice());
+    let tip = Vector3::x() + pose.displacement;
+    let error = (tip - position)
+        .amax()
+        .max((pose.rotation - rotation).amax());
+    let twist = solution.q.rows(0, 6).amax();
+    println!(
+        "oblique load: tip {:.9?} against {:.9?}; error {error:.2e}; largest twist coordinate {twist:.3e}; {} iterations",
+        tip.as_slice(),
+        position.as_slice(),
+        solution.iterations
+    );
+    assert!(twist > 1e-3, "the bendings couple to twist: {twist:e}");
+    // Measured 1.1e-10.
+    assert!(error < 1.2e-9, "{error:e}");
+}
