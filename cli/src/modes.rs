@@ -47,8 +47,8 @@ struct Mode {
 /// The modes at one rate.
 #[derive(Debug, Serialize)]
 struct AtRate {
-    /// The hub's rate, rad/s (`null`: the scene's own hub, not turning).
-    rate: Option<f64>,
+    /// The hub's rate, rad/s.
+    rate: f64,
     frequencies: Vec<f64>,
     damping_ratios: Vec<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -185,6 +185,11 @@ pub(crate) fn main(
         max_iterations: integration.newton.max_iterations,
     };
     let mut results = Vec::new();
+    // The scene's own hub in the static problem: its constant rate, else at rest.
+    let scene_rate = match problem.hub {
+        HubDrive::Prescribed(Prescribed::ConstantRate { rate }) => rate,
+        _ => 0.0,
+    };
     let sweep_rates: Vec<Option<f64>> = match &rates {
         Rates::Scene => vec![None],
         Rates::One(r) => vec![Some(*r)],
@@ -225,7 +230,7 @@ pub(crate) fn main(
             .eigenpairs()
             .map_err(|e| Failure::Failed(format!("{file}: {e}")))?;
         results.push(at_rate(
-            *rate,
+            rate.unwrap_or(scene_rate),
             &pairs,
             &tip_columns,
             count,
@@ -286,7 +291,7 @@ pub(crate) fn main(
 /// The eigenvalues at one rate sorted into frequencies (`Im s > 0`, ascending, the first
 /// `count`), real eigenvalues and the rigid rotation of a free hub (a double zero).
 fn at_rate(
-    rate: Option<f64>,
+    rate: f64,
     pairs: &[ritz::simulator::vibration::Eigenpair],
     tip_columns: &[ritz::nalgebra::Vector3<f64>],
     count: usize,
@@ -342,9 +347,7 @@ fn at_rate(
 
 fn print_one(out: &mut impl Write, file: &str, title: &str, r: &AtRate) -> io::Result<()> {
     writeln!(out, "modes       {file}: {title}")?;
-    if let Some(rate) = r.rate {
-        writeln!(out, "hub rate    {rate} rad/s (constant)")?;
-    }
+    writeln!(out, "hub rate    {} rad/s", r.rate)?;
     writeln!(
         out,
         "  mode   frequency (rad/s)   frequency (Hz)   damping ratio"
@@ -374,12 +377,7 @@ fn print_sweep(out: &mut impl Write, file: &str, sweep: &Sweep) -> io::Result<()
     )?;
     for r in &sweep.sweep {
         let f: Vec<String> = r.frequencies.iter().map(|f| format!("{f:.6e}")).collect();
-        writeln!(
-            out,
-            "  rate {:>10}   {}",
-            r.rate.unwrap_or(0.0),
-            f.join("  ")
-        )?;
+        writeln!(out, "  rate {:>10}   {}", r.rate, f.join("  "))?;
     }
     Ok(())
 }
@@ -401,7 +399,7 @@ fn draw_campbell(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let root = SVGBackend::with_string(svg, (900, 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let rates: Vec<f64> = sweep.sweep.iter().map(|r| r.rate.unwrap_or(0.0)).collect();
+    let rates: Vec<f64> = sweep.sweep.iter().map(|r| r.rate).collect();
     let (low, high) = (rates[0], *rates.last().expect("a rate"));
     let x = if high > low {
         low..high
@@ -453,7 +451,7 @@ fn draw_campbell(
         let points: Vec<(f64, f64)> = sweep
             .sweep
             .iter()
-            .filter_map(|r| Some((r.rate.unwrap_or(0.0), *r.frequencies.get(m)?)))
+            .filter_map(|r| Some((r.rate, *r.frequencies.get(m)?)))
             .collect();
         chart.draw_series(LineSeries::new(
             points.iter().copied(),

@@ -527,6 +527,21 @@ fn the_gauss_point_exact_tangent_matches_central_differences() {
             ));
         }
     }
+    // The generic evaluator, whose stations share one recursion a direction
+    // (`second_derivatives_shared`), at order 4 (the third derivatives on a stencil).
+    for motion in MOTIONS {
+        let link = demo_link(motion, LOADS[LOADS.len() - 1]);
+        let generic = ritz::reference::generic::GenericKinematics::new(model.coordinates, 4)
+            .expect("order in range");
+        let mut gauss =
+            FlexibleLink::new(&link, Box::new(generic), model.coordinates).expect("builds");
+        gauss.use_gauss_points();
+        links.push((
+            format!("generic order 4, {motion}"),
+            gauss,
+            model.coordinates,
+        ));
+    }
     for (name, mut link, coordinates) in links {
         let mut rng = ritz_tests::rng(9);
         let dimension = link.dimension();

@@ -25,6 +25,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{FlexibleLink, Station, axial, axial_of_product};
+use crate::Pose;
 use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
 
@@ -122,7 +123,8 @@ impl FlexibleLink {
             }
         }
         let m = self.kinematics.order();
-        if m > 2 {
+        // (D³X[e_j, q̇, q̇] vanishes at rest.)
+        if m > 2 && v.iter().any(|&x| x != 0.0) {
             // D²X[v, v] at q + s e_j is a polynomial of degree m − 2 in s.
             let half_width = (m - 1) / 2;
             let weights = central_weights(half_width);
@@ -148,6 +150,96 @@ impl FlexibleLink {
                 shifted[j] = q[j];
                 out.rotation3[j] = r3;
                 out.displacement3[j] = u3;
+            }
+        }
+        out
+    }
+
+    /// [`FlexibleLink::second_derivatives_at`] at every `ξ` of `xis` where `needed[g]`
+    /// (zeros elsewhere), each polarisation direction's `D²X` at all stations from one
+    /// call of the kinematics' `stations_at` (kinematics that share the work between
+    /// stations: the generic evaluator).
+    fn second_derivatives_shared(
+        &self,
+        xis: &[f64],
+        needed: &[bool],
+        q: &[f64],
+        v: &[f64],
+    ) -> Vec<SecondDerivatives> {
+        let n = self.n;
+        let count = xis.len();
+        let mut out: Vec<SecondDerivatives> =
+            (0..count).map(|_| SecondDerivatives::zeros(n)).collect();
+        let mut poses = vec![[Pose::identity(); 3]; count];
+        let mut d_rotation = vec![Matrix3::zeros(); count * n];
+        let mut d_displacement = vec![Vector3::zeros(); count * n];
+        let mut second = |at: &[f64], direction: &[f64]| -> Vec<(Matrix3<f64>, Vector3<f64>)> {
+            let shared = self.kinematics.stations_at(
+                xis,
+                at,
+                direction,
+                &mut poses,
+                &mut d_rotation,
+                &mut d_displacement,
+            );
+            debug_assert!(shared, "checked by the caller");
+            poses
+                .iter()
+                .map(|[_, _, d2]| (d2.rotation, d2.displacement))
+                .collect()
+        };
+        let mut direction = vec![0.0; n];
+        let mut diagonal = Vec::with_capacity(n);
+        for i in 0..n {
+            direction[i] = 1.0;
+            diagonal.push(second(q, &direction));
+            direction[i] = 0.0;
+        }
+        for i in 0..n {
+            for (g, out) in out.iter_mut().enumerate() {
+                let index = out.index(i, i);
+                (out.rotation[index], out.displacement[index]) = diagonal[i][g];
+            }
+            for j in i + 1..n {
+                direction[i] = 1.0;
+                direction[j] = 1.0;
+                let sum = second(q, &direction);
+                direction[i] = 0.0;
+                direction[j] = 0.0;
+                // D²X[e_i + e_j] = X_{,ii} + 2 X_{,ij} + X_{,jj}.
+                for (g, out) in out.iter_mut().enumerate() {
+                    let index = out.index(i, j);
+                    out.rotation[index] = 0.5 * (sum[g].0 - diagonal[i][g].0 - diagonal[j][g].0);
+                    out.displacement[index] =
+                        0.5 * (sum[g].1 - diagonal[i][g].1 - diagonal[j][g].1);
+                }
+            }
+        }
+        let m = self.kinematics.order();
+        if m > 2 && v.iter().any(|&x| x != 0.0) {
+            // D²X[v, v] at q + s e_j is a polynomial of degree m − 2 in s.
+            let half_width = (m - 1) / 2;
+            let weights = central_weights(half_width);
+            let s = 0.5 / half_width as f64;
+            let mut shifted = q.to_vec();
+            for j in 0..n {
+                for (k, w) in weights.iter().enumerate() {
+                    let offset = (k + 1) as f64 * s;
+                    shifted[j] = q[j] + offset;
+                    let plus = second(&shifted, v);
+                    shifted[j] = q[j] - offset;
+                    let minus = second(&shifted, v);
+                    for (g, out) in out.iter_mut().enumerate() {
+                        out.rotation3[j] += (w / s) * (plus[g].0 - minus[g].0);
+                        out.displacement3[j] += (w / s) * (plus[g].1 - minus[g].1);
+                    }
+                }
+                shifted[j] = q[j];
+            }
+        }
+        for (out, &needed) in out.iter_mut().zip(needed) {
+            if !needed {
+                *out = SecondDerivatives::zeros(n);
             }
         }
         out
@@ -198,17 +290,22 @@ impl FlexibleLink {
             && base.origin_acceleration == Vector3::zeros();
         let stations_need = !(at_rest && (cq == 0.0 || still));
         let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
+        let needed: Vec<bool> = (0..=tip)
+            .map(|g| (g < tip && stations_need) || (g == tip && tip_needs))
+            .collect();
         let computed: Vec<SecondDerivatives> = match &self.taylor {
             Some(_) => Vec::new(),
+            None if self.shares_stations && stations_need => {
+                let xis: Vec<f64> = self.tangent_stations().collect();
+                self.second_derivatives_shared(&xis, &needed, qe, ve)
+            }
             None => self
                 .tangent_stations()
-                .enumerate()
-                .map(
-                    |(g, xi)| match (g < tip && stations_need) || (g == tip && tip_needs) {
-                        true => self.second_derivatives_at(xi, qe, ve),
-                        false => SecondDerivatives::zeros(n),
-                    },
-                )
+                .zip(&needed)
+                .map(|(xi, &needed)| match needed {
+                    true => self.second_derivatives_at(xi, qe, ve),
+                    false => SecondDerivatives::zeros(n),
+                })
                 .collect(),
         };
         let second = |g: usize| self.second_at(&computed, g);
