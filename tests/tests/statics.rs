@@ -424,3 +424,41 @@ fn an_oblique_tip_load_bends_in_two_planes_and_twists() {
     // Measured 1.1e-10.
     assert!(error < 1.2e-9, "{error:e}");
 }
+
+/// The static response to a small extra tip force `δF e2` at a loaded equilibrium is
+/// `K_eff⁻¹ B δF` to `O(δF²)`, `B_i = L u_{,i}(1)·e2` (the dead force's generalised force
+/// per newton): halving `δF` quarters the difference.
+#[test]
+fn the_response_to_a_small_extra_load_is_the_linearised_one() {
+    let settings = StaticSettings {
+        tolerance: 1e-13,
+        ..StaticSettings::default()
+    };
+    let equilibrium = |alpha: f64| {
+        let mut link = cantilever(alpha, 6, 4);
+        let q = statics::equilibrium(&mut link, &settings)
+            .expect("converges")
+            .q;
+        (link, q)
+    };
+    let (mut link, q) = equilibrium(3.0);
+    let tangent = link.static_tangent(&q);
+    let columns = link.tip_displacement_columns(q.as_slice());
+    let b = DVector::from_iterator(columns.len(), columns.iter().map(|c| c.y));
+    let linear = tangent.lu().solve(&b).expect("K_eff regular");
+    let mut differences = Vec::new();
+    for delta in [1e-2, 5e-3, 2.5e-3] {
+        let (_, shifted) = equilibrium(3.0 + delta);
+        let difference = (&shifted - &q - &linear * delta).amax();
+        differences.push(difference);
+    }
+    let ratios = [
+        differences[0] / differences[1],
+        differences[1] / differences[2],
+    ];
+    println!("δF = 1e-2, 5e-3, 2.5e-3: differences {differences:?}; ratios {ratios:?}");
+    for r in ratios {
+        // Measured 3.9964 and 3.9982.
+        assert!((r - 4.0).abs() < 0.04, "{ratios:?}");
+    }
+}
