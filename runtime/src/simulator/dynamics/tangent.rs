@@ -290,19 +290,18 @@ impl FlexibleLink {
             && base.origin_acceleration == Vector3::zeros();
         let stations_need = !(at_rest && (cq == 0.0 || still));
         let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
-        let needed: Vec<bool> = (0..=tip)
-            .map(|g| (g < tip && stations_need) || (g == tip && tip_needs))
-            .collect();
+        let needed = |g: usize| (g < tip && stations_need) || (g == tip && tip_needs);
         let computed: Vec<SecondDerivatives> = match &self.taylor {
             Some(_) => Vec::new(),
             None if self.shares_stations && stations_need => {
                 let xis: Vec<f64> = self.tangent_stations().collect();
+                let needed: Vec<bool> = (0..xis.len()).map(needed).collect();
                 self.second_derivatives_shared(&xis, &needed, qe, ve)
             }
             None => self
                 .tangent_stations()
-                .zip(&needed)
-                .map(|(xi, &needed)| match needed {
+                .enumerate()
+                .map(|(g, xi)| match needed(g) {
                     true => self.second_derivatives_at(xi, qe, ve),
                     false => SecondDerivatives::zeros(n),
                 })
