@@ -207,3 +207,22 @@ fn bad_arguments_exit_2_with_one_line_and_write_nothing() {
         assert!(!dir.join("o").exists(), "{args:?} wrote o/");
     }
 }
+
+#[test]
+fn no_equilibrium_exits_1_with_one_line_and_writes_nothing() {
+    // A load that overflows: every increment's residual is infinite, down to 1/1024.
+    let dir = scratch("failed");
+    let scene = format!(
+        "{BEAM}[load]\nforce = [0.0, 1e300, 0.0]\n[simulation]\nduration = 1.0\nstep = 0.01\n"
+    );
+    fs::write(dir.join("c.toml"), scene).expect("scene");
+    let output = ritz(&dir, &["modes", "c.toml", "--out", "o"]);
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+    let err = text(&output.stderr);
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(
+        err.contains("no static equilibrium found at load factor"),
+        "{err:?}"
+    );
+    assert!(!dir.join("o").exists());
+}
