@@ -462,3 +462,36 @@ fn the_response_to_a_small_extra_load_is_the_linearised_one() {
         assert!((r - 4.0).abs() < 0.04, "{ratios:?}");
     }
 }
+
+/// The elastica at `PL²/EI = 3` by order (8 modes) and by modes (order 12): the series'
+/// and the trial functions' convergence, each printed as a table for VALIDATION.md.
+#[test]
+fn the_elastica_converges_in_order_and_in_modes() {
+    let (x, y, theta) = elastica(3.0);
+    let error = |order: usize, modes: usize| {
+        let mut link = cantilever(3.0, order, modes);
+        let (rx, ry, rtheta, _) = ritz_tip(&mut link);
+        (rx - x)
+            .abs()
+            .max((ry - y).abs())
+            .max((rtheta - theta).abs())
+    };
+    let by_order: Vec<(usize, f64)> = [2, 4, 6, 8, 10, 12]
+        .into_iter()
+        .map(|m| (m, error(m, 8)))
+        .collect();
+    let by_modes: Vec<(usize, f64)> = [2, 4, 6, 8, 10]
+        .into_iter()
+        .map(|p| (p, error(12, p)))
+        .collect();
+    println!("by order (8 modes): {by_order:?}");
+    println!("by modes (order 12): {by_modes:?}");
+    // Measured: by order 0.67, 2.3e-2, 6.9e-4, 1.1e-5, 1.05e-7, 7.2e-10 (each step ≥ 29×);
+    // by modes 3.7e-3, 5.0e-6, 1.1e-8, 7.2e-10, 7.2e-10 (the order-12 floor).
+    for w in by_order.windows(2) {
+        assert!(w[1].1 < 0.1 * w[0].1, "{by_order:?}");
+    }
+    for w in by_modes.windows(2) {
+        assert!(w[1].1 < 0.125 * w[0].1 || w[1].1 < 1e-9, "{by_modes:?}");
+    }
+}
