@@ -162,9 +162,17 @@ fn spin_up_order_1_diverges_above_the_first_frequency_and_order_2_stays_bounded(
 
 /// The spin-up at order 2 on the generic path with `modes` Legendre modes: peak |u2|.
 fn spin_up_generic(modes: usize, rate: f64) -> (f64, f64) {
+    spin_up_generic_at(2, modes, rate, 20.0)
+}
+
+/// The spin-up at `order` on the generic path with `modes` Legendre modes over
+/// `duration`: peak |u2| and its time.
+fn spin_up_generic_at(order: usize, modes: usize, rate: f64, duration: f64) -> (f64, f64) {
     let scene = load("spin_up.toml", |t| {
         t.replace("modes = 4", &format!("modes = {modes}"))
             .replace("rate = 6.0", &format!("rate = {rate:?}"))
+            .replace("order = 2", &format!("order = {order}"))
+            .replace("duration = 20.0", &format!("duration = {duration:?}"))
     });
     assert_eq!(scene.model.modes, modes);
     let fields = scene.model.field_specs();
@@ -289,4 +297,39 @@ fn spin_up_matches_an_independent_reference() {
         assert!(relative < tolerance, "{}", rows.last().expect("pushed"));
     }
     println!("{}", rows.join("\n"));
+}
+
+/// The spin-up against a geometrically exact reference: the discrete elastica of
+/// `ritz_tests::spin_up_chain` (rigid rods and rotational springs, absolute angles, RK4),
+/// second order in `1/N` and extrapolated by Richardson from 8 and 16 rods. Over the
+/// first 7.5 s (the peak is at 6.76 s), ritz's order-2 peak lies 0.37 % above it and
+/// order 4 within its own modes' and steps' floor.
+#[test]
+fn the_spin_up_converges_in_order_to_a_geometrically_exact_chain() {
+    use ritz_tests::spin_up_chain::{simulate, stable_step};
+    let case = ritz_tests::spin_up_reference::SpinUpCase {
+        duration: 7.5,
+        ..ritz_tests::spin_up_reference::SpinUpCase::benchmark(6.0)
+    };
+    let peaks: Vec<f64> = [4, 8, 16]
+        .iter()
+        .map(|&n| simulate(&case, n, stable_step(&case, n)).peak)
+        .collect();
+    let (d0, d1) = (peaks[1] - peaks[0], peaks[2] - peaks[1]);
+    let reference = (4.0 * peaks[2] - peaks[1]) / 3.0;
+    let (order2, _) = spin_up_generic_at(2, 4, 6.0, 7.5);
+    let (order4, _) = spin_up_generic_at(4, 4, 6.0, 7.5);
+    let e2 = (order2 - reference) / reference;
+    let e4 = (order4 - reference) / reference;
+    println!(
+        "chain N = 4, 8, 16: {peaks:?} (changes' ratio {:.3}); extrapolated {reference:.7} m; \
+         ritz order 2: {order2:.7} ({e2:.2e}), order 4: {order4:.7} ({e4:.2e})",
+        d0 / d1
+    );
+    // Second order in 1/N (measured 4.02 at N = 8, 16, 32 over the full run).
+    assert!((d0 / d1 - 4.0).abs() < 0.2, "{}", d0 / d1);
+    // Measured 3.67e-3 and 6.6e-6 (the chain's extrapolation from N = 8, 16 is good to
+    // about 8e-6, the full run's from N = 16, 32 to about 1e-6).
+    assert!((e2 - 3.67e-3).abs() < 5e-5, "{e2:e}");
+    assert!(e4.abs() < 7e-5, "{e4:e}");
 }
