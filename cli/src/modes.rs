@@ -116,8 +116,11 @@ fn parse_rates(text: Option<&str>) -> Result<Rates, Failure> {
                     return Err(bad(&format!("more than {MAX_RATES} rates")));
                 }
             }
-            if rates.last().is_some_and(|&last| last < b - 1e-9 * s) {
-                rates.push(b);
+            match rates.last_mut() {
+                // Within 1e-9 S of B: B itself (no 0.30000000000000004, no 5.6e-17 rad/s
+                // for 0).
+                Some(last) if *last >= b - 1e-9 * s => *last = b,
+                _ => rates.push(b),
             }
             if rates.len() > MAX_RATES {
                 return Err(bad(&format!("more than {MAX_RATES} rates")));
@@ -167,6 +170,16 @@ pub(crate) fn main(
     }
     let problem =
         statics::static_link(&base).map_err(|e| Failure::Input(format!("{file}: {e}")))?;
+    // Every rate of a sweep must have an equilibrium (gravity along the hub axis when it
+    // turns): checked before any work.
+    if let Rates::Sweep(all) = &rates {
+        for &rate in all {
+            let mut at = base.clone();
+            at.hub = HubDrive::Prescribed(Prescribed::ConstantRate { rate });
+            statics::static_link(&at)
+                .map_err(|e| Failure::Input(format!("{file}: at rate {rate} rad/s: {e}")))?;
+        }
+    }
     let chosen = choose(compiled, &scene)?;
     let coordinates = chosen.coordinates.clone();
     let mut link = FlexibleLink::new(&problem, chosen.kinematics, &coordinates)

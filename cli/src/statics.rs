@@ -65,7 +65,23 @@ pub(crate) fn main(
     options: &StaticOptions<'_>,
 ) -> Result<(), Failure> {
     let mut load_factor = None;
-    let result = solve(compiled, options, &mut load_factor);
+    // The files first, so that stdout never reports what could not be written.
+    let result = solve(compiled, options, &mut load_factor).and_then(|(converged, summary)| {
+        if let Some(dir) = options.out {
+            let json = serde_json::to_string_pretty(&converged)
+                .map_err(|e| Failure::Failed(format!("cannot write JSON: {e}")))?;
+            let svg = summary.shape_svg()?;
+            output::write_atomically(
+                dir,
+                &[
+                    ("static.json", format!("{json}\n").as_bytes()),
+                    ("shape.svg", svg.as_bytes()),
+                ],
+            )
+            .map_err(Failure::Failed)?;
+        }
+        Ok((converged, summary))
+    });
     if options.json {
         let text = match &result {
             Ok((converged, _)) => serde_json::to_string(converged),
@@ -79,7 +95,12 @@ pub(crate) fn main(
                 load_factor,
                 reason: &one_line(reason),
             }),
-            Err(_) => Ok(String::new()),
+            Err(Failure::Io(e)) => serde_json::to_string(&NotConverged {
+                status: "failed",
+                load_factor: None,
+                reason: &one_line(&e.to_string()),
+            }),
+            Err(Failure::BatchErrors) => Ok(String::new()),
         }
         .map_err(|e| Failure::Failed(format!("cannot write JSON: {e}")))?;
         if !text.is_empty() {
@@ -87,19 +108,6 @@ pub(crate) fn main(
         }
     }
     let (converged, summary) = result?;
-    if let Some(dir) = options.out {
-        let json = serde_json::to_string_pretty(&converged)
-            .map_err(|e| Failure::Failed(format!("cannot write JSON: {e}")))?;
-        let svg = summary.shape_svg()?;
-        output::write_atomically(
-            dir,
-            &[
-                ("static.json", format!("{json}\n").as_bytes()),
-                ("shape.svg", svg.as_bytes()),
-            ],
-        )
-        .map_err(Failure::Failed)?;
-    }
     if !options.json {
         summary.print(&mut io::stdout().lock(), &converged, options.out)?;
     }

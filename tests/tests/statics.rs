@@ -177,11 +177,11 @@ fn the_holding_torque_holds_a_torque_driven_hub_at_rest() {
         .iter()
         .map(|s| s.observables.hub_angle.abs())
         .fold(0.0, f64::max);
-    // Without the load's moment the hub would turn by τ t²/(2 I) ≈ 0.09 rad.
+    // Without the load's moment in the hub's equation it turns by 0.15 rad (measured).
     println!("holding torque {torque:.6}; largest hub angle over 0.5 s {drift:.2e}");
     assert!(torque.abs() > 1.0, "{torque}");
     // Measured 5.3e-17: round-off.
-    assert!(drift < 1e-15, "{drift:e}");
+    assert!(drift < 5e-16, "{drift:e}");
 }
 
 /// The static link of a scene `text` on the generic evaluator at its order.
@@ -459,7 +459,7 @@ fn the_response_to_a_small_extra_load_is_the_linearised_one() {
     println!("δF = 1e-2, 5e-3, 2.5e-3: differences {differences:?}; ratios {ratios:?}");
     for r in ratios {
         // Measured 3.9964 and 3.9982.
-        assert!((r - 4.0).abs() < 0.04, "{ratios:?}");
+        assert!((r - 4.0).abs() < 0.02, "{ratios:?}");
     }
 }
 
@@ -494,4 +494,39 @@ fn the_elastica_converges_in_order_and_in_modes() {
     for w in by_modes.windows(2) {
         assert!(w[1].1 < 0.125 * w[0].1 || w[1].1 < 1e-9, "{by_modes:?}");
     }
+}
+
+/// `K_eff` against central differences where every station's second derivatives count:
+/// a turning hub, gravity along its axis, a payload and a follower tip load, out of plane
+/// too, at order 4 on the generic evaluator (the Gauss-point exact tangent, shared
+/// between stations).
+#[test]
+fn the_static_tangent_of_a_turning_loaded_link_is_the_derivative_of_its_residual() {
+    let text = "[beam]\nlength = 1.2\nrho_a = 0.8\nrho_i = [2e-3, 1e-3, 1e-3]\nei = [1.0, 1.5]\ngj = 0.9\n\
+         [model]\norder = 4\nmodes = 3\neffects = [\"torsion\", \"bending_y\", \"bending_z\", \"rotary_inertia\", \"payload\", \"gravity\"]\n\
+         [hub]\nradius = 0.2\nmotion = { kind = \"constant_rate\", rate = 1.5 }\n\
+         [payload]\nmass = 0.3\ninertia = [1e-3, 2e-3, 2e-3]\n\
+         [gravity]\ng = [0.0, 0.0, -9.81]\n\
+         [load]\nforce = [0.1, 0.4, 0.3]\nmoment = [0.05, 0.0, 0.1]\nfollower = true\n\
+         [simulation]\nduration = 1.0\nstep = 0.1\n";
+    let mut link = static_problem(text);
+    let q = statics::equilibrium(&mut link, &StaticSettings::default())
+        .expect("converges")
+        .q;
+    let n = q.len();
+    let tangent = link.static_tangent(&q);
+    let h = 1e-5;
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let (mut plus, mut minus) = (q.clone(), q.clone());
+        plus[j] += h;
+        minus[j] -= h;
+        let (mut rp, mut rm) = (DVector::zeros(n), DVector::zeros(n));
+        link.static_residual(&plus, &mut rp);
+        link.static_residual(&minus, &mut rm);
+        let column = (rp - rm) / (2.0 * h);
+        worst = worst.max((column - tangent.column(j)).amax() / tangent.amax());
+    }
+    println!("turning, loaded: K_eff against central differences {worst:.2e}");
+    assert!(worst < 2e-10, "{worst:e}");
 }

@@ -331,3 +331,40 @@ fn a_tip_mass_on_the_rotating_cantilever() {
     // Measured 2.4e-9.
     assert!(worst < 2.5e-8, "{worst:e}");
 }
+
+/// A round section's bending frequencies come in equal pairs (`bending_y` with
+/// `bending_z`): each pair's two modes are independent, not one vector twice.
+#[test]
+fn a_repeated_frequency_has_two_independent_modes() {
+    let text = "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+                [model]\norder = 1\nmodes = 3\neffects = [\"bending_y\", \"bending_z\"]\n\
+                [simulation]\nduration = 1.0\nstep = 0.1\n";
+    let scene = scene::parse(text, std::path::Path::new("round.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, 1).expect("order");
+    let mut link =
+        FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("builds");
+    let q = ritz::nalgebra::DVector::zeros(link.dimension());
+    let mut pairs: Vec<_> = link
+        .linearise(&q)
+        .eigenpairs()
+        .expect("M regular")
+        .into_iter()
+        .filter(|p| p.value.im > 0.0)
+        .collect();
+    pairs.sort_by(|a, b| a.value.im.total_cmp(&b.value.im));
+    let mut worst: f64 = 0.0;
+    for pair in pairs.chunks(2).take(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert!(
+            (a.value.im - b.value.im).abs() < 1e-9 * a.value.im,
+            "a pair"
+        );
+        let overlap = a.mode.dotc(&b.mode).norm() / (a.mode.norm() * b.mode.norm());
+        worst = worst.max(overlap);
+    }
+    println!("largest overlap of a pair's modes {worst:.2e}");
+    // Orthogonal to round-off (measured 7.7e-17); one vector twice gives 1.
+    assert!(worst < 1e-12, "{worst:e}");
+}

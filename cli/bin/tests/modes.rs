@@ -226,3 +226,22 @@ fn no_equilibrium_exits_1_with_one_line_and_writes_nothing() {
     );
     assert!(!dir.join("o").exists());
 }
+
+#[test]
+fn a_sweep_through_rates_without_an_equilibrium_exits_2() {
+    // Gravity in the plane of rotation: no relative equilibrium at any rate but 0.
+    let dir = scratch("sweep-gravity");
+    let scene = format!("{BEAM}[simulation]\nduration = 1.0\nstep = 0.01\n").replace(
+        "effects = [\"bending_z\"]",
+        "effects = [\"bending_z\", \"gravity\"]",
+    ) + "[gravity]\ng = [9.81, 0.0, 0.0]\n";
+    fs::write(dir.join("c.toml"), scene).expect("scene");
+    let output = ritz(&dir, &["modes", "c.toml", "--rate", "0:4:2", "--out", "o"]);
+    assert_eq!(output.status.code(), Some(2));
+    let err = text(&output.stderr);
+    assert!(
+        err.contains("at rate 2 rad/s") && err.contains("no relative equilibrium"),
+        "{err}"
+    );
+    assert!(!dir.join("o").exists());
+}

@@ -105,21 +105,68 @@ fn the_elastica_tip_matches_the_published_table_and_the_files_hold_the_same_obje
 
 #[test]
 fn a_held_torque_hub_reports_the_moment_of_the_tip_load() {
-    // Moment balance about the hub axis: the holding torque is −P (r + L + u1) for the
-    // dead force P e2 at the tip, whatever the model's order.
+    // Moment balance about the hub axis, whatever the model's order: the holding torque is
+    // −[(r + L + u1) F_y − u2 F_x] − M_z for the tip force F and moment M in the hub frame
+    // (a follower force turns with the tip: F = R(1) f, which is R_z(θ_tip) f once the
+    // series is orthogonal to round-off: order 16 there).
     let dir = scratch("torque");
     let hub =
         "{ kind = \"torque\", inertia = 2.0, profile = { kind = \"constant\", amplitude = 1.0 } }";
-    fs::write(dir.join("c.toml"), cantilever(1.5, 6, 4, hub, "")).expect("scene");
-    let object = json(&ritz_static(&dir, &["c.toml", "--json"]));
-    let tip = vector(&object["tip_u"]);
-    let torque = object["hub_torque"].as_f64().expect("a number");
-    let balance = -1.5 * (0.25 + 2.0 + tip[0]);
-    println!("hub torque {torque}, moment balance {balance}");
-    assert!(
-        (torque - balance).abs() < 1e-12 * balance.abs(),
-        "{torque} vs {balance}"
-    );
+    for (extra, follower, order) in [
+        ("", false, 6),
+        ("moment = [0.0, 0.0, 0.4]\n", false, 6),
+        ("moment = [0.0, 0.0, -0.3]\nfollower = true\n", true, 16),
+    ] {
+        let scene = cantilever(1.5, order, 4, hub, "").replace(
+            "force = [0.0, 1.5, 0.0]\n",
+            &format!("force = [0.0, 1.5, 0.0]\n{extra}"),
+        );
+        fs::write(dir.join("c.toml"), scene).expect("scene");
+        let object = json(&ritz_static(&dir, &["c.toml", "--json"]));
+        let tip = vector(&object["tip_u"]);
+        let theta = vector(&object["tip_rotation"])[2];
+        let torque = object["hub_torque"].as_f64().expect("a number");
+        let (fx, fy) = if follower {
+            (-1.5 * theta.sin(), 1.5 * theta.cos())
+        } else {
+            (0.0, 1.5)
+        };
+        let mz = match extra {
+            "" => 0.0,
+            _ if follower => -0.3,
+            _ => 0.4,
+        };
+        let balance = -((0.25 + 2.0 + tip[0]) * fy - tip[1] * fx) - mz;
+        println!("{extra:?}: hub torque {torque}, moment balance {balance}");
+        // Measured equal to the last digit or two.
+        assert!(
+            (torque - balance).abs() < 1e-14 * balance.abs(),
+            "{torque} vs {balance}"
+        );
+    }
+}
+
+#[test]
+fn a_spin_up_hub_is_taken_at_its_final_rate() {
+    let dir = scratch("final-rate");
+    let mut objects = Vec::new();
+    for hub in [
+        "{ kind = \"spin_up\", rate = 3.0, ramp = 5.0 }",
+        "{ kind = \"constant_rate\", rate = 3.0 }",
+    ] {
+        fs::write(dir.join("c.toml"), cantilever(0.75, 4, 3, hub, "")).expect("scene");
+        objects.push(json(&ritz_static(&dir, &["c.toml", "--json"])));
+    }
+    assert_eq!(objects[0], objects[1]);
+    // The rate matters: centrifugal stiffening reduces the deflection.
+    fs::write(
+        dir.join("c.toml"),
+        cantilever(0.75, 4, 3, "{ kind = \"fixed\" }", ""),
+    )
+    .expect("scene");
+    let fixed = json(&ritz_static(&dir, &["c.toml", "--json"]));
+    let (spun, at_rest) = (vector(&objects[0]["tip_u"])[1], vector(&fixed["tip_u"])[1]);
+    assert!(spun < 0.9 * at_rest, "{spun} vs {at_rest}");
 }
 
 #[test]
@@ -130,9 +177,12 @@ fn forced_load_steps_are_taken_and_reported() {
         cantilever(0.75, 4, 3, "{ kind = \"fixed\" }", ""),
     )
     .expect("scene");
-    let object = json(&ritz_static(&dir, &["c.toml", "--json", "--steps", "4"]));
-    assert_eq!(object["load_steps"], 4);
-    assert_eq!(object["status"], "converged");
+    for steps in [4, 49] {
+        let n = steps.to_string();
+        let object = json(&ritz_static(&dir, &["c.toml", "--json", "--steps", &n]));
+        assert_eq!(object["load_steps"], steps);
+        assert_eq!(object["status"], "converged");
+    }
 }
 
 #[test]

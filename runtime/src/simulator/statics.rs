@@ -161,14 +161,14 @@ pub fn equilibrium(
     let mut iterations = 0;
     let mut load_steps = 0;
     let mut reached = 0.0;
-    let mut increment = settings.load_steps.map_or(1.0, |n| 1.0 / n.max(1) as f64);
+    let mut increment: f64 = 1.0;
     let forced = settings.load_steps.is_some();
     let mut residual = 0.0;
     while reached < 1.0 {
-        let target = if forced {
-            ((load_steps + 1) as f64 * increment).min(1.0)
-        } else {
-            (reached + increment).min(1.0)
+        let target = match settings.load_steps {
+            // Exactly N increments: the last target is 1 to the bit.
+            Some(steps) => ((load_steps + 1) as f64 / steps.max(1) as f64).min(1.0),
+            None => (reached + increment).min(1.0),
         };
         link.set_load_factor(target);
         let mut trial = q.clone();

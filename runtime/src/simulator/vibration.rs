@@ -80,35 +80,50 @@ impl Linearised {
                 a[(n + i, n + j)] = -mc[(i, j)];
             }
         }
-        let values = a.clone().complex_eigenvalues();
+        let schur = nalgebra::linalg::Schur::try_new(a.clone(), f64::EPSILON, 1000 * 2 * n)
+            .ok_or_else(|| "the eigenvalues did not converge (Schur iterations)".to_string())?;
+        let values = schur.complex_eigenvalues();
         let size = a.amax().max(1.0);
         let a = a.map(|x| Complex::new(x, 0.0));
-        values
-            .iter()
-            .map(|&s| {
-                // Inverse iteration, shifted off `s` by a relative 1e-10 so the solve is
-                // regular: two steps reach round-off for a simple eigenvalue.
-                let shift = s + Complex::new(1e-10 * size, 1e-10 * size);
-                let shifted = &a - DMatrix::identity(2 * n, 2 * n) * shift;
-                let lu = shifted.lu();
-                let mut x = DVector::from_element(2 * n, Complex::new(1.0, 0.0));
-                for _ in 0..3 {
-                    x = lu
-                        .solve(&x)
-                        .ok_or_else(|| "an eigenvector's shifted system is singular".to_string())?;
-                    let norm = x.norm();
-                    x /= Complex::new(norm, 0.0);
+        let mut found: Vec<(Complex<f64>, DVector<Complex<f64>>)> = Vec::new();
+        let mut pairs = Vec::with_capacity(2 * n);
+        for (k, &s) in values.iter().enumerate() {
+            // Inverse iteration, shifted off `s` by a relative 1e-10 so the solve is
+            // regular: a few steps reach round-off for a simple eigenvalue. A repeated
+            // eigenvalue's copies start from different vectors and are kept orthogonal to
+            // the ones already found at (nearly) the same value.
+            let shift = s + Complex::new(1e-10 * size, 1e-10 * size);
+            let lu = (&a - DMatrix::identity(2 * n, 2 * n) * shift).lu();
+            let mut x = DVector::from_fn(2 * n, |i, _| {
+                Complex::new(1.0 + 0.37 * ((i * (k + 1)) % 7) as f64, 0.0)
+            });
+            let near: Vec<&DVector<Complex<f64>>> = found
+                .iter()
+                .filter(|(t, _)| (t - s).norm() <= 1e-6 * size)
+                .map(|(_, v)| v)
+                .collect();
+            for _ in 0..3 {
+                x = lu
+                    .solve(&x)
+                    .ok_or_else(|| "an eigenvector's shifted system is singular".to_string())?;
+                for v in &near {
+                    let projection = v.dotc(&x);
+                    x -= *v * projection;
                 }
-                let mut mode = x.rows(0, n).into_owned();
-                let (largest, _) = mode.iter().enumerate().fold((0, 0.0), |(k, m), (i, z)| {
-                    if z.norm() > m { (i, z.norm()) } else { (k, m) }
-                });
-                let pivot = mode[largest];
-                if pivot.norm() > 0.0 {
-                    mode /= pivot;
-                }
-                Ok(Eigenpair { value: s, mode })
-            })
-            .collect()
+                let norm = x.norm();
+                x /= Complex::new(norm, 0.0);
+            }
+            found.push((s, x.clone()));
+            let mut mode = x.rows(0, n).into_owned();
+            let (largest, _) = mode.iter().enumerate().fold((0, 0.0), |(k, m), (i, z)| {
+                if z.norm() > m { (i, z.norm()) } else { (k, m) }
+            });
+            let pivot = mode[largest];
+            if pivot.norm() > 0.0 {
+                mode /= pivot;
+            }
+            pairs.push(Eigenpair { value: s, mode });
+        }
+        Ok(pairs)
     }
 }

@@ -339,12 +339,10 @@ impl FlexibleLink {
             return;
         }
         let n = self.n;
-        let mut derivative = self.gauss_work.borrow_mut();
-        let d = &mut derivative.1;
-        self.hub_load(t, q, Some(&mut d[..n]));
-        for (j, d_j) in d[..n].iter_mut().enumerate() {
-            out[(n, j)] -= cq * *d_j;
-            *d_j = 0.0;
+        let mut derivative = self.hub_load_work.borrow_mut();
+        self.hub_load(t, q, Some(&mut derivative[..]));
+        for (j, d_j) in derivative.iter().enumerate() {
+            out[(n, j)] -= cq * d_j;
         }
     }
 

@@ -152,6 +152,8 @@ pub struct FlexibleLink {
     tangent_work: RefCell<tangent::Scratch>,
     /// Elastic rows and zero accelerations, for the energies and the hub torque.
     gauss_work: RefCell<(Vec<f64>, Vec<f64>)>,
+    /// `∂Q_θ/∂q`, for the hub row of the tangent (`hub_load_stiffness`).
+    hub_load_work: RefCell<Vec<f64>>,
     /// The hub row and energies the last residual evaluation computed, with its state.
     last_evaluation: RefCell<LastEvaluation>,
     /// The largest term the last residual summed (`largest_residual_term`).
@@ -385,6 +387,7 @@ impl FlexibleLink {
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
+            hub_load_work: RefCell::new(vec![0.0; n]),
             last_evaluation: RefCell::new(LastEvaluation::default()),
             largest_term: std::cell::Cell::new(0.0),
             wide_registers: true,
@@ -511,8 +514,9 @@ impl FlexibleLink {
     }
 
     /// Scales the loads by `λ` from now on (continuation in the load factor, for the
-    /// static equilibrium): the tip load and gravity by `λ`, the hub's rate by `√λ`; `1`
-    /// restores the scene's loads.
+    /// static equilibrium): the tip load, gravity and the hub's angular acceleration by
+    /// `λ`, its rate by `√λ` (so the centrifugal load by `λ`); `1` restores the scene's
+    /// loads.
     pub fn set_load_factor(&mut self, factor: f64) {
         self.load_factor = factor;
         self.last_evaluation.get_mut().valid = false;

@@ -155,14 +155,12 @@ impl FlexibleLink {
         out
     }
 
-    /// [`FlexibleLink::second_derivatives_at`] at every `ξ` of `xis` where `needed[g]`
-    /// (zeros elsewhere), each polarisation direction's `D²X` at all stations from one
-    /// call of the kinematics' `stations_at` (kinematics that share the work between
-    /// stations: the generic evaluator).
+    /// [`FlexibleLink::second_derivatives_at`] at every `ξ` of `xis`, each polarisation
+    /// direction's `D²X` at all stations from one call of the kinematics' `stations_at`
+    /// (kinematics that share the work between stations: the generic evaluator).
     fn second_derivatives_shared(
         &self,
         xis: &[f64],
-        needed: &[bool],
         q: &[f64],
         v: &[f64],
     ) -> Vec<SecondDerivatives> {
@@ -237,11 +235,6 @@ impl FlexibleLink {
                 shifted[j] = q[j];
             }
         }
-        for (out, &needed) in out.iter_mut().zip(needed) {
-            if !needed {
-                *out = SecondDerivatives::zeros(n);
-            }
-        }
         out
     }
 
@@ -293,10 +286,10 @@ impl FlexibleLink {
         let needed = |g: usize| (g < tip && stations_need) || (g == tip && tip_needs);
         let computed: Vec<SecondDerivatives> = match &self.taylor {
             Some(_) => Vec::new(),
+            // Every station is needed then (the tip whenever the others are).
             None if self.shares_stations && stations_need => {
                 let xis: Vec<f64> = self.tangent_stations().collect();
-                let needed: Vec<bool> = (0..xis.len()).map(needed).collect();
-                self.second_derivatives_shared(&xis, &needed, qe, ve)
+                self.second_derivatives_shared(&xis, qe, ve)
             }
             None => self
                 .tangent_stations()
