@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use crate::Failure;
 use crate::output;
-use crate::run::{choose, one_line, validate_initial};
+use crate::run::{check_out_dir, choose, one_line, validate_initial};
 
 /// The options of `ritz modes`.
 pub(crate) struct ModesOptions<'a> {
@@ -137,14 +137,8 @@ pub(crate) fn main(
     options: &ModesOptions<'_>,
 ) -> Result<(), Failure> {
     let rates = parse_rates(options.rate)?;
-    if let Some(out) = options.out
-        && out.exists()
-        && !out.is_dir()
-    {
-        return Err(Failure::Input(format!(
-            "--out {}: exists and is not a directory",
-            out.display()
-        )));
+    if let Some(out) = options.out {
+        check_out_dir(out)?;
     }
     let scene = ritz::scene::load(options.scene).map_err(|e| Failure::Input(e.to_string()))?;
     for warning in &scene.warnings {

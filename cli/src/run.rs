@@ -51,12 +51,7 @@ pub fn run(
     }
     validate_initial(&scene)?;
     let out = out.map_or_else(|| default_out(scene_file), Path::to_path_buf);
-    if out.exists() && !out.is_dir() {
-        return Err(Failure::Input(format!(
-            "--out {}: exists and is not a directory",
-            out.display()
-        )));
-    }
+    check_out_dir(&out)?;
 
     let setup_start = std::time::Instant::now();
     let chosen = choose(compiled, &scene)?;
@@ -89,6 +84,17 @@ pub fn run(
     }
     output::write(&out, &report).map_err(Failure::Failed)?;
     print_summary(&mut io::stdout().lock(), &report, &out)?;
+    Ok(())
+}
+
+/// An `--out` directory that is a file is wrong input (checked before any work).
+pub(crate) fn check_out_dir(out: &Path) -> Result<(), Failure> {
+    if out.exists() && !out.is_dir() {
+        return Err(Failure::Input(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        )));
+    }
     Ok(())
 }
 

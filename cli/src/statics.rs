@@ -21,7 +21,7 @@ use serde::Serialize;
 
 use crate::Failure;
 use crate::output::{self, Source};
-use crate::run::{choose, one_line, validate_initial};
+use crate::run::{check_out_dir, choose, one_line, validate_initial};
 
 /// The JSON object of a converged equilibrium (issue 12's field names).
 #[derive(Debug, Serialize)]
@@ -143,14 +143,8 @@ fn solve(
             "--steps 0: the number of load steps must be at least 1".into(),
         ));
     }
-    if let Some(out) = options.out
-        && out.exists()
-        && !out.is_dir()
-    {
-        return Err(Failure::Input(format!(
-            "--out {}: exists and is not a directory",
-            out.display()
-        )));
+    if let Some(out) = options.out {
+        check_out_dir(out)?;
     }
     let file = scene.file.display().to_string();
     let problem =

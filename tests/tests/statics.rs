@@ -119,13 +119,11 @@ fn a_dead_tip_load_bends_the_cantilever_into_the_elastica() {
     }
 }
 
-#[test]
-fn the_static_tangent_is_the_derivative_of_the_static_residual() {
-    let mut link = cantilever(3.0, 4, 4);
-    let solution = statics::equilibrium(&mut link, &StaticSettings::default()).expect("converges");
-    let q = solution.q;
+/// `K_eff` at `q` against central differences of the static residual (step 1e-5), the
+/// largest difference relative to `K_eff`'s largest entry.
+fn tangent_error(link: &mut FlexibleLink, q: &DVector<f64>) -> f64 {
     let n = q.len();
-    let tangent = link.static_tangent(&q);
+    let tangent = link.static_tangent(q);
     let h = 1e-5;
     let mut worst: f64 = 0.0;
     for j in 0..n {
@@ -138,6 +136,15 @@ fn the_static_tangent_is_the_derivative_of_the_static_residual() {
         let column = (rp - rm) / (2.0 * h);
         worst = worst.max((column - tangent.column(j)).amax() / tangent.amax());
     }
+    worst
+}
+
+#[test]
+fn the_static_tangent_is_the_derivative_of_the_static_residual() {
+    let mut link = cantilever(3.0, 4, 4);
+    let solution = statics::equilibrium(&mut link, &StaticSettings::default()).expect("converges");
+    let q = solution.q;
+    let worst = tangent_error(&mut link, &q);
     println!("K_eff against central differences: {worst:.2e}");
     // Measured 1.6e-11 (the differences' truncation and round-off).
     assert!(worst < 2e-10, "{worst:e}");
@@ -513,20 +520,7 @@ fn the_static_tangent_of_a_turning_loaded_link_is_the_derivative_of_its_residual
     let q = statics::equilibrium(&mut link, &StaticSettings::default())
         .expect("converges")
         .q;
-    let n = q.len();
-    let tangent = link.static_tangent(&q);
-    let h = 1e-5;
-    let mut worst: f64 = 0.0;
-    for j in 0..n {
-        let (mut plus, mut minus) = (q.clone(), q.clone());
-        plus[j] += h;
-        minus[j] -= h;
-        let (mut rp, mut rm) = (DVector::zeros(n), DVector::zeros(n));
-        link.static_residual(&plus, &mut rp);
-        link.static_residual(&minus, &mut rm);
-        let column = (rp - rm) / (2.0 * h);
-        worst = worst.max((column - tangent.column(j)).amax() / tangent.amax());
-    }
+    let worst = tangent_error(&mut link, &q);
     println!("turning, loaded: K_eff against central differences {worst:.2e}");
     assert!(worst < 2e-10, "{worst:e}");
 }

@@ -79,28 +79,22 @@ fn the_non_rotating_cantilever_has_the_euler_bernoulli_frequencies() {
 /// integrals by a 48-point Gauss rule (exact for these polynomials), `K φ = λ² M φ` by
 /// Cholesky. No ritz kinematics.
 fn rotating_flap_reference(gamma: f64, terms: usize) -> Vec<f64> {
+    flap_reference(gamma, 0.0, terms)
+}
+
+/// [`rotating_flap_reference`] with a tip mass `mass` (no rotary inertia): `m w(1)²` in
+/// the mass, `m Ω² L` in the tension.
+fn flap_reference(gamma: f64, mass: f64, terms: usize) -> Vec<f64> {
     let rule = ritz::simulator::dynamics::gauss_legendre(48);
-    // (φ, φ', φ'') of every trial function at x.
+    // (φ, φ', φ'') of x² P_k(2x − 1).
     let trial = |x: f64| -> Vec<[f64; 3]> {
-        let y = 2.0 * x - 1.0;
-        // P_k, P_k', P_k'' in y by the three-term recurrence and its derivatives.
-        let (mut p, mut dp, mut ddp) = (vec![1.0, y], vec![0.0, 1.0], vec![0.0, 0.0]);
-        for k in 1..terms {
-            let kf = k as f64;
-            p.push(((2.0 * kf + 1.0) * y * p[k] - kf * p[k - 1]) / (kf + 1.0));
-            dp.push(((2.0 * kf + 1.0) * (p[k] + y * dp[k]) - kf * dp[k - 1]) / (kf + 1.0));
-            ddp.push(
-                ((2.0 * kf + 1.0) * (2.0 * dp[k] + y * ddp[k]) - kf * ddp[k - 1]) / (kf + 1.0),
-            );
-        }
-        (0..terms)
-            .map(|k| {
-                // d/dx = 2 d/dy.
-                let (p, dp, ddp) = (p[k], 2.0 * dp[k], 4.0 * ddp[k]);
+        shifted_legendre(x, terms)
+            .iter()
+            .map(|p| {
                 [
-                    x * x * p,
-                    2.0 * x * p + x * x * dp,
-                    2.0 * p + 4.0 * x * dp + x * x * ddp,
+                    x * x * p[0],
+                    2.0 * x * p[0] + x * x * p[1],
+                    2.0 * p[0] + 4.0 * x * p[1] + x * x * p[2],
                 ]
             })
             .collect()
@@ -109,7 +103,7 @@ fn rotating_flap_reference(gamma: f64, terms: usize) -> Vec<f64> {
     let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
     for &(x, w) in &rule {
         let phi = trial(x);
-        let tension = 0.5 * gamma * gamma * (1.0 - x * x);
+        let tension = gamma * gamma * (0.5 * (1.0 - x * x) + mass);
         for i in 0..terms {
             for j in 0..terms {
                 k[(i, j)] += w * (phi[i][2] * phi[j][2] + tension * phi[i][1] * phi[j][1]);
@@ -117,17 +111,13 @@ fn rotating_flap_reference(gamma: f64, terms: usize) -> Vec<f64> {
             }
         }
     }
-    let l = m.cholesky().expect("M is positive definite").l();
-    let l_inv = l.try_inverse().expect("regular");
-    let reduced = &l_inv * k * l_inv.transpose();
-    let mut values: Vec<f64> =
-        ritz::nalgebra::SymmetricEigen::new((&reduced + reduced.transpose()) * 0.5)
-            .eigenvalues
-            .iter()
-            .map(|&l| l.sqrt())
-            .collect();
-    values.sort_by(f64::total_cmp);
-    values
+    let tip = trial(1.0);
+    for i in 0..terms {
+        for j in 0..terms {
+            m[(i, j)] += mass * tip[i][0] * tip[j][0];
+        }
+    }
+    generalized_frequencies(&k, &m)
 }
 
 fn rotating(effect: &str, gamma: f64) -> String {
@@ -276,40 +266,9 @@ fn a_tip_mass_on_the_rotating_cantilever() {
     // Flap with a tip mass m (no rotary inertia): the reference adds m w(1)² to the mass
     // and the tip mass's centrifugal pull m Ω² L to the tension.
     let (mass, terms) = (0.5, 16);
-    let rule = ritz::simulator::dynamics::gauss_legendre(48);
     let mut worst: f64 = 0.0;
     for gamma in [0.0, 2.0, 6.0] {
-        let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
-        let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
-        let trial = |x: f64| -> Vec<[f64; 3]> {
-            shifted_legendre(x, terms)
-                .iter()
-                .map(|p| {
-                    [
-                        x * x * p[0],
-                        2.0 * x * p[0] + x * x * p[1],
-                        2.0 * p[0] + 4.0 * x * p[1] + x * x * p[2],
-                    ]
-                })
-                .collect()
-        };
-        for &(x, w) in &rule {
-            let phi = trial(x);
-            let tension = gamma * gamma * (0.5 * (1.0 - x * x) + mass);
-            for i in 0..terms {
-                for j in 0..terms {
-                    k[(i, j)] += w * (phi[i][2] * phi[j][2] + tension * phi[i][1] * phi[j][1]);
-                    m[(i, j)] += w * phi[i][0] * phi[j][0];
-                }
-            }
-        }
-        let tip = trial(1.0);
-        for i in 0..terms {
-            for j in 0..terms {
-                m[(i, j)] += mass * tip[i][0] * tip[j][0];
-            }
-        }
-        let reference = generalized_frequencies(&k, &m);
+        let reference = flap_reference(gamma, mass, terms);
         let text = format!(
             "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
              [model]\norder = 2\nmodes = 10\neffects = [\"bending_y\", \"payload\"]\n\

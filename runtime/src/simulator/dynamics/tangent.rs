@@ -91,68 +91,14 @@ impl FlexibleLink {
     /// The second derivatives at `ξ` and `(q, q̇)`, by polarising the directional stage
     /// (module docs).
     pub(super) fn second_derivatives_at(&self, xi: f64, q: &[f64], v: &[f64]) -> SecondDerivatives {
-        let n = self.n;
-        let mut out = SecondDerivatives::zeros(n);
-        let second = |direction: &[f64]| {
+        let second = |at: &[f64], direction: &[f64]| {
             let [_, _, d2] = self
                 .kinematics
-                .directional_at(xi, q, direction)
+                .directional_at(xi, at, direction)
                 .expect("checked in new");
-            (d2.rotation, d2.displacement)
+            vec![(d2.rotation, d2.displacement)]
         };
-        let mut direction = vec![0.0; n];
-        let mut diagonal = Vec::with_capacity(n);
-        for i in 0..n {
-            direction[i] = 1.0;
-            diagonal.push(second(&direction));
-            direction[i] = 0.0;
-        }
-        for i in 0..n {
-            let index = out.index(i, i);
-            (out.rotation[index], out.displacement[index]) = diagonal[i];
-            for j in i + 1..n {
-                direction[i] = 1.0;
-                direction[j] = 1.0;
-                let (r, u) = second(&direction);
-                direction[i] = 0.0;
-                direction[j] = 0.0;
-                // D²X[e_i + e_j] = X_{,ii} + 2 X_{,ij} + X_{,jj}.
-                let index = out.index(i, j);
-                out.rotation[index] = 0.5 * (r - diagonal[i].0 - diagonal[j].0);
-                out.displacement[index] = 0.5 * (u - diagonal[i].1 - diagonal[j].1);
-            }
-        }
-        let m = self.kinematics.order();
-        // (D³X[e_j, q̇, q̇] vanishes at rest.)
-        if m > 2 && v.iter().any(|&x| x != 0.0) {
-            // D²X[v, v] at q + s e_j is a polynomial of degree m − 2 in s.
-            let half_width = (m - 1) / 2;
-            let weights = central_weights(half_width);
-            let s = 0.5 / half_width as f64;
-            let mut shifted = q.to_vec();
-            for j in 0..n {
-                let (mut r3, mut u3) = (Matrix3::zeros(), Vector3::zeros());
-                for (k, w) in weights.iter().enumerate() {
-                    let offset = (k + 1) as f64 * s;
-                    let mut at = |x: f64| {
-                        shifted[j] = q[j] + x;
-                        let [_, _, d2] = self
-                            .kinematics
-                            .directional_at(xi, &shifted, v)
-                            .expect("checked in new");
-                        (d2.rotation, d2.displacement)
-                    };
-                    let (rp, up) = at(offset);
-                    let (rm, um) = at(-offset);
-                    r3 += (w / s) * (rp - rm);
-                    u3 += (w / s) * (up - um);
-                }
-                shifted[j] = q[j];
-                out.rotation3[j] = r3;
-                out.displacement3[j] = u3;
-            }
-        }
-        out
+        self.polarised(1, q, v, second).pop().expect("one station")
     }
 
     /// [`FlexibleLink::second_derivatives_at`] at every `ξ` of `xis`, each polarisation
@@ -164,14 +110,11 @@ impl FlexibleLink {
         q: &[f64],
         v: &[f64],
     ) -> Vec<SecondDerivatives> {
-        let n = self.n;
-        let count = xis.len();
-        let mut out: Vec<SecondDerivatives> =
-            (0..count).map(|_| SecondDerivatives::zeros(n)).collect();
+        let (n, count) = (self.n, xis.len());
         let mut poses = vec![[Pose::identity(); 3]; count];
         let mut d_rotation = vec![Matrix3::zeros(); count * n];
         let mut d_displacement = vec![Vector3::zeros(); count * n];
-        let mut second = |at: &[f64], direction: &[f64]| -> Vec<(Matrix3<f64>, Vector3<f64>)> {
+        let second = |at: &[f64], direction: &[f64]| {
             let shared = self.kinematics.stations_at(
                 xis,
                 at,
@@ -186,6 +129,23 @@ impl FlexibleLink {
                 .map(|[_, _, d2]| (d2.rotation, d2.displacement))
                 .collect()
         };
+        self.polarised(count, q, v, second)
+    }
+
+    /// The second derivatives at `count` stations and `(q, q̇)` from `second(at, d)`, which
+    /// gives `D²X[d, d]` at `q = at` at every station: `X_{,ij}` by polarisation,
+    /// `X_{,ij} = ½ (D²X[e_i + e_j] − D²X[e_i] − D²X[e_j])`, and (above order 2, away from
+    /// rest) `D³X[e_j, q̇, q̇]` by a central difference of `D²X[q̇, q̇]` along `e_j`.
+    fn polarised(
+        &self,
+        count: usize,
+        q: &[f64],
+        v: &[f64],
+        mut second: impl FnMut(&[f64], &[f64]) -> Vec<(Matrix3<f64>, Vector3<f64>)>,
+    ) -> Vec<SecondDerivatives> {
+        let n = self.n;
+        let mut out: Vec<SecondDerivatives> =
+            (0..count).map(|_| SecondDerivatives::zeros(n)).collect();
         let mut direction = vec![0.0; n];
         let mut diagonal = Vec::with_capacity(n);
         for i in 0..n {
@@ -214,6 +174,7 @@ impl FlexibleLink {
             }
         }
         let m = self.kinematics.order();
+        // (D³X[e_j, q̇, q̇] vanishes at rest.)
         if m > 2 && v.iter().any(|&x| x != 0.0) {
             // D²X[v, v] at q + s e_j is a polynomial of degree m − 2 in s.
             let half_width = (m - 1) / 2;
