@@ -26,29 +26,32 @@ fn cantilever(alpha: f64, order: usize, modes: usize) -> FlexibleLink {
     FlexibleLink::new(&link, Box::new(kinematics), &coordinates).expect("builds")
 }
 
+/// One shot of a planar elastica `θ'' = curvature_rate(θ)` from the clamp, `θ(0) = 0`,
+/// `θ'(0) = slope`, by RK4 on 4000 steps of arc length (over `L`): `(θ, θ', x, y)` at the
+/// tip.
+fn elastica_shot(slope: f64, curvature_rate: impl Fn(f64) -> f64) -> [f64; 4] {
+    let f = |s: [f64; 4]| [s[1], curvature_rate(s[0]), s[0].cos(), s[0].sin()];
+    let mut s = [0.0, slope, 0.0, 0.0];
+    let steps = 4000;
+    let h = 1.0 / steps as f64;
+    let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
+    for _ in 0..steps {
+        let k1 = f(s);
+        let k2 = f(add(s, k1, 0.5 * h));
+        let k3 = f(add(s, k2, 0.5 * h));
+        let k4 = f(add(s, k3, h));
+        s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    s
+}
+
 /// The elastica `θ'' = −α cos θ`, `θ(0) = 0`, `θ'(1) = 0` (arc length over `L`), by
 /// shooting on `θ'(0)` with RK4 on 4000 steps, continued in `α` from 0 (secant
 /// iterations at each of 20 increments, from the last slope): the tip `(x, y)` and
 /// rotation `θ(1)`.
 fn elastica(alpha: f64) -> (f64, f64, f64) {
-    let integrate = |alpha: f64, slope: f64| -> [f64; 4] {
-        // (θ, θ', x, y).
-        let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
-        let mut s = [0.0, slope, 0.0, 0.0];
-        let steps = 4000;
-        let h = 1.0 / steps as f64;
-        let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
-        for _ in 0..steps {
-            let k1 = f(s);
-            let k2 = f(add(s, k1, 0.5 * h));
-            let k3 = f(add(s, k2, 0.5 * h));
-            let k4 = f(add(s, k3, h));
-            s = std::array::from_fn(|i| {
-                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
-        }
-        s
-    };
+    let integrate =
+        |alpha: f64, slope: f64| -> [f64; 4] { elastica_shot(slope, |theta| -alpha * theta.cos()) };
     let mut slope = 0.0;
     for k in 1..=20 {
         let a = alpha * k as f64 / 20.0;
@@ -244,21 +247,7 @@ fn a_tip_moment_rolls_the_cantilever_up_to_a_half_and_a_full_circle() {
 /// `(θ'(0), θ(1))` (Newton with a difference Jacobian, continued in `α`).
 fn follower_elastica(alpha: f64) -> (f64, f64, f64) {
     let integrate = |alpha: f64, slope: f64, phase: f64| -> [f64; 4] {
-        let f = |s: [f64; 4]| [s[1], -alpha * (s[0] - phase).cos(), s[0].cos(), s[0].sin()];
-        let mut s = [0.0, slope, 0.0, 0.0];
-        let steps = 4000;
-        let h = 1.0 / steps as f64;
-        let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
-        for _ in 0..steps {
-            let k1 = f(s);
-            let k2 = f(add(s, k1, 0.5 * h));
-            let k3 = f(add(s, k2, 0.5 * h));
-            let k4 = f(add(s, k3, h));
-            s = std::array::from_fn(|i| {
-                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
-        }
-        s
+        elastica_shot(slope, |theta| -alpha * (theta - phase).cos())
     };
     let residual = |alpha: f64, x: [f64; 2]| {
         let s = integrate(alpha, x[0], x[1]);
