@@ -445,14 +445,7 @@ fn draw_campbell(
         .map(|r| r.frequencies.len())
         .max()
         .unwrap_or(0);
-    let colours = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-        RGBColor(23, 190, 207),
-    ];
+    let colours = &crate::accuracy::plot::COLOURS;
     for m in 0..modes {
         let colour = colours[m % colours.len()];
         let points: Vec<(f64, f64)> = sweep

@@ -72,13 +72,18 @@ fn elastica(alpha: f64) -> (f64, f64, f64) {
     (s[2], s[3], s[0])
 }
 
-/// ritz's tip `(x, y)` (over `L`, `x = 1 + u1`) and rotation at the equilibrium.
-fn ritz_tip(link: &mut FlexibleLink) -> (f64, f64, f64, usize) {
+/// The equilibrium of `link` with Newton's tolerance at 1e-12.
+fn tight_equilibrium(link: &mut FlexibleLink) -> statics::Equilibrium {
     let settings = StaticSettings {
         tolerance: 1e-12,
         ..StaticSettings::default()
     };
-    let solution = statics::equilibrium(link, &settings).expect("converges");
+    statics::equilibrium(link, &settings).expect("converges")
+}
+
+/// ritz's tip `(x, y)` (over `L`, `x = 1 + u1`) and rotation at the equilibrium.
+fn ritz_tip(link: &mut FlexibleLink) -> (f64, f64, f64, usize) {
+    let solution = tight_equilibrium(link);
     let pose = link.tip_pose(solution.q.as_slice());
     let r = pose.rotation;
     (
@@ -289,14 +294,7 @@ fn a_follower_tip_force_bends_the_cantilever_by_its_own_elastica() {
          [simulation]\nduration = 1.0\nstep = 0.1\n"
     );
     let mut link = static_problem(&text);
-    let solution = statics::equilibrium(
-        &mut link,
-        &StaticSettings {
-            tolerance: 1e-12,
-            ..StaticSettings::default()
-        },
-    )
-    .expect("converges");
+    let solution = tight_equilibrium(&mut link);
     let pose = link.tip_pose(solution.q.as_slice());
     let r = pose.rotation;
     let (rx, ry, rtheta) = (
@@ -396,14 +394,7 @@ fn an_oblique_tip_load_bends_in_two_planes_and_twists() {
         stiffness.y, stiffness.z, stiffness.x, force.x, force.y, force.z
     );
     let mut link = static_problem(&text);
-    let solution = statics::equilibrium(
-        &mut link,
-        &StaticSettings {
-            tolerance: 1e-12,
-            ..StaticSettings::default()
-        },
-    )
-    .expect("converges");
+    let solution = tight_equilibrium(&mut link);
     let pose = link.tip_pose(solution.q.as_slice());
     let tip = Vector3::x() + pose.displacement;
     let error = (tip - position)

@@ -44,7 +44,7 @@ use serde::Serialize;
 use crate::Failure;
 
 mod measure;
-mod plot;
+pub(crate) mod plot;
 mod report;
 
 pub use measure::measure;

@@ -6,7 +6,7 @@ use super::*;
 pub(super) const PANEL: (u32, u32) = (400, 330);
 
 /// Tableau's ten colours; the exact reference is drawn in grey.
-pub(super) const COLOURS: [RGBColor; 10] = [
+pub(crate) const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
