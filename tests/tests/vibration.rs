@@ -1,6 +1,8 @@
 //! Small vibrations about an equilibrium (`ritz::simulator::vibration`) against
-//! independent references: the Euler–Bernoulli cantilever's frequency equation
-//! `cos β cosh β = −1`, solved here by Newton's method.
+//! independent exact references: the Euler–Bernoulli cantilever's frequency equation
+//! `cos β cosh β = −1` (Newton's method), the Timoshenko cantilever's frequency equation,
+//! and the power-series solution of the rotating cantilever (with a tip mass), each
+//! frequency equation solved by bisection.
 
 use ritz::scene;
 use ritz::simulator::dynamics::FlexibleLink;
@@ -72,52 +74,74 @@ fn the_non_rotating_cantilever_has_the_euler_bernoulli_frequencies() {
     }
 }
 
-/// The flapwise frequencies `ω √(ρA L⁴/EI)` of the uniform rotating cantilever (no hub
-/// radius) at the rate `γ = Ω √(ρA L⁴/EI)`, by an independent Rayleigh–Ritz on the
-/// classical linear equation `EI w'''' − (T w')' = ρA ω² w`, `T = ρA Ω² (L² − x²)/2`:
-/// displacement trial functions `x² P_k(2x − 1)` (`k < terms`, shifted Legendre), the
-/// integrals by a 48-point Gauss rule (exact for these polynomials), `K φ = λ² M φ` by
-/// Cholesky. No ritz kinematics.
-fn rotating_flap_reference(gamma: f64, terms: usize) -> Vec<f64> {
-    flap_reference(gamma, 0.0, terms)
+/// The first `count` roots `b > 0` of `f`, ascending: sign changes on a grid of `step`
+/// from `step`, each refined by bisection to the last bit.
+fn roots(f: impl Fn(f64) -> f64, count: usize, step: f64) -> Vec<f64> {
+    let mut found = Vec::new();
+    let (mut x, mut fx) = (step, f(step));
+    while found.len() < count {
+        let (y, fy) = (x + step, f(x + step));
+        if fx * fy < 0.0 {
+            let (mut a, mut b, mut fa) = (x, y, fx);
+            while b - a > 2.0 * f64::EPSILON * b {
+                let m = 0.5 * (a + b);
+                let fm = f(m);
+                if fa * fm <= 0.0 {
+                    b = m;
+                } else {
+                    (a, fa) = (m, fm);
+                }
+            }
+            found.push(0.5 * (a + b));
+        }
+        (x, fx) = (y, fy);
+    }
+    found
 }
 
-/// [`rotating_flap_reference`] with a tip mass `mass` (no rotary inertia): `m w(1)²` in
-/// the mass, `m Ω² L` in the tension.
-fn flap_reference(gamma: f64, mass: f64, terms: usize) -> Vec<f64> {
-    let rule = ritz::simulator::dynamics::gauss_legendre(48);
-    // (φ, φ', φ'') of x² P_k(2x − 1).
-    let trial = |x: f64| -> Vec<[f64; 3]> {
-        shifted_legendre(x, terms)
-            .iter()
-            .map(|p| {
-                [
-                    x * x * p[0],
-                    2.0 * x * p[0] + x * x * p[1],
-                    2.0 * p[0] + 4.0 * x * p[1] + x * x * p[2],
-                ]
-            })
-            .collect()
-    };
-    let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
-    let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(terms, terms);
-    for &(x, w) in &rule {
-        let phi = trial(x);
-        let tension = gamma * gamma * (0.5 * (1.0 - x * x) + mass);
-        for i in 0..terms {
-            for j in 0..terms {
-                k[(i, j)] += w * (phi[i][2] * phi[j][2] + tension * phi[i][1] * phi[j][1]);
-                m[(i, j)] += w * phi[i][0] * phi[j][0];
+/// The flapwise frequencies `b = ω √(ρA L⁴/EI)` of the uniform rotating cantilever (no
+/// hub radius) at the rate `γ = Ω √(ρA L⁴/EI)`, with a tip mass `μ = m/(ρA L)` (no
+/// rotary inertia), from the exact solution of the classical linear equation
+/// `w'''' − γ² (T w')' = b² w`, `T = (1 − x²)/2 + μ` (`L = 1`), as a power series (the
+/// method of Wright et al. 1982): `w = Σ a_k x^k` with `a_0 = a_1 = 0` and
+///
+/// ```text
+/// (k+4)(k+3)(k+2)(k+1) a_{k+4} = γ² [(½ + μ)(k+2)(k+1) a_{k+2} − ½ k(k+1) a_k] + b² a_k,
+/// ```
+///
+/// which converges on `[0, 1]` for every `b` (the coefficients are polynomials). Its two
+/// solutions from `(a_2, a_3) = (1, 0)` and `(0, 1)` meet the free end's conditions
+/// `w''(1) = 0`, `w'''(1) − γ² μ w'(1) + μ b² w(1) = 0` together where their 2 × 2
+/// determinant vanishes: the frequency equation, solved by bisection. No ritz kinematics.
+fn flap_series(gamma: f64, mass: f64, count: usize) -> Vec<f64> {
+    let (g2, terms) = (gamma * gamma, 400);
+    let determinant = |b: f64| {
+        let tip = |start: [f64; 2]| {
+            let mut a = vec![0.0; terms + 4];
+            (a[2], a[3]) = (start[0], start[1]);
+            for k in 0..terms {
+                let kf = k as f64;
+                a[k + 4] = (g2
+                    * ((0.5 + mass) * (kf + 2.0) * (kf + 1.0) * a[k + 2]
+                        - 0.5 * kf * (kf + 1.0) * a[k])
+                    + b * b * a[k])
+                    / ((kf + 4.0) * (kf + 3.0) * (kf + 2.0) * (kf + 1.0));
             }
-        }
-    }
-    let tip = trial(1.0);
-    for i in 0..terms {
-        for j in 0..terms {
-            m[(i, j)] += mass * tip[i][0] * tip[j][0];
-        }
-    }
-    generalized_frequencies(&k, &m)
+            // (w, w', w'', w''') at x = 1.
+            let mut d = [0.0; 4];
+            for (k, &ak) in a.iter().enumerate() {
+                let kf = k as f64;
+                d[0] += ak;
+                d[1] += kf * ak;
+                d[2] += kf * (kf - 1.0) * ak;
+                d[3] += kf * (kf - 1.0) * (kf - 2.0) * ak;
+            }
+            [d[2], d[3] - g2 * mass * d[1] + mass * b * b * d[0]]
+        };
+        let (u, v) = (tip([1.0, 0.0]), tip([0.0, 1.0]));
+        u[0] * v[1] - u[1] * v[0]
+    };
+    roots(determinant, count, 0.05)
 }
 
 fn rotating(effect: &str, gamma: f64) -> String {
@@ -135,7 +159,7 @@ fn the_rotating_cantilever_stiffens_in_flap_and_in_lag() {
     // in-plane centrifugal term −ρA Ω² v; no Coriolis coupling at the straight state).
     let mut worst: f64 = 0.0;
     for gamma in [0.0, 1.0, 2.0, 5.0, 10.0] {
-        let reference = rotating_flap_reference(gamma, 16);
+        let reference = flap_series(gamma, 0.0, 3);
         let flap = frequencies(&rotating("bending_y", gamma));
         let lag = frequencies(&rotating("bending_z", gamma));
         let mut row = format!("γ = {gamma:4}:");
@@ -158,77 +182,41 @@ fn the_rotating_cantilever_stiffens_in_flap_and_in_lag() {
     assert!(worst < 1.2e-7, "{worst:e}");
 }
 
-/// `P_k(2x − 1)` and its first two `x`-derivatives for `k < terms`.
-fn shifted_legendre(x: f64, terms: usize) -> Vec<[f64; 3]> {
-    let y = 2.0 * x - 1.0;
-    let (mut p, mut dp, mut ddp) = (vec![1.0, y], vec![0.0, 1.0], vec![0.0, 0.0]);
-    for k in 1..terms {
-        let kf = k as f64;
-        p.push(((2.0 * kf + 1.0) * y * p[k] - kf * p[k - 1]) / (kf + 1.0));
-        dp.push(((2.0 * kf + 1.0) * (p[k] + y * dp[k]) - kf * dp[k - 1]) / (kf + 1.0));
-        ddp.push(((2.0 * kf + 1.0) * (2.0 * dp[k] + y * ddp[k]) - kf * ddp[k - 1]) / (kf + 1.0));
-    }
-    (0..terms)
-        .map(|k| [p[k], 2.0 * dp[k], 4.0 * ddp[k]])
-        .collect()
-}
-
-/// `√λ` of `K φ = λ M φ` (symmetric, `M` positive definite), ascending.
-fn generalized_frequencies(
-    k: &ritz::nalgebra::DMatrix<f64>,
-    m: &ritz::nalgebra::DMatrix<f64>,
-) -> Vec<f64> {
-    let l_inv = m
-        .clone()
-        .cholesky()
-        .expect("M is positive definite")
-        .l()
-        .try_inverse()
-        .expect("regular");
-    let reduced = &l_inv * k * l_inv.transpose();
-    let mut values: Vec<f64> =
-        ritz::nalgebra::SymmetricEigen::new((&reduced + reduced.transpose()) * 0.5)
-            .eigenvalues
-            .iter()
-            .map(|&l| l.sqrt())
-            .collect();
-    values.sort_by(f64::total_cmp);
-    values
-}
-
-/// The Timoshenko cantilever's frequencies by an independent Rayleigh–Ritz on
-/// `T = ½∫(ρA ẇ² + ρI ψ̇²)`, `U = ½∫(EI ψ'² + κGA (w' − ψ)²)` (`L = 1`), with
-/// `w, ψ ∈ span{x P_k(2x − 1)}`: no ritz kinematics.
-fn timoshenko_reference(ei: f64, kga: f64, rho_a: f64, rho_i: f64, terms: usize) -> Vec<f64> {
-    let rule = ritz::simulator::dynamics::gauss_legendre(48);
-    let size = 2 * terms;
-    let mut k = ritz::nalgebra::DMatrix::<f64>::zeros(size, size);
-    let mut m = ritz::nalgebra::DMatrix::<f64>::zeros(size, size);
-    for &(x, weight) in &rule {
-        // (φ, φ') of x P_k: w in 0..terms, ψ in terms..2 terms.
-        let p = shifted_legendre(x, terms);
-        let phi: Vec<[f64; 2]> = p.iter().map(|p| [x * p[0], p[0] + x * p[1]]).collect();
-        for a in 0..size {
-            for b in 0..size {
-                let (fa, fb) = (phi[a % terms], phi[b % terms]);
-                let (wa, wb) = (a < terms, b < terms);
-                // w' − ψ of each trial function.
-                let shear = |f: [f64; 2], w: bool| if w { f[1] } else { -f[0] };
-                let mut stiffness = kga * shear(fa, wa) * shear(fb, wb);
-                let mut mass = 0.0;
-                if !wa && !wb {
-                    stiffness += ei * fa[1] * fb[1];
-                    mass += rho_i * fa[0] * fb[0];
-                }
-                if wa && wb {
-                    mass += rho_a * fa[0] * fb[0];
-                }
-                k[(a, b)] += weight * stiffness;
-                m[(a, b)] += weight * mass;
-            }
-        }
-    }
-    generalized_frequencies(&k, &m)
+/// The Timoshenko cantilever's frequencies `b = ω √(ρA L⁴/EI)` from its frequency
+/// equation (Huang 1961), with `r² = ρI/(ρA L²)` and `s² = EI/(κGA L²)`, below the
+/// second spectrum (`b r s < 1`). With `w, ψ ∝ e^{λx}` in `ψ'' + (w' − ψ)/s² + r² b² ψ = 0`
+/// and `(w'' − ψ')/s² + b² w = 0`: `λ⁴ + b²(r² + s²) λ² − b²(1 − b² r² s²) = 0`, so
+///
+/// ```text
+/// α, β = (b/√2) √(∓(r² + s²) + √((r² − s²)² + 4/b²)),
+/// w = C₁ cosh αx + C₂ sinh αx + C₃ cos βx + C₄ sin βx,
+/// ψ = k_α (C₁ sinh αx + C₂ cosh αx) + k_β (−C₃ sin βx + C₄ cos βx),
+/// k_α = (α² + b² s²)/α,   k_β = (β² − b² s²)/β.
+/// ```
+///
+/// Clamped at 0 (`w = ψ = 0`: `C₃ = −C₁`, `C₄ = −(k_α/k_β) C₂`) and free at 1 (`ψ' = 0`,
+/// `w' − ψ = 0`): the determinant of the two end conditions in `(C₁, C₂)`, divided by
+/// `cosh² α`, vanishes at the frequencies (bisection). No ritz kinematics.
+fn timoshenko_frequencies(r2: f64, s2: f64, count: usize) -> Vec<f64> {
+    let determinant = |b: f64| {
+        let root = ((r2 - s2).powi(2) + 4.0 / (b * b)).sqrt();
+        let alpha = b / 2f64.sqrt() * (root - (r2 + s2)).sqrt();
+        let beta = b / 2f64.sqrt() * (root + (r2 + s2)).sqrt();
+        let k_alpha = (alpha * alpha + b * b * s2) / alpha;
+        let k_beta = (beta * beta - b * b * s2) / beta;
+        let (ch, sh, c, s) = (alpha.cosh(), alpha.sinh(), beta.cos(), beta.sin());
+        // ψ'(1) and w'(1) − ψ(1): their coefficients of C₁ and C₂.
+        let moment = [
+            k_alpha * alpha * ch + k_beta * beta * c,
+            k_alpha * alpha * sh + k_alpha * beta * s,
+        ];
+        let shear = [
+            (alpha - k_alpha) * sh + (beta - k_beta) * s,
+            (alpha - k_alpha) * ch - (beta - k_beta) * (k_alpha / k_beta) * c,
+        ];
+        (moment[0] * shear[1] - moment[1] * shear[0]) / (ch * ch)
+    };
+    roots(determinant, count, 0.05)
 }
 
 #[test]
@@ -236,7 +224,7 @@ fn the_timoshenko_cantilever_with_shear_and_rotary_inertia() {
     // EI/(κGA L²) = 0.01 and ρI/(ρA L²) = 1e-3: shear and rotary inertia lower the first
     // frequencies by 2.5 %, 14 % and 26 % against Euler–Bernoulli.
     let (ei, kga, rho_a, rho_i) = (1.0, 100.0, 1.0, 1e-3);
-    let reference = timoshenko_reference(ei, kga, rho_a, rho_i, 16);
+    let reference = timoshenko_frequencies(rho_i / rho_a, ei / kga, 3);
     let text = format!(
         "[beam]\nlength = 1.0\nrho_a = {rho_a}\nrho_i = [{}, {rho_i}, {rho_i}]\nei = [{ei}, {ei}]\nkga = [{kga}, {kga}]\n\
          [model]\norder = 1\nmodes = 10\neffects = [\"bending_z\", \"shear\", \"rotary_inertia\"]\n\
@@ -263,12 +251,12 @@ fn the_timoshenko_cantilever_with_shear_and_rotary_inertia() {
 
 #[test]
 fn a_tip_mass_on_the_rotating_cantilever() {
-    // Flap with a tip mass m (no rotary inertia): the reference adds m w(1)² to the mass
-    // and the tip mass's centrifugal pull m Ω² L to the tension.
-    let (mass, terms) = (0.5, 16);
+    // Flap with a tip mass m (no rotary inertia): the series with the tip mass's
+    // centrifugal pull m Ω² L in the tension and its inertia in the end condition.
+    let mass = 0.5;
     let mut worst: f64 = 0.0;
     for gamma in [0.0, 2.0, 6.0] {
-        let reference = flap_reference(gamma, mass, terms);
+        let reference = flap_series(gamma, mass, 3);
         let text = format!(
             "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
              [model]\norder = 2\nmodes = 10\neffects = [\"bending_y\", \"payload\"]\n\
