@@ -112,8 +112,11 @@ enum Command {
     /// DIR/campbell.svg.
     ///
     /// With --json, stdout holds exactly one JSON object: {"rate", "frequencies",
-    /// "damping_ratios", "modes": [{"frequency", "tip", "q"}], "real_eigenvalues",
-    /// "stable"}, or for a sweep {"sweep": [{"rate", "frequencies", "damping_ratios"}]}.
+    /// "damping_ratios", "modes": [{"frequency", "damping_ratio", "tip", "q", "tip_imag",
+    /// "q_imag"}], "real_eigenvalues", "stable"}, or for a sweep {"sweep": [{"rate",
+    /// "frequencies", "damping_ratios"}]}. A mode is scaled to a largest coordinate of 1,
+    /// real; its imaginary parts are zero for a standing mode and carry a gyroscopic
+    /// mode's travelling part.
     ///
     /// Exit status: 2 for a bad scene or option; 1 when no equilibrium is found.
     #[command(verbatim_doc_comment)]

@@ -42,6 +42,10 @@ struct Mode {
     tip: [f64; 3],
     /// The mode's coordinates, real parts.
     q: Vec<f64>,
+    /// The imaginary parts of `tip` and `q` (the largest coordinate real): zero for a
+    /// standing mode, the travelling part of a gyroscopic one.
+    tip_imag: [f64; 3],
+    q_imag: Vec<f64>,
 }
 
 /// The modes at one rate.
@@ -325,15 +329,21 @@ fn at_rate(
     let modes = oscillating
         .iter()
         .map(|p| {
-            let mut tip = ritz::nalgebra::Vector3::zeros();
+            let (mut tip, mut tip_imag) = (
+                ritz::nalgebra::Vector3::zeros(),
+                ritz::nalgebra::Vector3::zeros(),
+            );
             for (column, phi) in tip_columns.iter().zip(p.mode.iter()) {
                 tip += column * phi.re;
+                tip_imag += column * phi.im;
             }
             Mode {
                 frequency: p.value.im,
                 damping_ratio: -p.value.re / p.value.norm(),
                 tip: tip.map(|x| x + 0.0).into(),
                 q: p.mode.iter().map(|z| z.re + 0.0).collect(),
+                tip_imag: tip_imag.map(|x| x + 0.0).into(),
+                q_imag: p.mode.iter().map(|z| z.im + 0.0).collect(),
             }
         })
         .collect::<Vec<_>>();

@@ -315,3 +315,53 @@ fn a_repeated_frequency_has_two_independent_modes() {
     // Orthogonal to round-off (measured 7.7e-17); one vector twice gives 1.
     assert!(worst < 1e-12, "{worst:e}");
 }
+
+/// About a deflected equilibrium of a turning link the Coriolis terms couple the modes
+/// (`G ≠ 0`): the modes are complex, and each, imaginary part included, solves
+/// `(s² M + s (D + G) + K_eff) φ = 0`.
+#[test]
+fn a_gyroscopic_mode_is_complex_and_solves_the_quadratic_eigenproblem() {
+    let text = "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+                [model]\norder = 3\nmodes = 3\neffects = [\"bending_z\", \"bending_y\"]\n\
+                [hub]\nmotion = { kind = \"constant_rate\", rate = 3.0 }\n\
+                [load]\nforce = [0.0, 1.5, 1.5]\n\
+                [simulation]\nduration = 1.0\nstep = 0.1\n";
+    let scene = scene::parse(text, std::path::Path::new("gyro.toml")).expect("parses");
+    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
+    let kinematics =
+        ritz::reference::generic::GenericKinematics::new(&coordinates, 3).expect("order");
+    let problem = statics::static_link(&scene.link()).expect("a static problem");
+    let mut link = FlexibleLink::new(&problem, Box::new(kinematics), &coordinates).expect("builds");
+    let q = statics::equilibrium(&mut link, &StaticSettings::default())
+        .expect("converges")
+        .q;
+    let linearised = link.linearise(&q);
+    let gyroscopic = linearised.damping_gyroscopic.amax() / linearised.mass.amax();
+    let (mut worst_residual, mut largest_imaginary): (f64, f64) = (0.0, 0.0);
+    for pair in linearised.eigenpairs().expect("M regular") {
+        if pair.value.im <= 0.0 {
+            continue;
+        }
+        let complex =
+            |m: &ritz::nalgebra::DMatrix<f64>| m.map(|x| ritz::nalgebra::Complex::new(x, 0.0));
+        let s = pair.value;
+        let operator = complex(&linearised.mass) * (s * s)
+            + complex(&linearised.damping_gyroscopic) * s
+            + complex(&linearised.stiffness);
+        let scale = (linearised.mass.amax() * s.norm_sqr()
+            + linearised.damping_gyroscopic.amax() * s.norm()
+            + linearised.stiffness.amax())
+            * pair.mode.camax();
+        worst_residual = worst_residual.max((operator * &pair.mode).camax() / scale);
+        let imaginary = pair.mode.iter().map(|z| z.im.abs()).fold(0.0, f64::max);
+        largest_imaginary = largest_imaginary.max(imaginary / pair.mode.camax());
+    }
+    println!(
+        "‖D + G‖/‖M‖ = {gyroscopic:.3}; largest imaginary part of a mode {largest_imaginary:.3e}; \
+         largest relative residual {worst_residual:.2e}"
+    );
+    assert!(gyroscopic > 1e-2, "{gyroscopic:e}");
+    assert!(largest_imaginary > 1e-3, "{largest_imaginary:e}");
+    // Measured 7.2e-15; the real parts alone leave a residual of order one.
+    assert!(worst_residual < 1e-13, "{worst_residual:e}");
+}

@@ -70,6 +70,45 @@ fn the_cantilever_s_first_frequency_is_the_euler_bernoulli_one() {
     let tip = numbers(&modes[0]["tip"]);
     assert!(tip[1].abs() > 0.0 && tip[2] == 0.0, "{tip:?}");
     assert_eq!(numbers(&modes[0]["q"]).len(), 3);
+    // Standing modes: imaginary parts at round-off (measured 1.3e-16; the largest
+    // coordinate is 1).
+    let imaginary = modes
+        .iter()
+        .flat_map(|m| {
+            numbers(&m["q_imag"])
+                .into_iter()
+                .chain(numbers(&m["tip_imag"]))
+        })
+        .fold(0.0_f64, |a, x| a.max(x.abs()));
+    println!("largest imaginary part of a standing mode {imaginary:.1e}");
+    assert!(imaginary < 1e-14, "{imaginary:e}");
+}
+
+#[test]
+fn a_gyroscopic_mode_reports_its_imaginary_parts() {
+    // Turning, deflected in and out of plane by a tip load: Coriolis couples the modes.
+    let dir = scratch("gyroscopic");
+    let scene = "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
+        [model]\norder = 3\nmodes = 3\neffects = [\"bending_z\", \"bending_y\"]\n\
+        [hub]\nmotion = { kind = \"constant_rate\", rate = 3.0 }\n\
+        [load]\nforce = [0.0, 1.5, 1.5]\n[simulation]\nduration = 1.0\nstep = 0.1\n";
+    fs::write(dir.join("g.toml"), scene).expect("scene");
+    let object = json(&ritz(&dir, &["modes", "g.toml", "--json"]));
+    let modes = object["modes"].as_array().expect("modes");
+    let largest = |key: &str| {
+        modes
+            .iter()
+            .flat_map(|m| numbers(&m[key]))
+            .fold(0.0_f64, |a, x| a.max(x.abs()))
+    };
+    println!(
+        "largest |q_imag| {:.3e}, |tip_imag| {:.3e}",
+        largest("q_imag"),
+        largest("tip_imag")
+    );
+    // Measured 0.62 (the runtime's test checks the complex modes solve the eigenproblem).
+    assert!(largest("q_imag") > 0.1 && largest("tip_imag") > 0.0);
+    assert!(modes.iter().all(|m| numbers(&m["q_imag"]).len() == 6));
 }
 
 #[test]
