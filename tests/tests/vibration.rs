@@ -8,9 +8,9 @@ use ritz::scene;
 use ritz::simulator::dynamics::FlexibleLink;
 use ritz::simulator::statics::{self, StaticSettings};
 
-/// The linearised link of `text` (a scene) about its static equilibrium, on the generic
-/// evaluator at its order: the frequencies `Im s > 0`, ascending, rad/s.
-fn frequencies(text: &str) -> Vec<f64> {
+/// The link of `text` (a scene) linearised about its static equilibrium, on the generic
+/// evaluator at its order.
+fn linearised(text: &str) -> ritz::simulator::vibration::Linearised {
     let scene = scene::parse(text, std::path::Path::new("modes.toml")).expect("parses");
     let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
     let kinematics =
@@ -21,7 +21,12 @@ fn frequencies(text: &str) -> Vec<f64> {
     let q = statics::equilibrium(&mut link, &StaticSettings::default())
         .expect("converges")
         .q;
-    let pairs = link.linearise(&q).eigenpairs().expect("M regular");
+    link.linearise(&q)
+}
+
+/// The frequencies `Im s > 0` of [`linearised`], ascending, rad/s.
+fn frequencies(text: &str) -> Vec<f64> {
+    let pairs = linearised(text).eigenpairs().expect("M regular");
     let mut f: Vec<f64> = pairs
         .iter()
         .filter(|p| p.value.im > 0.0)
@@ -286,15 +291,7 @@ fn a_repeated_frequency_has_two_independent_modes() {
     let text = "[beam]\nlength = 1.0\nrho_a = 1.0\nei = [1.0, 1.0]\n\
                 [model]\norder = 1\nmodes = 3\neffects = [\"bending_y\", \"bending_z\"]\n\
                 [simulation]\nduration = 1.0\nstep = 0.1\n";
-    let scene = scene::parse(text, std::path::Path::new("round.toml")).expect("parses");
-    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
-    let kinematics =
-        ritz::reference::generic::GenericKinematics::new(&coordinates, 1).expect("order");
-    let mut link =
-        FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("builds");
-    let q = ritz::nalgebra::DVector::zeros(link.dimension());
-    let mut pairs: Vec<_> = link
-        .linearise(&q)
+    let mut pairs: Vec<_> = linearised(text)
         .eigenpairs()
         .expect("M regular")
         .into_iter()
@@ -326,16 +323,7 @@ fn a_gyroscopic_mode_is_complex_and_solves_the_quadratic_eigenproblem() {
                 [hub]\nmotion = { kind = \"constant_rate\", rate = 3.0 }\n\
                 [load]\nforce = [0.0, 1.5, 1.5]\n\
                 [simulation]\nduration = 1.0\nstep = 0.1\n";
-    let scene = scene::parse(text, std::path::Path::new("gyro.toml")).expect("parses");
-    let coordinates = ritz_codegen::series::runtime_coordinates(&scene.model.field_specs());
-    let kinematics =
-        ritz::reference::generic::GenericKinematics::new(&coordinates, 3).expect("order");
-    let problem = statics::static_link(&scene.link()).expect("a static problem");
-    let mut link = FlexibleLink::new(&problem, Box::new(kinematics), &coordinates).expect("builds");
-    let q = statics::equilibrium(&mut link, &StaticSettings::default())
-        .expect("converges")
-        .q;
-    let linearised = link.linearise(&q);
+    let linearised = linearised(text);
     let gyroscopic = linearised.damping_gyroscopic.amax() / linearised.mass.amax();
     let (mut worst_residual, mut largest_imaginary): (f64, f64) = (0.0, 0.0);
     for pair in linearised.eigenpairs().expect("M regular") {
