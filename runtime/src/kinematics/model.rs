@@ -279,7 +279,8 @@ pub trait Kinematics {
     /// [`Kinematics::jacobian_at`] (into `d_rotation`, `d_displacement`, `n` columns a
     /// station) give, where the implementation shares the work between stations (the
     /// generic evaluator: one recursion for all); `false` (and nothing written) where it
-    /// does not, and the caller asks station by station.
+    /// does not, and the caller asks station by station. With `d_rotation` and
+    /// `d_displacement` empty, the poses alone (the Jacobian's work skipped).
     fn stations_at(
         &self,
         xis: &[f64],

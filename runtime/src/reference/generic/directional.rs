@@ -105,11 +105,11 @@ impl GenericEvaluator {
             .into_iter()
             .enumerate()
             {
-                // Station mode: the rate's and the convective jets' sums (the pose's come
-                // from the pass of `pose_with_jacobian`).
+                // Station mode: the rate's and the convective jets' sums, and the pose's
+                // unless they come from the pass of `pose_with_jacobian`.
                 let len = self.lr + 1;
-                let jet = self.n + k;
-                let mut sink = (self.accumulating && k > 0)
+                let jet = if k == 0 { 0 } else { self.n + k };
+                let mut sink = (self.accumulating && (k > 0 || !self.jacobian_pass))
                     .then(|| &mut self.sums[jet * OUTPUTS * len..(jet + 1) * OUTPUTS * len]);
                 let (r, mask) = rotation_step(
                     step,

@@ -127,6 +127,8 @@ pub struct GenericEvaluator {
     /// pass of the recursion; empty until first used.
     sums: Vec<f64>,
     accumulating: bool,
+    /// Station mode with the Jacobian: its pass accumulates the pose's sums.
+    jacobian_pass: bool,
     /// Station mode's Jacobian columns of the one pass (their values are not used).
     station_columns: (Vec<Matrix3<f64>>, Vec<Vector3<f64>>),
 }
@@ -223,6 +225,7 @@ impl GenericEvaluator {
             term_magnitude: 0.0,
             sums: Vec::new(),
             accumulating: false,
+            jacobian_pass: false,
             station_columns: (Vec::new(), Vec::new()),
         })
     }
@@ -290,7 +293,9 @@ impl GenericEvaluator {
     /// accumulated once and evaluated at each station (about `12 (n + 3) (lr + 1)`
     /// multiplications a station, where one station costs a whole recursion otherwise).
     /// Agrees with the per-station calls to round-off (the sum is taken before the
-    /// evaluation instead of after).
+    /// evaluation instead of after). With `d_rotation` and `d_displacement` empty, the
+    /// poses alone, from the directional pass (what a polarisation direction needs): no
+    /// Jacobian jets, one recursion instead of two.
     ///
     /// # Panics
     /// If the buffers' lengths do not match the stations and coordinates.
@@ -307,43 +312,67 @@ impl GenericEvaluator {
         let count = basis.len() / len;
         assert_eq!(basis.len(), count * len, "basis table of whole stations");
         assert_eq!(poses.len(), count, "one pose triple a station");
-        assert_eq!(d_rotation.len(), count * n, "n rotation columns a station");
-        assert_eq!(
-            d_displacement.len(),
-            count * n,
-            "n displacement columns a station"
-        );
+        let jacobian = !(d_rotation.is_empty() && d_displacement.is_empty());
+        if jacobian {
+            assert_eq!(d_rotation.len(), count * n, "n rotation columns a station");
+            assert_eq!(
+                d_displacement.len(),
+                count * n,
+                "n displacement columns a station"
+            );
+        }
         let jets = n + 3;
         self.sums.clear();
         self.sums.resize(jets * OUTPUTS * len, 0.0);
         self.accumulating = true;
-        let mut columns_r = std::mem::take(&mut self.station_columns.0);
-        let mut columns_u = std::mem::take(&mut self.station_columns.1);
-        columns_r.resize(n, Matrix3::zeros());
-        columns_u.resize(n, Vector3::zeros());
-        self.run(0.0, q, Some((&mut columns_r, &mut columns_u)));
+        // The pose's sums from the Jacobian's pass, else from the directional pass.
+        self.jacobian_pass = jacobian;
+        if jacobian {
+            let mut columns_r = std::mem::take(&mut self.station_columns.0);
+            let mut columns_u = std::mem::take(&mut self.station_columns.1);
+            columns_r.resize(n, Matrix3::zeros());
+            columns_u.resize(n, Vector3::zeros());
+            self.run(0.0, q, Some((&mut columns_r, &mut columns_u)));
+            self.station_columns = (columns_r, columns_u);
+        }
         self.directional(0.0, q, v);
         self.accumulating = false;
-        self.station_columns = (columns_r, columns_u);
-        let sums = &self.sums;
-        let value = |t: &[f64], jet: usize, entry: usize| {
-            let start = (jet * OUTPUTS + entry) * len;
-            kernels::dot(&sums[start..start + len], t)
+        // Every needed output at every station as one product: the sums (a row of `len`
+        // Chebyshev coefficients an output) times the basis table (a column a station).
+        let rows = |jets: std::ops::Range<usize>| {
+            nalgebra::DMatrixView::from_slice(
+                &self.sums[jets.start * OUTPUTS * len..jets.end * OUTPUTS * len],
+                len,
+                jets.len() * OUTPUTS,
+            )
+            .transpose()
         };
-        let pose_of = |t: &[f64], jet: usize| Pose {
-            rotation: Matrix3::from_fn(|a, b| value(t, jet, 3 * a + b)),
-            displacement: Vector3::from_fn(|a, _| value(t, jet, 9 + a)),
+        let table = nalgebra::DMatrixView::from_slice(basis, len, count);
+        // The pose and the Jacobian columns (jets 0..=n), the rate and D² (n + 1, n + 2).
+        let values = rows(0..if jacobian { n + 1 } else { 1 }) * table;
+        let directional = rows(n + 1..n + 3) * table;
+        let pose_of = |column: &[f64]| Pose {
+            rotation: Matrix3::from_fn(|a, b| column[3 * a + b]),
+            displacement: Vector3::from_fn(|a, _| column[9 + a]),
         };
-        for (g, t) in basis.chunks_exact(len).enumerate() {
-            let mut pose = pose_of(t, 0);
+        for (g, (at, along)) in values
+            .column_iter()
+            .zip(directional.column_iter())
+            .enumerate()
+        {
+            let (at, along) = (at.as_slice(), along.as_slice());
+            let mut pose = pose_of(&at[..OUTPUTS]);
             pose.rotation += Matrix3::identity();
-            let rate = pose_of(t, n + 1);
-            let mut convective = pose_of(t, n + 2);
+            let rate = pose_of(&along[..OUTPUTS]);
+            let mut convective = pose_of(&along[OUTPUTS..]);
             convective.rotation *= 2.0;
             convective.displacement *= 2.0;
             poses[g] = [pose, rate, convective];
+            if !jacobian {
+                continue;
+            }
             for i in 0..n {
-                let column = pose_of(t, 1 + i);
+                let column = pose_of(&at[(1 + i) * OUTPUTS..(2 + i) * OUTPUTS]);
                 d_rotation[g * n + i] = column.rotation;
                 d_displacement[g * n + i] = column.displacement;
             }

@@ -560,7 +560,8 @@ fn directional_with_a_wrong_direction_panics() {
 fn stations_agree_with_station_by_station_calls() {
     // One recursion for every station (the sums over j evaluated at each ξ) against
     // `pose_with_jacobian` and `directional` at each ξ, with every field active (shear
-    // coordinates have no rotation slot) and at two orders.
+    // coordinates have no rotation slot) and at two orders; with and without the
+    // Jacobian.
     let coords = coordinates(&Field::ALL, 2);
     let n = coords.len();
     let q: Vec<f64> = (0..n).map(|i| 0.35 * ((i as f64) * 1.7).sin()).collect();
@@ -595,6 +596,16 @@ fn stations_agree_with_station_by_station_calls() {
             for i in 0..n {
                 worst = worst.max((d_rotation[g * n + i] - columns_r[i]).amax());
                 worst = worst.max((d_displacement[g * n + i] - columns_u[i]).amax());
+            }
+        }
+        // The poses alone (empty Jacobian buffers): the directional pass only.
+        let mut alone = vec![[Pose::identity(); 3]; xis.len()];
+        ev.stations(&basis, &q, &v, &mut alone, &mut [], &mut []);
+        for (g, &xi) in xis.iter().enumerate() {
+            let want = ev.directional(xi, &q, &v);
+            for k in 0..3 {
+                let scale = pose_amax(&want[k]).max(1.0);
+                worst = worst.max(pose_diff(&alone[g][k], &want[k]) / scale);
             }
         }
         eprintln!("order {order}: stations vs station by station {worst:e}");

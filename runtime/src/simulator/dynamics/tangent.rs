@@ -110,19 +110,13 @@ impl FlexibleLink {
         q: &[f64],
         v: &[f64],
     ) -> Vec<SecondDerivatives> {
-        let (n, count) = (self.n, xis.len());
+        let count = xis.len();
         let mut poses = vec![[Pose::identity(); 3]; count];
-        let mut d_rotation = vec![Matrix3::zeros(); count * n];
-        let mut d_displacement = vec![Vector3::zeros(); count * n];
         let second = |at: &[f64], direction: &[f64]| {
-            let shared = self.kinematics.stations_at(
-                xis,
-                at,
-                direction,
-                &mut poses,
-                &mut d_rotation,
-                &mut d_displacement,
-            );
+            // The directional stage alone: no Jacobian columns.
+            let shared =
+                self.kinematics
+                    .stations_at(xis, at, direction, &mut poses, &mut [], &mut []);
             debug_assert!(shared, "checked by the caller");
             poses
                 .iter()
