@@ -99,7 +99,8 @@ pub struct ChainReport<'a> {
 
 /// The columns of `series.csv` (1-based link numbers): `t`; per link `joint{k}_angle`,
 /// `link{k}_tip_u1..3`; `end_x`, `end_y`, `end_z`; the energies; per link
-/// `link{k}_tip_rot3`, `joint{k}_torque`; then the chain's coordinates,
+/// `link{k}_tip_rot1..3` (the rotation vector of the tip's joint frame), `joint{k}_torque`;
+/// then the chain's coordinates,
 /// `link{k}_q_{field}_{mode}` and `joint{k}_coordinate` for a torque-driven joint's angle
 /// (without its rest angle).
 pub fn series_header(report: &ChainReport) -> Vec<String> {
@@ -114,7 +115,9 @@ pub fn series_header(report: &ChainReport) -> Vec<String> {
     header.extend(["end_x", "end_y", "end_z"].map(String::from));
     header.extend(["kinetic_energy", "strain_energy", "potential_energy"].map(String::from));
     for k in 1..=links {
-        header.push(format!("link{k}_tip_rot3"));
+        for c in 1..=3 {
+            header.push(format!("link{k}_tip_rot{c}"));
+        }
         header.push(format!("joint{k}_torque"));
     }
     header.extend(coordinate_names(report.scene));
@@ -157,7 +160,8 @@ pub fn series_csv(report: &ChainReport) -> String {
         row.extend(s.end.iter());
         row.extend([s.energies.kinetic, s.energies.strain, s.energies.potential]);
         for link in &s.links {
-            row.extend([link.tip_rotation, link.joint_torque]);
+            row.extend(link.tip_rotation.iter());
+            row.push(link.joint_torque);
         }
         row.extend(&s.q);
         for (i, &x) in row.iter().enumerate() {

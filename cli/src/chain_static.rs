@@ -26,8 +26,8 @@ struct LinkAt {
     name: String,
     /// Tip displacement in the link's frame, m.
     tip_u: [f64; 3],
-    /// The tip section's angle in the link's frame, rad.
-    tip_rotation: f64,
+    /// The rotation vector of the tip's joint frame in the link's frame, rad.
+    tip_rotation: [f64; 3],
     /// The link's elastic coordinates.
     q: Vec<f64>,
 }
@@ -158,7 +158,7 @@ pub(crate) fn statics(
             LinkAt {
                 name: link.name.clone(),
                 tip_u: sample.links[k].tip_displacement.into(),
-                tip_rotation: sample.links[k].tip_rotation,
+                tip_rotation: sample.links[k].tip_rotation.map(|x| x + 0.0).into(),
                 q: equilibrium.q.as_slice()[offset..offset + link.n_coordinates()].to_vec(),
             }
         })
@@ -196,8 +196,14 @@ pub(crate) fn statics(
     for (link, at) in scene.links.iter().zip(&object.links) {
         writeln!(
             stdout,
-            "  {:<11} tip u = ({:.6e}, {:.6e}, {:.6e}) m, rotation {:.6e} rad",
-            link.name, at.tip_u[0], at.tip_u[1], at.tip_u[2], at.tip_rotation
+            "  {:<11} tip u = ({:.6e}, {:.6e}, {:.6e}) m, rotation ({:.6e}, {:.6e}, {:.6e}) rad",
+            link.name,
+            at.tip_u[0],
+            at.tip_u[1],
+            at.tip_u[2],
+            at.tip_rotation[0],
+            at.tip_rotation[1],
+            at.tip_rotation[2]
         )?;
     }
     for joint in &object.joints {

@@ -643,7 +643,7 @@ fn shipped_chain(name: &str) -> (ChainScene, Chain) {
         .join("../scenes")
         .join(name);
     let scene = match scene::load_any(&path).expect("shipped scene") {
-        SceneFile::Link(scene) => scene.as_chain().expect("planar"),
+        SceneFile::Link(scene) => scene.as_chain().expect("a chain of one link"),
         SceneFile::Chain(chain) => chain,
     };
     let chain = build(&scene);
@@ -667,9 +667,30 @@ fn a_linear_model_has_the_frequencies_of_ritz_modes() {
         f.sort_by(f64::total_cmp);
         f
     };
-    for name in ["spin_up.toml", "free_vibration.toml", "shear_stiff.toml"] {
+    for name in [
+        "spin_up.toml",
+        "free_vibration.toml",
+        "shear_stiff.toml",
+        "arm_payload_gravity.toml",
+    ] {
+        // The scene with a torque-driven hub held fixed (`ritz modes` holds it; the
+        // chain's linear model would keep its free rotation).
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenes")
+            .join(name);
+        let text: String = std::fs::read_to_string(&path)
+            .expect("shipped scene")
+            .lines()
+            .map(
+                |line| match line.starts_with("motion = { kind = \"torque\"") {
+                    true => "motion = { kind = \"fixed\" }\n".to_string(),
+                    false => format!("{line}\n"),
+                },
+            )
+            .collect();
+        let one = scene::parse(&text, &path).expect("one-link scene");
         // The chain's linear model at its static equilibrium.
-        let (_, mut chain) = shipped_chain(name);
+        let mut chain = build(&one.as_chain().expect("a chain of one link"));
         chain.make_static().expect("static problem");
         let equilibrium = chain.equilibrium().expect("equilibrium");
         let n = equilibrium.q.len();
@@ -683,10 +704,6 @@ fn a_linear_model_has_the_frequencies_of_ritz_modes() {
             stiffness: linear.stiffness.clone(),
         });
         // `ritz modes`' way: the link's static problem and exact tangent.
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../scenes")
-            .join(name);
-        let one = scene::load(&path).expect("one-link scene");
         let plain = statics::static_link(&one.link()).expect("static link");
         let (k, c) = kinematics(&one.model).expect("kinematics");
         let mut link = ritz::simulator::dynamics::FlexibleLink::new(&plain, k, &c).expect("link");
@@ -694,7 +711,11 @@ fn a_linear_model_has_the_frequencies_of_ritz_modes() {
             .expect("equilibrium")
             .q;
         let link_frequencies = frequencies(&link.linearise(&q));
-        assert_eq!(chain_frequencies.len(), link_frequencies.len(), "{name}");
+        assert_eq!(
+            chain_frequencies.len(),
+            link_frequencies.len(),
+            "{name}: {chain_frequencies:?} vs {link_frequencies:?}"
+        );
         let worst = chain_frequencies
             .iter()
             .zip(&link_frequencies)
@@ -1169,7 +1190,7 @@ fn a_one_link_chain_holds_the_equilibrium_of_ritz_static() {
     let zero = DVector::zeros(q_link.len());
     let observed = link.observe(0.0, &q_link, &zero, &zero);
     // The chain.
-    let mut chain = build(&one.as_chain().expect("planar"));
+    let mut chain = build(&one.as_chain().expect("a chain of one link"));
     chain.make_static().expect("static problem");
     let equilibrium = chain.equilibrium().expect("equilibrium");
     let n = equilibrium.q.len();
@@ -1530,4 +1551,288 @@ fn a_locked_timoshenko_arm_has_the_frequencies_of_a_timoshenko_frame() {
         // from above; the frame's own uncertainty at the right angle is about 2e-6.
         assert!(differences[1] < 3e-5, "{name}: {differences:?}");
     }
+}
+
+// ----- chains out of plane -----------------------------------------------------------
+
+/// A link's tables for a spatial chain: both bendings, torsion and rotary inertia (the
+/// twist's inertia) at order 3, `modes` a field, then the joint's.
+fn spatial_link(length: f64, ei: [f64; 2], gj: f64, modes: usize, joint: &str) -> String {
+    format!(
+        "[[link]]\n[link.beam]\nlength = {length}\nrho_a = 1.0\nrho_i = [2e-3, 1e-3, 1e-3]\n\
+         ei = [{}, {}]\ngj = {gj}\n[link.model]\norder = 3\nmodes = {modes}\n\
+         effects = [\"bending_y\", \"bending_z\", \"torsion\", \"rotary_inertia\"]\n\
+         [link.joint]\n{joint}\n",
+        ei[0], ei[1]
+    )
+}
+
+/// Three links that bend in two planes and twist, on torque joints: the second and third
+/// links' bases turn about all three axes. As for the planar chain, `dH/dt` about `Z` is
+/// the first joint's torque and `dE/dt` the joints' power at any state — which holds only
+/// if the inertia forces are the Lagrange equations of the kinetic energy the chain sums
+/// (the energy takes the velocities alone, the residual the accelerations `α`, `ö` of the
+/// forward pass).
+#[test]
+fn a_spatial_chain_conserves_angular_momentum_and_energy() {
+    let torque = |amplitude: f64| {
+        format!(
+            "motion = {{ kind = \"torque\", inertia = 0.03, profile = {{ kind = \"constant\", \
+             amplitude = {amplitude} }} }}"
+        )
+    };
+    let text = spatial_link(2.0, [40.0, 60.0], 30.0, 2, &torque(3.0))
+        + &spatial_link(
+            1.5,
+            [30.0, 45.0],
+            20.0,
+            2,
+            &format!("angle = 0.7\n{}", torque(0.5)),
+        )
+        + &spatial_link(
+            1.0,
+            [20.0, 25.0],
+            15.0,
+            2,
+            &format!("angle = -1.1\n{}", torque(0.0)),
+        )
+        + "[simulation]\nduration = 1.0\nstep = 0.001\n";
+    let scene = chain_scene(&text);
+    let mut chain = build(&scene);
+    let n = chain.initial_state().0.len();
+    let joints: Vec<usize> = (0..3).map(|k| chain.joint_coordinate(k).unwrap()).collect();
+    let t = 0.1;
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for trial in 0..6 {
+        let value =
+            |i: usize, scale: f64| scale * ((1.3 * (i + 1) as f64 + 0.7 * trial as f64).sin());
+        let elastic = |i: usize| !joints.contains(&i);
+        let q = DVector::from_fn(n, |i, _| value(i, if elastic(i) { 0.1 } else { 1.0 }));
+        let v = DVector::from_fn(n, |i, _| value(i + 5, if elastic(i) { 0.5 } else { 2.0 }));
+        let state = State::new(t, q.clone(), v.clone(), &mut chain).expect("solvable");
+        let a = state.a.clone();
+        // The central differences' truncation error is `O(ε²)`: 1e-7 at ε = 1e-5 here.
+        let eps = 5e-7;
+        let along = |sign: f64| (&q + sign * eps * &v, &v + sign * eps * &a);
+        let ((qp, vp), (qm, vm)) = (along(1.0), along(-1.0));
+        let h_rate = (chain.angular_momentum(t, &qp, &vp) - chain.angular_momentum(t, &qm, &vm))
+            / (2.0 * eps);
+        let e_rate = (chain.energies(t, &qp, &vp).total() - chain.energies(t, &qm, &vm).total())
+            / (2.0 * eps);
+        let power = 3.0 * v[joints[0]] + 0.5 * v[joints[1]];
+        let kinetic = chain.energies(t, &q, &v).kinetic;
+        let (dh, de) = ((h_rate - 3.0).abs() / 3.0, (e_rate - power).abs() / kinetic);
+        println!(
+            "trial {trial}: dH/dt = {h_rate:.12} (τ₁ = 3), dE/dt = {e_rate:.9} (power {power:.9}), relative {dh:.2e}, {de:.2e}"
+        );
+        worst = (worst.0.max(dh), worst.1.max(de));
+    }
+    // Measured 2.5e-9 and 1.7e-9.
+    assert!(worst.0 < 1e-8 && worst.1 < 1e-8, "{worst:?}");
+}
+
+/// An L-shaped arm — an upper arm of length `a` along `X`, a forearm of length `b` welded
+/// at a right angle — under a small tip force `P` along `Z` deflects as a linear frame:
+/// the upper arm bends (`P a³/3EI₂`) and twists under the forearm's lever (`P b a/GJ`,
+/// which swings the forearm's tip by `b` times that), and the forearm bends
+/// (`P b³/3EI₂`):
+///
+/// ```text
+/// δ = P a³/(3 EI₂,₁) + P a b²/GJ₁ + P b³/(3 EI₂,₂),
+/// ```
+///
+/// with the upper arm's tip twist `P a b/GJ₁` and slope `P a²/(2 EI₂,₁)`. The Ritz spaces
+/// hold these fields exactly (linear curvature, constant twist), so the difference is the
+/// geometric nonlinearity, odd in `P`: relative `O(P²)`.
+#[test]
+fn an_l_shaped_arm_deflects_out_of_plane_as_a_linear_frame() {
+    let (a, b) = (2.0, 1.5);
+    let (ei1, gj1, ei2) = (50.0, 40.0, 30.0);
+    let fixed = "motion = { kind = \"fixed\" }";
+    let mut errors = Vec::new();
+    for force in [0.02, 0.01] {
+        let text = spatial_link(a, [ei1, 80.0], gj1, 3, fixed)
+            + &spatial_link(
+                b,
+                [ei2, 60.0],
+                25.0,
+                3,
+                &format!("angle = {}\n{fixed}", std::f64::consts::FRAC_PI_2),
+            )
+            + &format!("[load]\nforce = [0.0, 0.0, {force}]\n")
+            + "[simulation]\nduration = 1.0\nstep = 0.001\n";
+        let mut chain = build(&chain_scene(&text));
+        chain.make_static().expect("a static problem");
+        let q = chain.equilibrium().expect("converges").q;
+        let zero = DVector::zeros(q.len());
+        let sample = chain.sample(0.0, &q, &zero, &zero);
+        let deflection =
+            force * (a.powi(3) / (3.0 * ei1) + a * b * b / gj1 + b.powi(3) / (3.0 * ei2));
+        let twist = force * a * b / gj1;
+        let slope = force * a * a / (2.0 * ei1);
+        let upper = &sample.links[0];
+        let error = [
+            (sample.end.z - deflection) / deflection,
+            (upper.tip_rotation.x - twist) / twist,
+            (upper.tip_rotation.y + slope) / slope,
+        ]
+        .map(f64::abs);
+        println!(
+            "P = {force}: end z {:.9e} vs {deflection:.9e}, twist {:.9e} vs {twist:.9e}, slope {:.9e} vs {:.9e}; relative {error:?}",
+            sample.end.z, upper.tip_rotation.x, upper.tip_rotation.y, -slope
+        );
+        errors.push(error.into_iter().fold(0.0, f64::max));
+    }
+    // Halving the load quarters the difference.
+    let ratio = errors[0] / errors[1];
+    println!("ratio {ratio:.3}");
+    assert!((3.5..4.5).contains(&ratio), "{errors:?}");
+    // Measured 2.3e-7.
+    assert!(errors[1] < 1e-6, "{errors:?}");
+}
+
+/// A 4 m link spun up under gravity along the hub axis — it sags out of plane, lags in
+/// plane, and the two couple — as one link or as two 2 m links welded straight,
+/// `modes` a field a link (order 3): the second link's base turns about all three axes
+/// with the first link's tip. The end point's path in the hub frame, relative to the
+/// largest deflection.
+fn welded_spatial_difference(modes: usize) -> f64 {
+    let beam = |length: f64| {
+        format!(
+            "length = {length}\nrho_a = 1.0\nrho_i = [2e-3, 1e-3, 1e-3]\nei = [2000.0, 3000.0]\n\
+             gj = 1500.0\n"
+        )
+    };
+    let model = |modes: usize| {
+        format!(
+            "order = 3\nmodes = {modes}\neffects = [\"bending_y\", \"bending_z\", \"torsion\", \
+             \"rotary_inertia\", \"gravity\"]\n"
+        )
+    };
+    let spin_up = "motion = { kind = \"spin_up\", rate = 3.0, ramp = 2.0 }\n";
+    let rest = "[gravity]\ng = [0.0, 0.0, -9.81]\n\
+                [simulation]\nduration = 2.0\nstep = 0.005\nrho_inf = 0.9\n";
+    let single = format!(
+        "[beam]\n{}[model]\n{}[hub]\n{spin_up}{rest}",
+        beam(4.0),
+        model(2 * modes)
+    );
+    let scene = scene::parse(&single, Path::new("single.toml")).expect("parses");
+    let (kinematics, coordinates) = kinematics(&scene.model).expect("kinematics");
+    let mut link =
+        ritz::simulator::dynamics::FlexibleLink::new(&scene.link(), kinematics, &coordinates)
+            .expect("link");
+    let single = ritz::simulator::driver::simulate(
+        &mut link,
+        &scene.integration(),
+        scene.simulation.duration,
+        |_| {},
+    )
+    .expect("runs");
+    let welded = format!(
+        "[[link]]\n[link.beam]\n{beam}[link.model]\n{model}[link.joint]\n{spin_up}\
+         [[link]]\n[link.beam]\n{beam}[link.model]\n{model}[link.joint]\n\
+         motion = {{ kind = \"fixed\" }}\n{rest}",
+        beam = beam(2.0),
+        model = model(modes)
+    );
+    let scene = chain_scene(&welded);
+    let mut chain = build(&scene);
+    let welded = chain::simulate(
+        &mut chain,
+        &scene.integration(),
+        scene.simulation.duration,
+        |_| {},
+    )
+    .expect("runs");
+    assert!(matches!(
+        welded.status,
+        ritz::simulator::driver::Status::Completed
+    ));
+    assert_eq!(single.samples.len(), welded.samples.len());
+    let (mut difference, mut scale) = (0.0_f64, 0.0_f64);
+    for (one, two) in single.samples.iter().zip(&welded.samples) {
+        assert_eq!(one.t, two.t);
+        let (s, c) = one.observables.hub_angle.sin_cos();
+        let end = &two.end;
+        let in_hub =
+            ritz::nalgebra::Vector3::new(c * end.x + s * end.y, -s * end.x + c * end.y, end.z);
+        let u = one.observables.tip_displacement;
+        let tip = ritz::nalgebra::Vector3::new(4.0, 0.0, 0.0) + u;
+        difference = difference.max((in_hub - tip).norm());
+        scale = scale.max(u.norm());
+    }
+    println!(
+        "{modes} modes a field a link: largest deflection {scale:.6} m, end points differ by {:.3e} of it",
+        difference / scale
+    );
+    difference / scale
+}
+
+#[test]
+fn two_links_welded_straight_bend_out_of_plane_as_one_link() {
+    // As in plane, the Ritz spaces differ: agreement to their discretisation error, which
+    // falls by about 4 a mode (gravity comes on at once and excites the high modes):
+    // 6.6e-3, 1.8e-3, 4.5e-4 measured.
+    let differences: Vec<f64> = [2, 3, 4].map(welded_spatial_difference).to_vec();
+    assert!(
+        differences.windows(2).all(|w| w[1] < w[0] / 3.0),
+        "{differences:?}"
+    );
+    assert!(differences[2] < 1e-3, "{differences:?}");
+}
+
+/// Turned by 90° about the links' axis, a chain that bends out of plane (bending_y,
+/// gravity along `Z`) is the chain that bends in plane (bending_z, gravity along `−Y`)
+/// with its coordinates negated (`K₂ = −K₃`; `EI₂ = EI₃` and `ρI₂ = ρI₃`): the
+/// residuals agree at any state. One side goes through the polar factor's derivatives
+/// and the Gauss-point pass under a general base motion, the other through the planar
+/// angle and the projected rows. (This caught the planar formulas applied at rest to a
+/// link whose fields bend out of plane.)
+#[test]
+fn a_chain_turned_about_its_axis_has_the_same_equations() {
+    let text = |effect: &str, g: &str| {
+        let beam = "length = 2.0\nrho_a = 1.0\nrho_i = [2e-3, 1e-3, 1e-3]\nei = [3000.0, 3000.0]\n\
+                    gj = 1500.0\n";
+        let model = format!(
+            "order = 3\nmodes = 2\neffects = [\"{effect}\", \"gravity\", \"rotary_inertia\", \"payload\"]\n"
+        );
+        let link = format!(
+            "[[link]]\n[link.beam]\n{beam}[link.model]\n{model}[link.joint]\n\
+             motion = {{ kind = \"fixed\" }}\n[link.payload]\nmass = 0.3\ninertia = [1e-3, 2e-3, 2e-3]\n"
+        );
+        format!(
+            "{link}{link}{link}[gravity]\ng = {g}\n[simulation]\nduration = 1.0\nstep = 0.005\n"
+        )
+    };
+    let mut in_plane = build(&chain_scene(&text("bending_z", "[0.0, -9.81, 0.0]")));
+    let mut out_of_plane = build(&chain_scene(&text("bending_y", "[0.0, 0.0, -9.81]")));
+    let n = in_plane.initial_state().0.len();
+    let mut worst: f64 = 0.0;
+    for (trial, scales) in [
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.5, 0.0],
+        [0.1, 0.0, 0.0],
+        [0.1, 0.5, 1.0],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let f = |i: usize, s: f64| s * ((1.3 * (i + 1) as f64 + 0.4 * trial as f64).sin());
+        let q = DVector::from_fn(n, |i, _| f(i, scales[0]));
+        let v = DVector::from_fn(n, |i, _| f(i + 3, scales[1]));
+        let a = DVector::from_fn(n, |i, _| f(i + 7, scales[2]));
+        let (mut r_in, mut r_out) = (DVector::zeros(n), DVector::zeros(n));
+        in_plane.residual(0.0, &q, &v, &a, &mut r_in);
+        out_of_plane.residual(0.0, &(-&q), &(-&v), &(-&a), &mut r_out);
+        let difference = (&r_in + &r_out).amax() / r_in.amax();
+        println!(
+            "state {trial}: residual {:.6e}, relative difference {difference:.2e}",
+            r_in.amax()
+        );
+        worst = worst.max(difference);
+    }
+    // Measured 0 to 3.3e-16.
+    assert!(worst < 3e-15, "{worst:.2e}");
 }

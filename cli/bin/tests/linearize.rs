@@ -156,8 +156,16 @@ fn bad_linearize_input_exits_2_with_one_line_and_writes_nothing() {
     let dir = scratch("bad");
     let spin_up = root().join("scenes/spin_up.toml");
     let spin_up = spin_up.to_str().unwrap();
-    let arm = root().join("scenes/arm_payload_gravity.toml");
-    let arm = arm.to_str().unwrap();
+    // A forearm that turns relative to the upper arm: no equilibrium to linearise about.
+    let turning = dir.join("turning_forearm.toml");
+    let text = fs::read_to_string(root().join("scenes/two_link_arm.toml"))
+        .unwrap()
+        .replace(
+            "motion = { kind = \"fixed\" }",
+            "motion = { kind = \"constant_rate\", rate = 1.0 }",
+        );
+    fs::write(&turning, text).unwrap();
+    let turning = turning.to_str().unwrap();
     for (args, needle) in [
         (vec![spin_up], "--out DIR is required"),
         (
@@ -166,7 +174,10 @@ fn bad_linearize_input_exits_2_with_one_line_and_writes_nothing() {
         ),
         (vec![spin_up, "--out", "x", "--at", "21"], "--at = 21"),
         (vec![spin_up, "--out", "x", "--at", "nan"], "--at = NaN"),
-        (vec![arm, "--out", "x"], "planar in this version"),
+        (
+            vec![turning, "--out", "x"],
+            "there is no static equilibrium",
+        ),
     ] {
         let output = linearize(&dir, &args);
         let err = String::from_utf8(output.stderr.clone()).unwrap();

@@ -344,14 +344,18 @@ fn a_chain_scene_writes_its_outputs() {
             "kinetic_energy",
             "strain_energy",
             "potential_energy",
+            "link1_tip_rot1",
+            "link1_tip_rot2",
             "link1_tip_rot3",
             "joint1_torque",
+            "link2_tip_rot1",
+            "link2_tip_rot2",
             "link2_tip_rot3",
             "joint2_torque"
         ]
     );
-    assert_eq!(header[19], "link1_q_K3_0");
-    assert_eq!(header.len(), 19 + 6);
+    assert_eq!(header[23], "link1_q_K3_0");
+    assert_eq!(header.len(), 23 + 6);
     let rows: Vec<Vec<f64>> = csv
         .lines()
         .skip(1)
@@ -413,10 +417,10 @@ fn chain_scene_errors_name_the_link() {
         (
             arm.replacen(
                 "effects = [\"bending_z\"]",
-                "effects = [\"bending_y\", \"bending_z\"]",
+                "effects = [\"bending_z\", \"bending_x\"]",
                 1,
             ),
-            "link[0].model.effects[0] = \"bending_y\": chains are planar in this version",
+            "link[0].model.effects[1] = \"bending_x\"",
         ),
         (
             format!("{arm}\n[beam]\nlength = 1.0\nrho_a = 1.0\n"),

@@ -196,24 +196,8 @@ impl Scene {
     /// rest angle 0): what `ritz linearize` works on.
     ///
     /// # Errors
-    /// The scene's effects are not planar (chains are planar in this version): the
-    /// message names `model.effects`.
+    /// None today; the `Result` is kept for scenes a chain cannot take.
     pub fn as_chain(&self) -> Result<ChainScene, SceneError> {
-        if let Some(effect) = [Effect::BendingY, Effect::Torsion]
-            .into_iter()
-            .find(|e| self.model.has(*e))
-        {
-            return Err(SceneError {
-                file: self.file.clone(),
-                line: None,
-                key: Some("model.effects".to_string()),
-                value: Some(format!("{:?}", effect.name())),
-                message: "chains (and linear models) are planar in this version: the effects \
-                          bending_z, shear, rotary_inertia, gravity, payload, damping"
-                    .to_string(),
-                unknown_key: false,
-            });
-        }
         Ok(ChainScene {
             file: self.file.clone(),
             title: self.title.clone(),

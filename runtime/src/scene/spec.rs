@@ -140,8 +140,8 @@ pub struct ModelSpec {
     pub effects: BTreeSet<Effect>,
     /// The base-motion class of the equations: [`BaseClass::Planar`] for every one-link
     /// scene (its hub turns about `e3`); [`BaseClass::General`] for a link whose base
-    /// may turn about any axis (a chain's link after one that bends out of plane or
-    /// twists), which no scene key selects yet.
+    /// may turn about any axis: a chain's link after one that bends out of plane or
+    /// twists (set by the chain's validation, not by a scene key).
     pub base: BaseClass,
 }
 

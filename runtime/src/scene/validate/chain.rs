@@ -9,16 +9,6 @@ use crate::scene::raw::{RawHub, RawLink, RawScene};
 use crate::scene::spec::{ChainLink, ChainScene, Effect, Joint, ModelSpec, SceneFile};
 use crate::{BaseClass, Basis};
 
-/// The effects a chain's flexible link may name: chains are planar in this version.
-const PLANAR_EFFECTS: [Effect; 6] = [
-    Effect::BendingZ,
-    Effect::Shear,
-    Effect::RotaryInertia,
-    Effect::Gravity,
-    Effect::Payload,
-    Effect::Damping,
-];
-
 impl Ctx<'_, '_> {
     /// A one-link scene, or a chain when the file has `[[link]]`.
     pub(in crate::scene) fn scene_file(&self, mut raw: RawScene) -> Result<SceneFile, SceneError> {
@@ -55,11 +45,22 @@ impl Ctx<'_, '_> {
         }
         let title = self.title(raw.title);
         let mut warnings = Vec::new();
-        let links = links
+        let mut links = links
             .into_iter()
             .enumerate()
             .map(|(i, link)| self.for_link(i).chain_link(i, link, &mut warnings))
             .collect::<Result<Vec<_>, _>>()?;
+        // A link after one that bends out of plane or twists has a base that turns about
+        // any axis: the general base-motion class (its model key says so).
+        let mut out_of_plane = false;
+        for link in &mut links {
+            if let Some((spec, _)) = &mut link.model {
+                if out_of_plane {
+                    spec.base = BaseClass::General;
+                }
+                out_of_plane |= spec.has(Effect::BendingY) || spec.has(Effect::Torsion);
+            }
+        }
         let gravity = raw.gravity.map(|g| self.gravity(g)).transpose()?;
         let named = links.iter().position(|l| {
             l.model
@@ -89,11 +90,12 @@ impl Ctx<'_, '_> {
         };
         let load = raw.load.map(|l| self.load(l)).transpose()?;
         if let Some(load) = &load
+            && !out_of_plane
             && (load.force[2] != 0.0 || load.moment[0] != 0.0 || load.moment[1] != 0.0)
         {
             warnings.push(format!(
                 "{}: load.force[2], load.moment[0] and load.moment[1] do no work on a planar \
-                 chain and are ignored",
+                 chain (no link names torsion or bending_y) and are ignored",
                 self.file.display()
             ));
         }
@@ -127,30 +129,7 @@ impl Ctx<'_, '_> {
             Some(name) => name,
             None => format!("link{}", index + 1),
         };
-        // The effects as written, to name a rejected one by its index in the file.
-        let written: Vec<String> = raw
-            .model
-            .as_ref()
-            .and_then(|m| m.effects.clone())
-            .unwrap_or_default();
         let model = raw.model.map(|m| self.model(m)).transpose()?;
-        if let Some((spec, _)) = &model
-            && let Some(effect) = spec.effects.iter().find(|e| !PLANAR_EFFECTS.contains(e))
-        {
-            let allowed: Vec<&str> = PLANAR_EFFECTS.iter().map(|e| e.name()).collect();
-            let at = written
-                .iter()
-                .position(|name| name == effect.name())
-                .unwrap_or(0);
-            return Err(self.bad(
-                &format!("model.effects[{at}]"),
-                Some(format!("{:?}", effect.name())),
-                format!(
-                    "chains are planar in this version: a chain's link takes the effects {}",
-                    allowed.join(", ")
-                ),
-            ));
-        }
         // A rigid link's beam: no effect asks for a stiffness.
         let rigid_spec = ModelSpec {
             order: DEFAULT_ORDER,

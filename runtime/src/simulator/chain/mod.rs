@@ -1,29 +1,39 @@
-//! A planar chain of links: link `k`'s base frame is carried by the deformed tip section
-//! of link `k − 1` through a revolute joint about that section's `e3` (THEORY.md,
-//! "Chains of links"; docs/DYNAMICS.md, "Chains").
+//! A chain of links: link `k`'s base frame is carried by the deformed tip section of
+//! link `k − 1` through a revolute joint about that section's `e3` (THEORY.md, "Chains of
+//! links"; docs/DYNAMICS.md, "Chains").
 //!
-//! Link `k`'s frame has the absolute angle `Φ_k = Φ_{k−1} + φ_{k−1} + β_k + θ_k` about
-//! the inertial `Z` (`φ_{k−1}` the angle of link `k − 1`'s tip section, the polar factor of
-//! its truncated `R_ek(1)`, [`TipMotion`]; `β_k` the rest angle, `θ_k` the joint's motion)
-//! and the origin `o_k = o_{k−1} + R₃(Φ_{k−1}) p_{k−1}` at the previous tip `p_{k−1}`. Its base
-//! motion — `ω = Φ̇ e3`, `α = Φ̈ e3`, `a₀ = R₃(−Φ) ö`, gravity `R₃(−Φ) g` — follows from the
-//! links before it:
+//! Link `k`'s frame `C_k` (inertial components of its axes) is `C_{k−1} Q_{k−1} R₃(ϑ_k)`:
+//! `Q_{k−1}` the joint frame of link `k − 1`'s tip, the polar factor of its truncated
+//! `R_ek(1)` ([`TipMotion`]), and `ϑ_k = β_k + θ_k` the joint's rest angle plus its motion;
+//! the first joint turns about the inertial `Z` (`C_1 = R₃(ϑ_1)`). Its origin is the
+//! previous tip, `o_k = o_{k−1} + C_{k−1} p_{k−1}`. Its base motion — `ω`, `α` (body
+//! components), `a₀ = C_kᵀ ö_k`, gravity `C_kᵀ g` — follows from the links before it
+//! (`w`, `ẇ` the tip frame's angular velocity and acceleration relative to link `k − 1`,
+//! in the tip frame; `ω_T = Qᵀ ω_{k−1} + w`):
 //!
 //! ```text
-//! Φ̈_k = Φ̈_{k−1} + Σ_i φ_{,i} q̈_i + D²φ[q̇, q̇] + θ̈_k,
-//! ö_k = R₃(Φ_{k−1}) [a₀ + α × p + ω × (ω × p) + 2 ω × ṗ + Σ_i p_{,i} q̈_i + D²p[q̇, q̇]]_{k−1},
+//! ω_k = R₃ᵀ ω_T + ϑ̇ e3,
+//! α_k = R₃ᵀ (Qᵀ α_{k−1} − w × Qᵀ ω_{k−1} + Σ_i w_{,i} q̈_i + ẇ|_{q̈=0}) − ϑ̇ e3 × R₃ᵀ ω_T + ϑ̈ e3,
+//! C_{k−1}ᵀ ö_k = [a₀ + α × p + ω × (ω × p) + 2 ω × ṗ + Σ_i p_{,i} q̈_i + D²p[q̇, q̇]]_{k−1},
 //! ```
 //!
 //! linear in the accelerations of the links before it: the coupled mass matrix. Each link's
 //! inertia pass under its base motion gives its elastic inertia forces and its root sums
 //! ([`RootSums`]): the force `F = Σ m (A − g)` and the moment `M` about its origin of its
 //! inertia less gravity. A backward pass adds to them those of the links beyond, turned
-//! into the link's frame and moved to its origin (`M += p × F'`), which load the link's tip:
-//! the virtual power of a distal point's inertia along a coordinate of link `k` is
-//! `p_{,i} · F' + φ_{,i} M'` (Kane's form, with `∂ȯ_{k+1}/∂q̇_i = R₃(Φ_k) p_{,i}` and
-//! `∂Φ̇_{k+1}/∂q̇_i = φ_{,i}`). A torque-driven joint's row is the moment about its axis of
-//! everything beyond it, plus its rotor's `I Φ̈_k`, less the applied torque (whose reaction
-//! on the previous link's tip does no work along the relative angle).
+//! into the link's frame (`J = Q R₃(ϑ)`, `F = J F'`, `M = J M'`) and moved to its origin
+//! (`M += p × F`), which load the link's tip: the virtual power of the distal links'
+//! inertia along a coordinate of link `k` is `p_{,i} · F + (Q w_{,i}) · M` (Kane's form,
+//! with `∂ȯ_{k+1}/∂q̇_i = C_k p_{,i}` and the tip frame's angular velocity `Q w_{,i}` per
+//! unit `q̇_i`). A torque-driven joint's row is the moment about its axis of everything
+//! beyond it, plus its rotor's `I α₃`, less the applied torque (whose reaction on the
+//! previous link's tip does no work along the relative angle).
+//!
+//! A planar chain (no link with torsion or bending_y) has `Q = R₃(φ)` and `ω ∥ α ∥ e3`
+//! throughout; its links' projected rows serve (they sum the moment about `e3` only). A
+//! link after one that bends out of plane or twists has a general base motion: its model
+//! is of the general base class and its inertia comes from the Gauss-point pass, which
+//! sums all three components of the moment.
 //!
 //! Coordinates: the elastic coordinates of links 1…n (each field-major), then the angles
 //! of torque-driven joints in link order. The iteration matrix is by forward differences
@@ -37,7 +47,7 @@ mod run;
 pub use linear::{ChainEquilibrium, ChainLinear, Inputs};
 pub use run::{ChainRun, ChainSample, LinkSample, simulate};
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::dynamics::{Energies, FlexibleLink, TipMotion};
 use super::integrator::{SecondOrderSystem, difference_step, norm_inf};
@@ -160,12 +170,19 @@ impl Member {
 }
 
 /// What the chain computes of one link at a state.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct LinkState {
     /// The joint's angle `β + θ`, rate and acceleration.
     pub joint: (f64, f64, f64),
-    /// `Φ`, `Φ̇`, `Φ̈`: the absolute angle of the link's frame and its derivatives.
-    pub angle: (f64, f64, f64),
+    /// `C`: the link frame's axes in inertial components.
+    pub frame: Matrix3<f64>,
+    /// `J = C_{k−1}ᵀ C_k = Q_{k−1} R₃(ϑ_k)`: the link's frame in its predecessor's (the
+    /// first link's: `C_1`).
+    pub relative: Matrix3<f64>,
+    /// `ω`, `α`: the frame's angular velocity and acceleration, body components.
+    pub omega: Vector3<f64>,
+    /// See `omega`.
+    pub alpha: Vector3<f64>,
     /// Origin, its velocity and acceleration, inertial, m.
     pub origin: [Vector3<f64>; 3],
     /// The tip's motion (body components; at rest for a rigid link).
@@ -177,6 +194,23 @@ pub struct LinkState {
     /// The moment about the joint axis of this link and those beyond: a prescribed
     /// joint's driving torque, or a torque-driven joint's applied torque at a solution.
     pub joint_torque: f64,
+}
+
+impl Default for LinkState {
+    fn default() -> LinkState {
+        LinkState {
+            joint: (0.0, 0.0, 0.0),
+            frame: Matrix3::identity(),
+            relative: Matrix3::identity(),
+            omega: Vector3::zeros(),
+            alpha: Vector3::zeros(),
+            origin: [Vector3::zeros(); 3],
+            tip: TipMotion::default(),
+            sums: RootSums::default(),
+            energies: Energies::default(),
+            joint_torque: 0.0,
+        }
+    }
 }
 
 /// A chain's equations of motion (module docs).
@@ -223,10 +257,10 @@ impl EvaluatedAt {
     }
 }
 
-/// `R₃(angle) v`.
-fn turn(angle: f64, v: &Vector3<f64>) -> Vector3<f64> {
+/// `R₃(angle)`.
+fn about_e3(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
-    Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
 impl Chain {
@@ -264,9 +298,16 @@ impl Chain {
             });
         }
         let last = members.len() - 1;
+        // After a link that bends out of plane or twists, the base motion is general and
+        // every component of a link's moment counts: the Gauss-point pass.
+        let mut out_of_plane = false;
         for (k, member) in members.iter_mut().enumerate() {
             if let Body::Flexible(link) = &mut member.body {
                 link.set_tip_load(if k == last { load } else { None });
+                if out_of_plane {
+                    link.use_gauss_points();
+                }
+                out_of_plane |= !link.bends_in_plane();
             }
         }
         let states = RefCell::new(vec![LinkState::default(); members.len()]);
@@ -362,59 +403,71 @@ impl Chain {
         // Forward: base motions, inertia passes, tips.
         for k in 0..self.members.len() {
             let joint = self.joint_state(k, t, q, v, a);
-            let (angle, origin) = if k == 0 {
-                ((joint.0, joint.1, joint.2), [Vector3::zeros(); 3])
+            let turn = about_e3(joint.0);
+            let e3 = Vector3::z();
+            let (relative, frame, omega, alpha, origin) = if k == 0 {
+                (
+                    turn,
+                    turn,
+                    joint.1 * e3,
+                    joint.2 * e3,
+                    [Vector3::zeros(); 3],
+                )
             } else {
                 let prev = &states[k - 1];
-                let (phi, phi_dot, phi_ddot) = prev.angle;
                 let tip = &prev.tip;
                 let offset = self.offsets[k - 1];
-                let ae = &a[offset..offset + tip.d_angle.len()];
-                let tip_angle_acceleration = tip
-                    .d_angle
-                    .iter()
-                    .zip(ae)
-                    .fold(tip.angle_convective, |sum, (d, a)| sum + d * a);
-                let omega = Vector3::new(0.0, 0.0, phi_dot);
-                let alpha = Vector3::new(0.0, 0.0, phi_ddot);
-                let p = &tip.position;
-                let mut relative = tip.convective;
-                for (d, a) in tip.d_position.iter().zip(ae) {
-                    relative += d * *a;
+                let ae = &a[offset..offset + tip.d_frame.len()];
+                let mut frame_acceleration = tip.frame_convective;
+                let mut relative_acceleration = tip.convective;
+                for ((dw, dp), a) in tip.d_frame.iter().zip(&tip.d_position).zip(ae) {
+                    frame_acceleration += dw * *a;
+                    relative_acceleration += dp * *a;
                 }
-                let origin_acceleration_body = turn(-phi, &prev.origin[2]);
-                let acceleration = origin_acceleration_body
+                let (omega, alpha) = (&prev.omega, &prev.alpha);
+                let p = &tip.position;
+                let acceleration = prev.frame.transpose() * prev.origin[2]
                     + alpha.cross(p)
                     + omega.cross(&omega.cross(p))
                     + 2.0 * omega.cross(&tip.velocity)
-                    + relative;
+                    + relative_acceleration;
+                // The tip frame's angular velocity and acceleration, its components.
+                let omega_carried = tip.frame.transpose() * omega;
+                let omega_tip = omega_carried + tip.frame_rate;
+                let alpha_tip = tip.frame.transpose() * alpha
+                    - tip.frame_rate.cross(&omega_carried)
+                    + frame_acceleration;
+                let omega_turned = turn.transpose() * omega_tip;
+                let relative = tip.frame * turn;
                 (
-                    (
-                        phi + tip.angle + joint.0,
-                        phi_dot + tip.angle_rate + joint.1,
-                        phi_ddot + tip_angle_acceleration + joint.2,
-                    ),
+                    relative,
+                    prev.frame * relative,
+                    omega_turned + joint.1 * e3,
+                    turn.transpose() * alpha_tip - joint.1 * e3.cross(&omega_turned) + joint.2 * e3,
                     [
-                        prev.origin[0] + turn(phi, p),
-                        prev.origin[1] + turn(phi, &(omega.cross(p) + tip.velocity)),
-                        turn(phi, &acceleration),
+                        prev.origin[0] + prev.frame * p,
+                        prev.origin[1] + prev.frame * (omega.cross(p) + tip.velocity),
+                        prev.frame * acceleration,
                     ],
                 )
             };
             let member = &self.members[k];
             let base = BaseMotion {
-                omega: Vector3::new(0.0, 0.0, angle.1),
-                alpha: Vector3::new(0.0, 0.0, angle.2),
-                origin_acceleration: turn(-angle.0, &origin[2]),
+                omega,
+                alpha,
+                origin_acceleration: frame.transpose() * origin[2],
                 gravity: if member.gravity {
-                    turn(-angle.0, &(self.gravity * self.load_factor))
+                    frame.transpose() * (self.gravity * self.load_factor)
                 } else {
                     Vector3::zeros()
                 },
             };
             let state = &mut states[k];
             state.joint = joint;
-            state.angle = angle;
+            state.frame = frame;
+            state.relative = relative;
+            state.omega = omega;
+            state.alpha = alpha;
             state.origin = origin;
             match &member.body {
                 Body::Flexible(link) => {
@@ -467,14 +520,18 @@ impl Chain {
                 }
             }
             if let HubDrive::Torque { inertia, .. } = member.drive {
-                state.sums.moment.z += inertia * angle.2;
-                state.sums.angular_momentum.z += inertia * angle.1;
-                state.energies.kinetic += 0.5 * inertia * angle.1 * angle.1;
+                // The rotor turns with the link, its inertia `I` about the joint axis:
+                // `h = I ω₃ e3`, whose inertial rate is `I α₃ e3 + ω × h`.
+                let h = inertia * omega.z * e3;
+                state.sums.moment += inertia * alpha.z * e3 + omega.cross(&h);
+                state.sums.angular_momentum += h;
+                state.energies.kinetic += 0.5 * inertia * omega.z * omega.z;
             }
         }
         // Backward: the loads of the links beyond on each tip, and the joint rows.
         let last = self.members.len() - 1;
-        let mut beyond: Option<(f64, Vector3<f64>, Vector3<f64>)> = None;
+        // The links beyond link k: their frame in link k's, force and moment about its tip.
+        let mut beyond: Option<(Matrix3<f64>, Vector3<f64>, Vector3<f64>)> = None;
         for k in (0..=last).rev() {
             let state = &mut states[k];
             let mut force = state.sums.force;
@@ -487,24 +544,26 @@ impl Chain {
                 force -= f;
                 moment -= p.cross(&f) + m;
             }
-            if let Some((child_angle, child_force, child_moment)) = beyond {
+            if let Some((relative, child_force, child_moment)) = beyond {
                 // The links beyond, in this link's frame, about its tip.
-                let turned = turn(child_angle - state.angle.0, &child_force);
-                let about_tip = child_moment.z;
+                let turned = relative * child_force;
+                let about_tip = relative * child_moment;
                 if let Body::Flexible(_) = &self.members[k].body {
                     let offset = self.offsets[k];
-                    for (i, (dp, dphi)) in state
+                    // `(Q w_{,i}) · M = w_{,i} · (Qᵀ M)`.
+                    let in_tip_frame = state.tip.frame.transpose() * about_tip;
+                    for (i, (dp, dw)) in state
                         .tip
                         .d_position
                         .iter()
-                        .zip(&state.tip.d_angle)
+                        .zip(&state.tip.d_frame)
                         .enumerate()
                     {
-                        out_rows[offset + i] += dp.dot(&turned) + dphi * about_tip;
+                        out_rows[offset + i] += dp.dot(&turned) + dw.dot(&in_tip_frame);
                     }
                 }
                 force += turned;
-                moment += p.cross(&turned) + Vector3::new(0.0, 0.0, about_tip);
+                moment += p.cross(&turned) + about_tip;
             }
             state.joint_torque = moment.z;
             if let (HubDrive::Torque { profile, .. }, Some(j)) =
@@ -515,7 +574,7 @@ impl Chain {
                 out_rows[j] = moment.z - torque;
             }
             largest = largest.max(force.amax()).max(moment.amax());
-            beyond = Some((state.angle.0, force, moment));
+            beyond = Some((state.relative, force, moment));
         }
         self.largest_term.set(largest);
         self.evaluated.borrow_mut().remember(t, q, v, a);
@@ -586,7 +645,7 @@ impl Chain {
     pub fn energies_of(&self, states: &[LinkState]) -> Energies {
         let mut total = Energies::default();
         for (state, member) in states.iter().zip(&self.members) {
-            let v0 = turn(-state.angle.0, &state.origin[1]);
+            let v0 = state.frame.transpose() * state.origin[1];
             let sums = &state.sums;
             total.kinetic += state.energies.kinetic
                 + v0.dot(&sums.momentum)
@@ -601,7 +660,7 @@ impl Chain {
     }
 
     /// The angular momentum about the inertial `Z` axis through the origin at `(t, q, q̇)`:
-    /// `Σ [o × (m ȯ + R P) + R S × ȯ]_z + H_rel,z` per link.
+    /// `Σ [o × (m ȯ + C P) + C S × ȯ + C H_rel]_z` per link.
     pub fn angular_momentum(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
         let a = DVector::zeros(self.n);
         let states = self.link_states(t, q, v, &a);
@@ -610,10 +669,12 @@ impl Chain {
             .map(|state| {
                 let (o, o_dot) = (&state.origin[0], &state.origin[1]);
                 let sums = &state.sums;
-                let momentum = sums.mass * o_dot + turn(state.angle.0, &sums.momentum);
-                o.cross(&momentum).z
-                    + turn(state.angle.0, &sums.first_moment).cross(o_dot).z
-                    + sums.angular_momentum.z
+                let c = &state.frame;
+                let momentum = sums.mass * o_dot + c * sums.momentum;
+                (o.cross(&momentum)
+                    + (c * sums.first_moment).cross(o_dot)
+                    + c * sums.angular_momentum)
+                    .z
             })
             .sum()
     }
@@ -628,7 +689,7 @@ impl Chain {
             .zip(&self.members)
             .enumerate()
             .map(|(k, (state, member))| {
-                let place = |p: Vector3<f64>| state.origin[0] + turn(state.angle.0, &p);
+                let place = |p: Vector3<f64>| state.origin[0] + state.frame * p;
                 match &member.body {
                     Body::Flexible(link) => {
                         let offset = self.offsets[k];
@@ -651,7 +712,7 @@ impl Chain {
     /// The inertial position of the last link's tip at the state of `states`.
     pub fn end_point(states: &[LinkState]) -> Vector3<f64> {
         let last = states.last().expect("a chain has links");
-        last.origin[0] + turn(last.angle.0, &last.tip.position)
+        last.origin[0] + last.frame * last.tip.position
     }
 }
 

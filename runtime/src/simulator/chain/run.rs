@@ -19,8 +19,9 @@ pub struct LinkSample {
     /// `L u(1)`: the tip's elastic displacement relative to the clamped root, in the
     /// link's frame, m (zero for a rigid link).
     pub tip_displacement: Vector3<f64>,
-    /// The tip section's angle `φ` relative to the link's frame, rad.
-    pub tip_rotation: f64,
+    /// The rotation vector of the tip's joint frame `Q` relative to the link's frame, rad
+    /// (`(0, 0, φ)` in plane).
+    pub tip_rotation: Vector3<f64>,
     /// The joint's torque: a prescribed joint's driving torque, a torque-driven joint's
     /// applied torque, N m.
     pub joint_torque: f64,
@@ -91,7 +92,8 @@ impl Chain {
                 LinkSample {
                     joint_angle: state.joint.0,
                     tip_displacement,
-                    tip_rotation: state.tip.angle,
+                    tip_rotation: nalgebra::Rotation3::from_matrix_unchecked(state.tip.frame)
+                        .scaled_axis(),
                     joint_torque: state.joint_torque,
                 }
             })
@@ -314,7 +316,7 @@ fn all_finite(sample: &ChainSample) -> bool {
             [
                 l.joint_angle,
                 l.joint_torque,
-                l.tip_rotation,
+                l.tip_rotation.norm(),
                 l.tip_displacement.norm(),
             ]
             .iter()
@@ -336,7 +338,7 @@ fn named_values(sample: &ChainSample) -> Vec<(String, f64)> {
         let name = |what: &str| format!("{what} of link {}", k + 1);
         values.push((name("joint angle"), link.joint_angle));
         values.push((name("joint torque"), link.joint_torque));
-        values.push((name("tip rotation"), link.tip_rotation));
+        values.push((name("tip rotation"), link.tip_rotation.norm()));
         values.push((name("tip displacement"), link.tip_displacement.norm()));
     }
     for (i, q) in sample.q.iter().enumerate() {

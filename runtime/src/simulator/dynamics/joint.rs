@@ -5,13 +5,24 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::FlexibleLink;
 
-/// The tip of a planar link (body components): the point `p = r e1 + L (e1 + u(1))` and
-/// the angle `φ = atan2(R₂₁, R₁₁)` of the tip section's frame — the polar factor of the
-/// truncated `R_ek(1) = diag(a, a, 1) + b [e3]×` (in plane; its `e1, e2` block is `ρ R₃(φ)`, `ρ = √(a² + b²)`), which
-/// is what the next joint turns about — with their derivatives: `p_{,i} = L u_{,i}(1)`,
-/// `ṗ = L D u[q̇]`, `D²p[q̇, q̇]`, `φ_{,i} = (a b_{,i} − b a_{,i})/ρ²`, `φ̇ = Σ φ_{,i} q̇_i`
-/// and `D²φ[q̇, q̇] = (a D²b − b D²a)/ρ² − 2 φ̇ (a ȧ + b ḃ)/ρ²`.
-#[derive(Clone, Debug, Default)]
+/// The tip of a link (body components): the point `p = r e1 + L (e1 + u(1))` and the
+/// tip section's joint frame `Q`, the polar factor of the truncated `R = R_ek(1) = Q S`
+/// (`S` symmetric positive definite), which is what the next joint turns about — with
+/// their derivatives: `p_{,i} = L u_{,i}(1)`, `ṗ = L D u[q̇]`, `D²p[q̇, q̇]`, and the frame's
+/// angular velocity `w` relative to the link's frame in its own components (`Qᵀ Q̇ = [w]×`):
+///
+/// ```text
+/// A w = vee(Qᵀ Ṙ − Ṙᵀ Q),   A = tr(S) I − S,
+/// w_{,i} = A⁻¹ vee(Qᵀ R_{,i} − R_{,i}ᵀ Q),
+/// A ẇ|_{q̈=0} = vee(Qᵀ C − Cᵀ Q − [w]× B − Bᵀ [w]×) − Ȧ w,   B = Qᵀ Ṙ, C = D²R[q̇, q̇],
+/// Ȧ = tr(Ṡ) I − Ṡ,   Ṡ = sym(B − [w]× S)
+/// ```
+///
+/// (from `Qᵀ Ṙ − Ṙᵀ Q = [w]× S + S [w]× = [A w]×`). In plane (`R = diag(a, a, 1) + b [e3]×`)
+/// `Q = R₃(φ)`, `φ = atan2(b, a)`, and these reduce to `w = φ̇ e3` with
+/// `φ_{,i} = (a b_{,i} − b a_{,i})/ρ²`, `ρ² = a² + b²`, and
+/// `D²φ[q̇, q̇] = (a D²b − b D²a)/ρ² − 2 φ̇ (a ȧ + b ḃ)/ρ²`, which the planar case uses.
+#[derive(Clone, Debug)]
 pub struct TipMotion {
     /// `p`, m.
     pub position: Vector3<f64>,
@@ -21,16 +32,50 @@ pub struct TipMotion {
     pub velocity: Vector3<f64>,
     /// `D²p[q̇, q̇]`, m/s².
     pub convective: Vector3<f64>,
-    /// `φ`, rad.
-    pub angle: f64,
-    /// `φ_{,i}`.
-    pub d_angle: Vec<f64>,
-    /// `φ̇`, rad/s.
-    pub angle_rate: f64,
-    /// `D²φ[q̇, q̇]`, rad/s².
-    pub angle_convective: f64,
+    /// The joint frame `Q` (the polar factor of the truncated `R_ek(1)`).
+    pub frame: Matrix3<f64>,
+    /// `w_{,i}`, rad per unit coordinate, in the frame's components.
+    pub d_frame: Vec<Vector3<f64>>,
+    /// `w = Σ w_{,i} q̇_i`, rad/s.
+    pub frame_rate: Vector3<f64>,
+    /// `ẇ` at `q̈ = 0`, rad/s² (`ẇ = Σ w_{,i} q̈_i` plus this).
+    pub frame_convective: Vector3<f64>,
     /// The truncated `R_ek(1)` (for loads that follow the tip section).
     pub rotation: Matrix3<f64>,
+}
+
+impl Default for TipMotion {
+    fn default() -> TipMotion {
+        TipMotion {
+            position: Vector3::zeros(),
+            d_position: Vec::new(),
+            velocity: Vector3::zeros(),
+            convective: Vector3::zeros(),
+            frame: Matrix3::identity(),
+            d_frame: Vec::new(),
+            frame_rate: Vector3::zeros(),
+            frame_convective: Vector3::zeros(),
+            rotation: Matrix3::identity(),
+        }
+    }
+}
+
+/// `vee(Aᵀ B − Bᵀ A)`.
+fn vee_of_skew_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
+    2.0 * super::axial_of_product(a, b)
+}
+
+/// The polar factor `Q` of `r` (`r = Q S`, `S` symmetric positive definite) and `S`.
+///
+/// # Panics
+/// Never for a finite `r`; a singular or reflecting `r` gives non-finite values, which
+/// the chain's divergence check reports.
+pub(crate) fn polar_factor(r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    let svd = r.svd(true, true);
+    let (u, v_t) = (svd.u.expect("asked for"), svd.v_t.expect("asked for"));
+    let q = u * v_t;
+    let s = q.transpose() * r;
+    (q, 0.5 * (s + s.transpose()))
 }
 
 impl FlexibleLink {
@@ -49,28 +94,68 @@ impl FlexibleLink {
             .directional_at(1.0, qe, ve)
             .expect("checked in FlexibleLink::new");
         let r = pose.rotation;
-        let (a, b) = (r[(0, 0)], r[(1, 0)]);
-        let rho2 = a * a + b * b;
         tip.position = Vector3::new(self.radius + l, 0.0, 0.0) + l * pose.displacement;
         tip.velocity = l * rate.displacement;
         tip.convective = l * convective.displacement;
         tip.d_position.clear();
         tip.d_position
             .extend(d_displacement.iter().take(n).map(|d| l * d));
-        tip.d_angle.clear();
-        tip.d_angle.extend(
+        tip.d_frame.clear();
+        tip.rotation = r;
+        // In plane by the link's fields (not by `r`, which is in plane at rest whatever
+        // the fields: its derivatives are not).
+        if self.in_plane {
+            let (a, b) = (r[(0, 0)], r[(1, 0)]);
+            let rho2 = a * a + b * b;
+            tip.d_frame.extend(
+                d_rotation
+                    .iter()
+                    .take(n)
+                    .map(|d| Vector3::new(0.0, 0.0, (a * d[(1, 0)] - b * d[(0, 0)]) / rho2)),
+            );
+            let (a_dot, b_dot) = (rate.rotation[(0, 0)], rate.rotation[(1, 0)]);
+            let (a_conv, b_conv) = (convective.rotation[(0, 0)], convective.rotation[(1, 0)]);
+            let angle_rate = (a * b_dot - b * a_dot) / rho2;
+            let (s, c) = b.atan2(a).sin_cos();
+            tip.frame = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+            tip.frame_rate = Vector3::new(0.0, 0.0, angle_rate);
+            tip.frame_convective = Vector3::new(
+                0.0,
+                0.0,
+                (a * b_conv - b * a_conv) / rho2
+                    - 2.0 * angle_rate * (a * a_dot + b * b_dot) / rho2,
+            );
+            return;
+        }
+        let (q, s) = polar_factor(&r);
+        let identity = Matrix3::identity();
+        let a_inverse = (s.trace() * identity - s)
+            .try_inverse()
+            .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
+        tip.d_frame.extend(
             d_rotation
                 .iter()
                 .take(n)
-                .map(|d| (a * d[(1, 0)] - b * d[(0, 0)]) / rho2),
+                .map(|d| a_inverse * vee_of_skew_product(&q, d)),
         );
-        let (a_dot, b_dot) = (rate.rotation[(0, 0)], rate.rotation[(1, 0)]);
-        let (a_conv, b_conv) = (convective.rotation[(0, 0)], convective.rotation[(1, 0)]);
-        tip.angle = b.atan2(a);
-        tip.angle_rate = (a * b_dot - b * a_dot) / rho2;
-        tip.angle_convective = (a * b_conv - b * a_conv) / rho2
-            - 2.0 * tip.angle_rate * (a * a_dot + b * b_dot) / rho2;
-        tip.rotation = r;
+        let r_dot = rate.rotation;
+        let w = a_inverse * vee_of_skew_product(&q, &r_dot);
+        let b = q.transpose() * r_dot;
+        let wx = w.cross_matrix();
+        let s_dot = b - wx * s;
+        let s_dot = 0.5 * (s_dot + s_dot.transpose());
+        let a_dot = s_dot.trace() * identity - s_dot;
+        // vee(X − Xᵀ), X = [w]× B: the skew `[w]× B + Bᵀ [w]×`.
+        let x = wx * b;
+        let mixed = Vector3::new(
+            x[(2, 1)] - x[(1, 2)],
+            x[(0, 2)] - x[(2, 0)],
+            x[(1, 0)] - x[(0, 1)],
+        );
+        tip.frame = q;
+        tip.frame_rate = w;
+        tip.frame_convective =
+            a_inverse * (vee_of_skew_product(&q, &convective.rotation) - mixed - a_dot * w);
     }
 
     /// Adds `K (q + c q̇)` to the elastic rows `r` (`n` entries); returns the largest term.

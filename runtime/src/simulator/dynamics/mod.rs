@@ -118,6 +118,8 @@ pub struct Observables {
 
 /// A flexible link's equations of motion: its kinematics, parameters and Gauss rule.
 pub struct FlexibleLink {
+    /// No coordinate of torsion or bending_y (`FlexibleLink::bends_in_plane`).
+    in_plane: bool,
     kinematics: Box<dyn Kinematics>,
     n: usize,
     length: f64,
@@ -259,7 +261,7 @@ struct Station {
 
 /// `vect(skew(Aᵀ B))`, without forming the product: `(Aᵀ B)_{kl} = a_k · b_l` with `a_k`,
 /// `b_l` the columns.
-fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
+pub(super) fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
     let p = |k: usize, l: usize| a.column(k).dot(&b.column(l));
     0.5 * Vector3::new(p(2, 1) - p(1, 2), p(0, 2) - p(2, 0), p(1, 0) - p(0, 1))
 }
@@ -359,6 +361,9 @@ impl FlexibleLink {
             InitialShape::TipRotation(angle) => (vec![0.0; n], *angle),
         };
         let mut flexible = FlexibleLink {
+            in_plane: coordinates
+                .iter()
+                .all(|c| matches!(c.field, crate::Field::K3 | crate::Field::Phi12)),
             kinematics,
             n,
             length,
@@ -569,6 +574,12 @@ impl FlexibleLink {
     /// when the hub is torque-driven.
     pub fn dimension(&self) -> usize {
         self.n + usize::from(self.torque_driven())
+    }
+
+    /// Whether the link bends in its `e1, e2` plane only (no torsion, no bending_y):
+    /// its tip's joint frame then turns about `e3` only.
+    pub fn bends_in_plane(&self) -> bool {
+        self.in_plane
     }
 
     /// The number of elastic coordinates.

@@ -196,9 +196,12 @@ impl FlexibleLink {
     /// left out: the chain subtracts the last link's tip load itself), and into `sums` the
     /// root force `Σ_g (c_g/L) ∫ Â`, the moment about `e3` (the hub rows), the first moment
     /// and momentum `(c_g/L) ∫ p̂`, `(c_g/L) ∫ (ω × p̂ + u̇)`, the angular momentum about
-    /// `e3` (`c_g ∫ (p̂ × v̂)₃` and the sections' `c_g (Rᵀe3)_c ω_{s,c}`) and the mass; with
-    /// the kinetic and potential energies and the largest term. `None` without the
-    /// projected path (the chain's Gauss-point pass, `chain_inertia_into`, serves).
+    /// `e3` (`c_g ∫ (p̂ × v̂)₃` and the sections' `c_g (Rᵀe3)_c ω_{s,c}`) and the mass (the
+    /// moment's and angular momentum's `e1`, `e2` components left zero); with the kinetic
+    /// and potential energies and the largest term: what a link needs whose predecessors
+    /// are all planar (`Chain::new` takes the projected path away from the others). `None`
+    /// without the projected path (the chain's Gauss-point pass, `chain_inertia_into`,
+    /// serves).
     pub(crate) fn projected_chain_into(
         &self,
         base: &BaseMotion,
