@@ -118,7 +118,7 @@ fn rigid_pendulum(l: [f64; 2], m: [f64; 2], beta: [f64; 2], g: f64) -> Chain {
         body: Body::Rigid(RigidLink {
             length: l[k],
             rho_a: m[k] / l[k],
-            rho_i3: 0.0,
+            rho_i: [0.0; 3],
             radius: 0.0,
             payload: None,
         }),
@@ -1567,8 +1567,8 @@ fn spatial_link(length: f64, ei: [f64; 2], gj: f64, modes: usize, joint: &str) -
     )
 }
 
-/// Three links that bend in two planes and twist, on torque joints: the second and third
-/// links' bases turn about all three axes. As for the planar chain, `dH/dt` about `Z` is
+/// Three links that bend in two planes and twist and a rigid hand, on torque joints: the
+/// bases of all but the first turn about all three axes. As for the planar chain, `dH/dt` about `Z` is
 /// the first joint's torque and `dE/dt` the joints' power at any state — which holds only
 /// if the inertia forces are the Lagrange equations of the kinetic energy the chain sums
 /// (the energy takes the velocities alone, the residual the accelerations `α`, `ö` of the
@@ -1596,11 +1596,18 @@ fn a_spatial_chain_conserves_angular_momentum_and_energy() {
             2,
             &format!("angle = -1.1\n{}", torque(0.0)),
         )
+        // A rigid hand with a payload, its inertia tensor about the wrist.
+        + &format!(
+            "[[link]]\n[link.beam]\nlength = 0.4\nrho_a = 2.0\nrho_i = [3e-3, 2e-3, 1e-3]\n\
+             [link.joint]\nangle = 0.4\n{}\n[link.payload]\nmass = 0.3\n\
+             inertia = [1e-3, 2e-3, 3e-3]\n",
+            torque(0.0)
+        )
         + "[simulation]\nduration = 1.0\nstep = 0.001\n";
     let scene = chain_scene(&text);
     let mut chain = build(&scene);
     let n = chain.initial_state().0.len();
-    let joints: Vec<usize> = (0..3).map(|k| chain.joint_coordinate(k).unwrap()).collect();
+    let joints: Vec<usize> = (0..4).map(|k| chain.joint_coordinate(k).unwrap()).collect();
     let t = 0.1;
     let mut worst: (f64, f64) = (0.0, 0.0);
     for trial in 0..6 {
@@ -1627,8 +1634,8 @@ fn a_spatial_chain_conserves_angular_momentum_and_energy() {
         );
         worst = (worst.0.max(dh), worst.1.max(de));
     }
-    // Measured 2.5e-9 and 1.7e-9.
-    assert!(worst.0 < 1e-8 && worst.1 < 1e-8, "{worst:?}");
+    // Measured 7.0e-9 and 1.7e-9.
+    assert!(worst.0 < 3e-8 && worst.1 < 1e-8, "{worst:?}");
 }
 
 /// An L-shaped arm — an upper arm of length `a` along `X`, a forearm of length `b` welded

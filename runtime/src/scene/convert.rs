@@ -80,7 +80,7 @@ impl ChainScene {
                     Body::Rigid(RigidLink {
                         length: beam.length,
                         rho_a: beam.rho_a,
-                        rho_i3: beam.rho_i[2],
+                        rho_i: beam.rho_i,
                         radius: link.joint.radius,
                         payload,
                     }),

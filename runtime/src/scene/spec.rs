@@ -410,7 +410,7 @@ pub struct ChainLink {
     /// `name`, or `link{k}` (1-based) when not given.
     pub name: String,
     /// `[link.beam]`: for a rigid link only `length`, `rho_a` and `rho_i` are used (its
-    /// mass `ρA L`, its rotary inertia `ρI3 L` about `e3`).
+    /// mass `ρA L`, its rotary inertia `ρI L` about its axes).
     pub beam: Beam,
     /// `[link.model]` with its accuracy; `None`: a rigid link.
     pub model: Option<(ModelSpec, Accuracy)>,

@@ -74,15 +74,15 @@ pub struct RootSums {
 }
 
 /// A rigid link: a uniform rod from `radius` to `radius + length` along `e1`, with rotary
-/// inertia `ρI3` per length about `e3`, and an optional payload at its tip.
+/// inertia `ρI` per length about its axes, and an optional payload at its tip.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidLink {
     /// Length `L`, m.
     pub length: f64,
     /// Mass per length `ρA`, kg/m.
     pub rho_a: f64,
-    /// Rotary inertia per length about `e3`, kg m.
-    pub rho_i3: f64,
+    /// Rotary inertia per length about `e1`, `e2`, `e3`, kg m.
+    pub rho_i: [f64; 3],
     /// Offset of the root from the joint axis along `e1`, m.
     pub radius: f64,
     /// A rigid mass at the tip.
@@ -90,40 +90,47 @@ pub struct RigidLink {
 }
 
 impl RigidLink {
-    /// Mass `m`, first moment `s` along `e1` and moment of inertia `I_O` about the joint
-    /// axis: `ρA L`, `ρA ((r + L)² − r²)/2`, `ρA ((r + L)³ − r³)/3 + ρI3 L`, plus the
-    /// payload's `m_p`, `m_p (r + L)`, `m_p (r + L)² + I_p3`.
-    fn inertia(&self) -> (f64, f64, f64) {
+    /// Mass `m`, first moment `s` along `e1` and the inertia tensor `I_O` about the joint
+    /// point (body axes, diagonal): `ρA L`, `ρA ((r + L)² − r²)/2`,
+    /// `ρI L + ρA ((r + L)³ − r³)/3 diag(0, 1, 1)`, plus the payload's `m_p`,
+    /// `m_p (r + L)`, `I_p + m_p (r + L)² diag(0, 1, 1)`.
+    fn inertia(&self) -> (f64, f64, Vector3<f64>) {
         let (r, l, rho) = (self.radius, self.length, self.rho_a);
         let tip = r + l;
         let mut mass = rho * l;
         let mut first = 0.5 * rho * (tip * tip - r * r);
-        let mut moment = rho * (tip.powi(3) - r.powi(3)) / 3.0 + self.rho_i3 * l;
+        let axial = rho * (tip.powi(3) - r.powi(3)) / 3.0;
+        let mut moment = Vector3::from(self.rho_i) * l + Vector3::new(0.0, axial, axial);
         if let Some(p) = &self.payload {
             mass += p.mass;
             first += p.mass * tip;
-            moment += p.mass * tip * tip + p.inertia[2];
+            let arm = p.mass * tip * tip;
+            moment += Vector3::from(p.inertia) + Vector3::new(0.0, arm, arm);
         }
         (mass, first, moment)
     }
 
-    /// The root sums and energies under the planar base motion `base` (`ω ∥ α ∥ e3`):
-    /// `F = m (a₀ − g) + α × S + ω × (ω × S)`, `M = S × (a₀ − g) + I_O α` (`S = s e1`).
+    /// The root sums and energies under the base motion `base`: with `S = s e1` and
+    /// `I_O` ([`RigidLink::inertia`]), `F = m (a₀ − g) + α × S + ω × (ω × S)`,
+    /// `M = S × (a₀ − g) + I_O α + ω × I_O ω`, `H = I_O ω`, `T = ½ ω · I_O ω`.
     fn sums(&self, base: &BaseMotion) -> (RootSums, Energies) {
         let (mass, first, inertia) = self.inertia();
         let s = Vector3::new(first, 0.0, 0.0);
         let (omega, alpha) = (base.omega, base.alpha);
         let linear = base.origin_acceleration - base.gravity;
+        let angular_momentum = inertia.component_mul(&omega);
         let sums = RootSums {
             mass,
             first_moment: s,
             momentum: omega.cross(&s),
-            angular_momentum: inertia * omega,
+            angular_momentum,
             force: mass * linear + alpha.cross(&s) + omega.cross(&omega.cross(&s)),
-            moment: s.cross(&linear) + inertia * alpha,
+            moment: s.cross(&linear)
+                + inertia.component_mul(&alpha)
+                + omega.cross(&angular_momentum),
         };
         let energies = Energies {
-            kinetic: 0.5 * inertia * omega.norm_squared(),
+            kinetic: 0.5 * omega.dot(&angular_momentum),
             strain: 0.0,
             potential: -base.gravity.dot(&s),
         };
