@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use ritz::BaseClass;
 use ritz::scene::{self, Effect, HubMotion, ModelSpec, SceneFile};
 
 fn main() {
@@ -99,6 +100,13 @@ fn main() {
             .dynamics(true)
             .inertia(spec.has(Effect::RotaryInertia), spec.has(Effect::Payload))
             .base_motion(spec.base)
+            // A link of the general class rides on a link that bends out of plane; the
+            // chain takes its inertia from the Gauss-point pass (the projected root sums
+            // hold the moment about e3 only), so its projected equations would go unused.
+            .projection_limit(match spec.base {
+                BaseClass::General => 0,
+                BaseClass::Planar => ritz_codegen::builder::DEFAULT_PROJECTION_LIMIT,
+            })
             .generated_by(format!(
                 "by ritz-scenes' build script for the scenes with model key `{key}`"
             ))
