@@ -418,7 +418,9 @@ pub fn summary_json(report: &ChainReport) -> String {
 }
 
 /// `arm.svg`: the arm's deformed centre lines at [`ARM_INSTANTS`] instants (lighter for
-/// earlier ones) and the path of the end point, on equal axes (inertial `X`, `Y`).
+/// earlier ones) and the path of the end point, on equal axes: seen from above (inertial
+/// `X`, `Y`), and, when the arm leaves the plane, beside it from the side (the distance
+/// from the first joint's axis `√(X² + Y²)` against `Z`).
 ///
 /// # Errors
 /// A one-line message if plotting fails.
@@ -429,6 +431,9 @@ pub(crate) fn arm_svg(report: &ChainReport) -> Result<String, Failure> {
     svg.push('\n');
     Ok(svg)
 }
+
+/// Each drawn instant's time and its links' centre lines (inertial points).
+type Instants = Vec<(f64, Vec<Vec<ritz::nalgebra::Vector3<f64>>>)>;
 
 fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::error::Error>> {
     let samples = &report.run.samples;
@@ -442,52 +447,105 @@ fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::e
         picks.dedup();
         picks.into_iter().map(|i| &samples[i]).collect()
     };
-    // Each instant's time and the links' centre lines.
-    type Polyline = Vec<(f64, f64)>;
-    let lines: Vec<(f64, Vec<Polyline>)> = picks
+    let lines: Instants = picks
         .iter()
         .map(|s| {
             let q = DVector::from_column_slice(&s.q);
-            let lines = report
-                .chain
-                .centre_lines(s.t, &q, 24)
-                .into_iter()
-                .map(|line| line.iter().map(|p| (p.x, p.y)).collect())
-                .collect();
-            (s.t, lines)
+            (s.t, report.chain.centre_lines(s.t, &q, 24))
         })
         .collect();
-    let path: Vec<(f64, f64)> = samples.iter().map(|s| (s.end.x, s.end.y)).collect();
-    let all = lines
+    let path: Vec<ritz::nalgebra::Vector3<f64>> = samples.iter().map(|s| s.end).collect();
+    let points = || {
+        lines
+            .iter()
+            .flat_map(|(_, l)| l.iter().flatten())
+            .chain(&path)
+    };
+    let reach = points()
+        .map(|p| p.norm())
+        .filter(|r| r.is_finite())
+        .fold(0.0, f64::max);
+    let out_of_plane = points().any(|p| p.z.abs() > 1e-9 * reach.max(1e-9));
+    let size = PLOT_SIZE.1;
+    let width = if out_of_plane { 2 * size } else { size };
+    let root = SVGBackend::with_string(svg, (width, size)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(&report.scene.title, ("sans-serif", 24))?;
+    let caption = format!(
+        "The arm at {} instants, and the end point's path",
+        lines.len()
+    );
+    if out_of_plane {
+        let (top, side) = root.split_horizontally(size);
+        draw_arm_panel(
+            &top,
+            (&lines, &path),
+            &format!("{caption}, from above"),
+            ("X (m)", "Y (m)"),
+            |p| (p.x, p.y),
+        )?;
+        draw_arm_panel(
+            &side,
+            (&lines, &path),
+            "From the side",
+            ("distance from the axis of joint 1 (m)", "Z (m)"),
+            |p| (p.x.hypot(p.y), p.z),
+        )?;
+    } else {
+        draw_arm_panel(&root, (&lines, &path), &caption, ("X (m)", "Y (m)"), |p| {
+            (p.x, p.y)
+        })?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// One view of the arm: the centre lines and the end point's path projected by
+/// `project`, on equal axes.
+fn draw_arm_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    (lines, path): (&Instants, &[ritz::nalgebra::Vector3<f64>]),
+    caption: &str,
+    (x_label, y_label): (&str, &str),
+    project: impl Fn(&ritz::nalgebra::Vector3<f64>) -> (f64, f64),
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let finite = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite();
+    let path: Vec<(f64, f64)> = path.iter().map(&project).collect();
+    let lines: Vec<(f64, Vec<Vec<(f64, f64)>>)> = lines
         .iter()
-        .flat_map(|(_, l)| l.iter().flatten().copied())
-        .chain(path.iter().copied())
-        .chain([(0.0, 0.0)])
-        .filter(|(x, y)| x.is_finite() && y.is_finite());
+        .map(|(t, links)| {
+            (
+                *t,
+                links
+                    .iter()
+                    .map(|l| l.iter().map(&project).collect())
+                    .collect(),
+            )
+        })
+        .collect();
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
+    let all = lines
+        .iter()
+        .flat_map(|(_, l)| l.iter().flatten().copied())
+        .chain(path.iter().copied())
+        .chain([(0.0, 0.0)])
+        .filter(finite);
     for (x, y) in all {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
     }
     // Equal axes: both spans the larger one, padded, in a square plot.
     let span = (x1 - x0).max(y1 - y0).max(1e-6) * 1.08;
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    let size = PLOT_SIZE.1;
-    let root = SVGBackend::with_string(svg, (size, size)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(&report.scene.title, ("sans-serif", 24))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "The arm at {} instants, and the end point's path",
-                lines.len()
-            ),
-            ("sans-serif", 18),
-        )
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
         .margin(16)
         .x_label_area_size(44)
         .y_label_area_size(64)
@@ -497,17 +555,15 @@ fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::e
         )?;
     chart
         .configure_mesh()
-        .x_desc("X (m)")
-        .y_desc("Y (m)")
+        .x_desc(x_label)
+        .y_desc(y_label)
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(210, 210, 210))
         .draw()?;
     chart.draw_series(LineSeries::new(
-        path.iter()
-            .copied()
-            .filter(|(x, y)| x.is_finite() && y.is_finite()),
+        path.iter().copied().filter(finite),
         ShapeStyle::from(COLOURS[1]).stroke_width(1),
     ))?;
     let instants = lines.len().max(1);
@@ -519,9 +575,7 @@ fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::e
         let colour = RGBColor(blend(r), blend(g), blend(b));
         for line in links {
             chart.draw_series(LineSeries::new(
-                line.iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite()),
+                line.iter().copied().filter(finite),
                 ShapeStyle::from(colour).stroke_width(2),
             ))?;
         }
@@ -533,7 +587,6 @@ fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::e
             )])?;
         }
     }
-    root.present()?;
     Ok(())
 }
 

@@ -258,7 +258,7 @@ fn every_shipped_scene_runs() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     names.sort();
-    assert_eq!(names.len(), 6, "{names:?}");
+    assert_eq!(names.len(), 7, "{names:?}");
     for scene in names {
         let dir = scratch(&format!(
             "shipped-{}",
@@ -318,6 +318,40 @@ fn run_chain(dir: &Path, scene: &Path, duration: &str) -> (serde_json::Value, St
     (summary, fs::read_to_string(out.join("series.csv")).unwrap())
 }
 
+/// The shipped spatial arm leaves the plane: its forearm runs on a model of the general
+/// base-motion class, gravity along the first joint's axis sags the end point below
+/// `Z = 0`, and `arm.svg` adds the side view.
+#[test]
+fn a_spatial_chain_leaves_the_plane() {
+    let dir = scratch("spatial");
+    let (summary, csv) = run_chain(&dir, &root().join("scenes/spatial_arm.toml"), "0.3");
+    let links = summary["links"].as_array().unwrap();
+    assert!(
+        links[1]["model"]
+            .as_str()
+            .unwrap()
+            .ends_with("_general_base"),
+        "{summary}"
+    );
+    assert!(
+        !links[0]["model"]
+            .as_str()
+            .unwrap()
+            .ends_with("_general_base")
+    );
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let end_z = header.iter().position(|h| *h == "end_z").unwrap();
+    let lowest = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(end_z).unwrap().parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest < -1e-3, "end_z reached {lowest}");
+    let arm = fs::read_to_string(dir.join("result/arm.svg")).unwrap();
+    assert!(arm.contains("From the side"), "no side view");
+    fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The shipped two-link arm: the header names each link's columns, the rows start at
 /// the rest configuration (the forearm at a right angle: end point at (5, 5)), and the
 /// summary lists the links with their models and extremes.
@@ -325,9 +359,12 @@ fn run_chain(dir: &Path, scene: &Path, duration: &str) -> (serde_json::Value, St
 fn a_chain_scene_writes_its_outputs() {
     let dir = scratch("chain");
     let (summary, csv) = run_chain(&dir, &root().join("scenes/two_link_arm.toml"), "0.5");
+    // A planar arm is drawn from above only.
+    let arm = fs::read_to_string(dir.join("result/arm.svg")).unwrap();
+    assert!(!arm.contains("From the side"));
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert_eq!(
-        header[..19],
+        header[..23],
         [
             "t",
             "joint1_angle",
