@@ -7,6 +7,11 @@
 //! than a fresh one (forward differences, `n + 1` residuals;
 //! `SecondOrderSystem::iteration_matrix_cost`).
 //!
+//! `spatial`: the same chains (1, 2, 4 links) with the links of `scenes/spatial_arm.toml`
+//! (both bendings, torsion, rotary inertia, gravity along the hub axis, 3 modes a field at
+//! order 2: the compiled `…_payload` model and, after the first link, its general
+//! base-motion class), each link's inertia from the fused Gauss-point pass.
+//!
 //! ```text
 //! cargo bench -p ritz-benches --bench chain
 //! ```
@@ -20,10 +25,18 @@ use ritz::scene::{self, ChainScene, SceneFile};
 use ritz::simulator::chain::Chain;
 use ritz::simulator::integrator::{GeneralizedAlpha, SecondOrderSystem, State};
 
-/// `links` links of `10 / links` m welded straight, spun up to 6 rad/s over 15 s.
-fn chain_scene(links: usize) -> ChainScene {
+/// `links` links of `10 / links` m welded straight, spun up to 6 rad/s over 15 s; with
+/// `spatial`, links that bend in two planes and twist, under gravity along the hub axis.
+fn chain_scene(links: usize, spatial: bool) -> ChainScene {
     let length = 10.0 / links as f64;
     let mut text = String::new();
+    let model = if spatial {
+        "rho_i = [2e-3, 1e-3, 1e-3]\ngj = 1.0e4\n[link.model]\norder = 2\nmodes = 3\n\
+         effects = [\"bending_z\", \"bending_y\", \"torsion\", \"rotary_inertia\", \"gravity\", \
+         \"payload\"]\n[link.payload]\nmass = 0.1\ninertia = [1e-4, 1e-4, 1e-4]\n"
+    } else {
+        "[link.model]\norder = 2\nmodes = 4\neffects = [\"bending_z\"]\n"
+    };
     for k in 0..links {
         let joint = if k == 0 {
             "motion = { kind = \"spin_up\", rate = 6.0, ramp = 15.0 }"
@@ -32,8 +45,11 @@ fn chain_scene(links: usize) -> ChainScene {
         };
         text.push_str(&format!(
             "[[link]]\n[link.beam]\nlength = {length}\nrho_a = 1.2\nei = [1.4e4, 1.4e4]\n\
-             [link.model]\norder = 2\nmodes = 4\neffects = [\"bending_z\"]\n[link.joint]\n{joint}\n"
+             {model}[link.joint]\n{joint}\n"
         ));
+    }
+    if spatial {
+        text.push_str("[gravity]\ng = [0.0, 0.0, -9.81]\n");
     }
     text.push_str("[simulation]\nduration = 20.0\nstep = 0.005\n");
     match scene::parse_any(&text, Path::new("chain.toml")).expect("parses") {
@@ -46,7 +62,7 @@ fn build(scene: &ChainScene) -> Chain {
     scene
         .chain(|_, model| {
             let (k, c, _) = ritz::CompiledScene::find(&ritz_scenes::COMPILED, &model.key())
-                .expect("compiled for scenes/spin_up.toml");
+                .expect("compiled for scenes/spin_up.toml or scenes/spatial_arm.toml");
             Ok((Box::new(k), c.to_vec()))
         })
         .expect("builds")
@@ -54,11 +70,12 @@ fn build(scene: &ChainScene) -> Chain {
 
 fn chain(c: &mut Criterion) {
     let mut group = c.benchmark_group("chain");
-    for (links, assembly) in [1, 2, 4, 8]
+    let planar = [1, 2, 4, 8]
         .into_iter()
-        .flat_map(|links| [(links, "projected"), (links, "gauss_points")])
-    {
-        let scene = chain_scene(links);
+        .flat_map(|links| [(links, "projected"), (links, "gauss_points")]);
+    let spatial = [1, 2, 4].into_iter().map(|links| (links, "spatial"));
+    for (links, assembly) in planar.chain(spatial) {
+        let scene = chain_scene(links, assembly == "spatial");
         let mut chain = build(&scene);
         if assembly == "gauss_points" {
             chain.use_gauss_points();
