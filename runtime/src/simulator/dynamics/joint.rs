@@ -116,7 +116,9 @@ impl FlexibleLink {
             let (a_dot, b_dot) = (rate.rotation[(0, 0)], rate.rotation[(1, 0)]);
             let (a_conv, b_conv) = (convective.rotation[(0, 0)], convective.rotation[(1, 0)]);
             let angle_rate = (a * b_dot - b * a_dot) / rho2;
-            let (s, c) = b.atan2(a).sin_cos();
+            // R₃(φ) = (a I + b [e3]×)/ρ in the plane.
+            let rho = rho2.sqrt();
+            let (c, s) = (a / rho, b / rho);
             tip.frame = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
             tip.frame_rate = Vector3::new(0.0, 0.0, angle_rate);
             tip.frame_convective = Vector3::new(
