@@ -435,6 +435,9 @@ pub(crate) fn arm_svg(report: &ChainReport) -> Result<String, Failure> {
 /// Each drawn instant's time and its links' centre lines (inertial points).
 type Instants = Vec<(f64, Vec<Vec<ritz::nalgebra::Vector3<f64>>>)>;
 
+/// [`Instants`] projected onto a view's plane.
+type ProjectedInstants = Vec<(f64, Vec<Vec<(f64, f64)>>)>;
+
 fn draw_arm(svg: &mut String, report: &ChainReport) -> Result<(), Box<dyn std::error::Error>> {
     let samples = &report.run.samples;
     let count = samples.len();
@@ -514,7 +517,7 @@ where
 {
     let finite = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite();
     let path: Vec<(f64, f64)> = path.iter().map(&project).collect();
-    let lines: Vec<(f64, Vec<Vec<(f64, f64)>>)> = lines
+    let lines: ProjectedInstants = lines
         .iter()
         .map(|(t, links)| {
             (
