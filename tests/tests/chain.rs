@@ -1657,7 +1657,9 @@ fn an_l_shaped_arm_deflects_out_of_plane_as_a_linear_frame() {
     let (ei1, gj1, ei2) = (50.0, 40.0, 30.0);
     let fixed = "motion = { kind = \"fixed\" }";
     let mut errors = Vec::new();
-    for force in [0.02, 0.01] {
+    // The last, tiny load (twist 7.5e-11 rad) checks the tip rotation's accuracy at small
+    // angles: there the difference is round-off.
+    for force in [0.02, 0.01, 1e-9] {
         let text = spatial_link(a, [ei1, 80.0], gj1, 3, fixed)
             + &spatial_link(
                 b,
@@ -1690,6 +1692,8 @@ fn an_l_shaped_arm_deflects_out_of_plane_as_a_linear_frame() {
         );
         errors.push(error.into_iter().fold(0.0, f64::max));
     }
+    // Measured 5.1e-16 at the tiny load (an `acos` of the trace gives 0 rad there).
+    assert!(errors[2] < 5e-15, "{errors:?}");
     // Halving the load quarters the difference.
     let ratio = errors[0] / errors[1];
     println!("ratio {ratio:.3}");

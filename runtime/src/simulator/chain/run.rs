@@ -92,8 +92,11 @@ impl Chain {
                 LinkSample {
                     joint_angle: state.joint.0,
                     tip_displacement,
-                    tip_rotation: nalgebra::Rotation3::from_matrix_unchecked(state.tip.frame)
-                        .scaled_axis(),
+                    // The nearest rotation's vector: accurate to round-off at small
+                    // angles (`atan2` in plane), where `acos` of the trace is not.
+                    tip_rotation: crate::simulator::dynamics::nearest_rotation_vector(
+                        &state.tip.frame,
+                    ),
                     joint_torque: state.joint_torque,
                 }
             })

@@ -67,10 +67,14 @@ fn vee_of_skew_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
 
 /// The polar factor `Q` of `r` (`r = Q S`, `S` symmetric positive definite) and `S`.
 ///
-/// # Panics
-/// Never for a finite `r`; a singular or reflecting `r` gives non-finite values, which
-/// the chain's divergence check reports.
+/// A truncated rotation series has `det r > 0` wherever it is usable; otherwise (a
+/// singular or reflecting `r`, or a non-finite one) both are NaN, which the chain's
+/// divergence check reports.
 pub(crate) fn polar_factor(r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    if !(r.determinant() > 0.0) {
+        let nan = Matrix3::from_element(f64::NAN);
+        return (nan, nan);
+    }
     let svd = r.svd(true, true);
     let (u, v_t) = (svd.u.expect("asked for"), svd.v_t.expect("asked for"));
     let q = u * v_t;

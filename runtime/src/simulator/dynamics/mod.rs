@@ -78,6 +78,7 @@ mod iteration;
 mod joint;
 mod modes;
 mod observe;
+pub(crate) use observe::nearest_rotation_vector;
 mod projected;
 mod tangent;
 
