@@ -71,7 +71,8 @@ fn vee_of_skew_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {
 /// singular or reflecting `r`, or a non-finite one) both are NaN, which the chain's
 /// divergence check reports.
 pub(crate) fn polar_factor(r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
-    if !(r.determinant() > 0.0) {
+    let determinant = r.determinant();
+    if determinant.is_nan() || determinant <= 0.0 {
         let nan = Matrix3::from_element(f64::NAN);
         return (nan, nan);
     }
