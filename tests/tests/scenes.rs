@@ -203,8 +203,9 @@ fn the_expected_keys_are_compiled() {
 
 /// The general base-motion class adds `_general_base` to the key and nothing else: a
 /// planar model keeps today's key, and the two never share a compiled model. The spatial
-/// arm's forearm (after an upper arm that bends out of plane) takes the general class,
-/// its upper arm the planar one, which it shares with `arm_payload_gravity.toml`.
+/// arm's flexible upper arm (its base turns about `Z` only) takes the planar class, which
+/// it shares with `arm_payload_gravity.toml`; no shipped scene has a flexible link after
+/// one that bends out of plane, so no general-base model is compiled.
 #[test]
 fn the_general_base_class_has_its_own_key() {
     let planar = load("arm_payload_gravity.toml").model;
@@ -214,6 +215,7 @@ fn the_general_base_class_has_its_own_key() {
         ..planar.clone()
     };
     assert_eq!(general.key(), format!("{}_general_base", planar.key()));
+    assert!(ritz::CompiledScene::find(&ritz_scenes::COMPILED, &general.key()).is_none());
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/spatial_arm.toml");
     let arm = match ritz::scene::load_any(&path).expect("shipped") {
         ritz::scene::SceneFile::Chain(chain) => chain,
@@ -225,20 +227,14 @@ fn the_general_base_class_has_its_own_key() {
         .filter_map(|l| l.model.as_ref())
         .map(|(m, _)| m)
         .collect();
-    assert_eq!(models, [&planar, &general]);
-    let scenes = |key: &str| {
-        ritz_scenes::COMPILED
-            .iter()
-            .find(|entry| entry.key == key)
-            .map(|entry| entry.scenes.to_vec())
-    };
+    assert_eq!(models, [&planar]);
+    let entry = ritz_scenes::COMPILED
+        .iter()
+        .find(|entry| entry.key == planar.key())
+        .expect("compiled");
     assert_eq!(
-        scenes(&planar.key()).expect("compiled"),
+        entry.scenes,
         ["arm_payload_gravity.toml", "spatial_arm.toml"]
-    );
-    assert_eq!(
-        scenes(&general.key()).expect("compiled"),
-        ["spatial_arm.toml"]
     );
 }
 

@@ -278,7 +278,11 @@ fn every_shipped_scene_runs() {
         );
         if chain {
             for link in summary["links"].as_array().unwrap() {
-                assert_eq!(link["path"], "compiled", "{}", scene.display());
+                assert!(
+                    link["path"] == "compiled" || link["path"] == "rigid",
+                    "{}: {link}",
+                    scene.display()
+                );
             }
         } else {
             assert_eq!(summary["path"], "compiled", "{}", scene.display());
@@ -318,26 +322,19 @@ fn run_chain(dir: &Path, scene: &Path, duration: &str) -> (serde_json::Value, St
     (summary, fs::read_to_string(out.join("series.csv")).unwrap())
 }
 
-/// The shipped spatial arm leaves the plane: its forearm runs on a model of the general
-/// base-motion class, gravity along the first joint's axis sags the end point below
-/// `Z = 0`, and `arm.svg` adds the side view.
+/// The shipped spatial arm leaves the plane: gravity along the first joint's axis sags
+/// the end point below `Z = 0`, and `arm.svg` adds the side view.
 #[test]
 fn a_spatial_chain_leaves_the_plane() {
     let dir = scratch("spatial");
     let (summary, csv) = run_chain(&dir, &root().join("scenes/spatial_arm.toml"), "0.3");
     let links = summary["links"].as_array().unwrap();
+    assert_eq!(links[1]["path"], "rigid", "{summary}");
     assert!(
-        links[1]["model"]
+        links[0]["model"]
             .as_str()
             .unwrap()
-            .ends_with("_general_base"),
-        "{summary}"
-    );
-    assert!(
-        !links[0]["model"]
-            .as_str()
-            .unwrap()
-            .ends_with("_general_base")
+            .contains("bending_y_torsion")
     );
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let end_z = header.iter().position(|h| *h == "end_z").unwrap();

@@ -10,7 +10,8 @@
 //! `spatial`: the same chains (1, 2, 4 links) with the links of `scenes/spatial_arm.toml`
 //! (both bendings, torsion, rotary inertia, gravity along the hub axis, 3 modes a field at
 //! order 2: the compiled `…_payload` model and, after the first link, its general
-//! base-motion class), each link's inertia from the fused Gauss-point pass.
+//! base-motion class, which no shipped scene compiles: the generic evaluator), each
+//! link's inertia from the fused Gauss-point pass.
 //!
 //! ```text
 //! cargo bench -p ritz-benches --bench chain
@@ -58,12 +59,20 @@ fn chain_scene(links: usize, spatial: bool) -> ChainScene {
     }
 }
 
+/// Each link on its compiled model, or the generic evaluator where no scene compiles it
+/// (the spatial chains' general-base links).
 fn build(scene: &ChainScene) -> Chain {
     scene
         .chain(|_, model| {
-            let (k, c, _) = ritz::CompiledScene::find(&ritz_scenes::COMPILED, &model.key())
-                .expect("compiled for scenes/spin_up.toml or scenes/spatial_arm.toml");
-            Ok((Box::new(k), c.to_vec()))
+            if let Some((k, c, _)) = ritz::CompiledScene::find(&ritz_scenes::COMPILED, &model.key())
+            {
+                return Ok((Box::new(k) as Box<dyn ritz::Kinematics>, c.to_vec()));
+            }
+            let coordinates = ritz_codegen::series::runtime_coordinates(&model.field_specs());
+            let generic =
+                ritz::reference::generic::GenericKinematics::new(&coordinates, model.order)
+                    .map_err(|e| e.to_string())?;
+            Ok((Box::new(generic) as Box<dyn ritz::Kinematics>, coordinates))
         })
         .expect("builds")
 }
