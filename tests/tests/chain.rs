@@ -229,6 +229,26 @@ fn a_free_chain_conserves_angular_momentum_and_energy() {
     assert!(drift[1].0 < 1e-4 && drift[1].1 < 1e-3, "{drift:?}");
 }
 
+/// `dH/dt` about `Z` and `dE/dt` along the motion the equations define from `(q, q̇)` at
+/// `t` (`q̈` solving them), by central differences of step `eps` along `(q̇, q̈)` (error
+/// `O(ε²)`), with the kinetic energy there.
+fn conservation_rates(
+    chain: &mut Chain,
+    t: f64,
+    (q, v): (&DVector<f64>, &DVector<f64>),
+    eps: f64,
+) -> (f64, f64, f64) {
+    let state = State::new(t, q.clone(), v.clone(), chain).expect("solvable");
+    let a = &state.a;
+    let along = |sign: f64| (q + sign * eps * v, v + sign * eps * a);
+    let ((qp, vp), (qm, vm)) = (along(1.0), along(-1.0));
+    let h_rate =
+        (chain.angular_momentum(t, &qp, &vp) - chain.angular_momentum(t, &qm, &vm)) / (2.0 * eps);
+    let e_rate =
+        (chain.energies(t, &qp, &vp).total() - chain.energies(t, &qm, &vm).total()) / (2.0 * eps);
+    (h_rate, e_rate, chain.energies(t, q, v).kinetic)
+}
+
 /// The equations themselves conserve: along the motion they define, `dH/dt` is the
 /// torque of the first joint (the only external one) and `dE/dt` the joints' power,
 /// `Σ τ_k θ̇_k`, at any state. The rates are central differences along `(q̇, q̈)` with `q̈`
@@ -245,17 +265,8 @@ fn the_chain_equations_conserve_angular_momentum_and_energy() {
             |i: usize, scale: f64| scale * ((1.7 * (i + 1) as f64 + 0.9 * trial as f64).sin());
         let q = DVector::from_fn(n, |i, _| value(i, if i < n - 2 { 0.05 } else { 1.0 }));
         let v = DVector::from_fn(n, |i, _| value(i + 7, if i < n - 2 { 0.5 } else { 2.0 }));
-        let state = State::new(t, q.clone(), v.clone(), &mut chain).expect("solvable");
-        let a = state.a.clone();
-        let eps = 2e-6;
-        let along = |sign: f64| (&q + sign * eps * &v, &v + sign * eps * &a);
-        let ((qp, vp), (qm, vm)) = (along(1.0), along(-1.0));
-        let h_rate = (chain.angular_momentum(t, &qp, &vp) - chain.angular_momentum(t, &qm, &vm))
-            / (2.0 * eps);
-        let e_rate = (chain.energies(t, &qp, &vp).total() - chain.energies(t, &qm, &vm).total())
-            / (2.0 * eps);
+        let (h_rate, e_rate, kinetic) = conservation_rates(&mut chain, t, (&q, &v), 2e-6);
         let power = 3.0 * v[n - 2];
-        let kinetic = chain.energies(t, &q, &v).kinetic;
         let (dh, de) = (
             (h_rate - 3.0).abs() / 3.0,
             (e_rate - power).abs() / (kinetic / 1.0),
@@ -1616,18 +1627,9 @@ fn a_spatial_chain_conserves_angular_momentum_and_energy() {
         let elastic = |i: usize| !joints.contains(&i);
         let q = DVector::from_fn(n, |i, _| value(i, if elastic(i) { 0.1 } else { 1.0 }));
         let v = DVector::from_fn(n, |i, _| value(i + 5, if elastic(i) { 0.5 } else { 2.0 }));
-        let state = State::new(t, q.clone(), v.clone(), &mut chain).expect("solvable");
-        let a = state.a.clone();
         // The central differences' truncation error is `O(ε²)`: 1e-7 at ε = 1e-5 here.
-        let eps = 5e-7;
-        let along = |sign: f64| (&q + sign * eps * &v, &v + sign * eps * &a);
-        let ((qp, vp), (qm, vm)) = (along(1.0), along(-1.0));
-        let h_rate = (chain.angular_momentum(t, &qp, &vp) - chain.angular_momentum(t, &qm, &vm))
-            / (2.0 * eps);
-        let e_rate = (chain.energies(t, &qp, &vp).total() - chain.energies(t, &qm, &vm).total())
-            / (2.0 * eps);
+        let (h_rate, e_rate, kinetic) = conservation_rates(&mut chain, t, (&q, &v), 5e-7);
         let power = 3.0 * v[joints[0]] + 0.5 * v[joints[1]];
-        let kinetic = chain.energies(t, &q, &v).kinetic;
         let (dh, de) = ((h_rate - 3.0).abs() / 3.0, (e_rate - power).abs() / kinetic);
         println!(
             "trial {trial}: dH/dt = {h_rate:.12} (τ₁ = 3), dE/dt = {e_rate:.9} (power {power:.9}), relative {dh:.2e}, {de:.2e}"
