@@ -113,9 +113,7 @@ pub(crate) fn main(
     let scene =
         match ritz::scene::load_any(options.scene).map_err(|e| Failure::Input(e.to_string()))? {
             SceneFile::Chain(chain) => chain,
-            SceneFile::Link(scene) => scene
-                .as_chain()
-                .map_err(|e| Failure::Input(e.to_string()))?,
+            SceneFile::Link(scene) => scene.as_chain(),
         };
     for warning in &scene.warnings {
         eprintln!("warning: {}", crate::run::one_line(warning));

@@ -654,7 +654,7 @@ fn shipped_chain(name: &str) -> (ChainScene, Chain) {
         .join("../scenes")
         .join(name);
     let scene = match scene::load_any(&path).expect("shipped scene") {
-        SceneFile::Link(scene) => scene.as_chain().expect("a chain of one link"),
+        SceneFile::Link(scene) => scene.as_chain(),
         SceneFile::Chain(chain) => chain,
     };
     let chain = build(&scene);
@@ -701,7 +701,7 @@ fn a_linear_model_has_the_frequencies_of_ritz_modes() {
             .collect();
         let one = scene::parse(&text, &path).expect("one-link scene");
         // The chain's linear model at its static equilibrium.
-        let mut chain = build(&one.as_chain().expect("a chain of one link"));
+        let mut chain = build(&one.as_chain());
         chain.make_static().expect("static problem");
         let equilibrium = chain.equilibrium().expect("equilibrium");
         let n = equilibrium.q.len();
@@ -1201,7 +1201,7 @@ fn a_one_link_chain_holds_the_equilibrium_of_ritz_static() {
     let zero = DVector::zeros(q_link.len());
     let observed = link.observe(0.0, &q_link, &zero, &zero);
     // The chain.
-    let mut chain = build(&one.as_chain().expect("a chain of one link"));
+    let mut chain = build(&one.as_chain());
     chain.make_static().expect("static problem");
     let equilibrium = chain.equilibrium().expect("equilibrium");
     let n = equilibrium.q.len();

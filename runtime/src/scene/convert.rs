@@ -1,7 +1,7 @@
 //! A validated scene converted into the simulator's plain values: the edge between the
 //! scene file and the dynamics, which never see it.
 
-use super::{ChainScene, Effect, HubMotion, ModelSpec, Scene, SceneError};
+use super::{ChainScene, Effect, HubMotion, ModelSpec, Scene};
 use crate::simulator::chain::{Body, Chain, Member, RigidLink};
 use crate::simulator::dynamics::FlexibleLink;
 use crate::simulator::integrator::Newton;
@@ -194,11 +194,8 @@ fn integration(simulation: &super::Simulation) -> Integration {
 impl Scene {
     /// This one-link scene as a chain of one link (its hub the chain's first joint, at
     /// rest angle 0): what `ritz linearize` works on.
-    ///
-    /// # Errors
-    /// None today; the `Result` is kept for scenes a chain cannot take.
-    pub fn as_chain(&self) -> Result<ChainScene, SceneError> {
-        Ok(ChainScene {
+    pub fn as_chain(&self) -> ChainScene {
+        ChainScene {
             file: self.file.clone(),
             title: self.title.clone(),
             links: vec![super::ChainLink {
@@ -217,6 +214,6 @@ impl Scene {
             load: self.load.clone(),
             simulation: self.simulation.clone(),
             warnings: self.warnings.clone(),
-        })
+        }
     }
 }
