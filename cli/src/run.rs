@@ -64,13 +64,14 @@ pub fn run(
     let chosen = choose(compiled, &scene)?;
     let mut link = FlexibleLink::new(&scene.link(), chosen.kinematics, &chosen.coordinates)
         .map_err(|e| Failure::Input(format!("{}: {e}", scene.file.display())))?;
-    let setup = setup_start.elapsed();
     let dimension = link.dimension();
-
     let duration = scene.simulation.duration;
     let steps = driver::step_count(duration, scene.simulation.step);
+    let recording = driver::Recording::reserve(steps, dimension);
+    let setup = setup_start.elapsed();
+
     let run = with_progress(&scene.file, steps, |tick| {
-        driver::simulate(&mut link, &scene.integration(), duration, tick)
+        driver::simulate_into(&mut link, &scene.integration(), duration, recording, tick)
     })?;
 
     let report = Report {

@@ -43,6 +43,23 @@ pub struct Sample {
     pub q: Vec<f64>,
 }
 
+impl Sample {
+    /// A sample of zeros (a reserved slot of [`Recording`]).
+    fn placeholder() -> Sample {
+        Sample {
+            t: 0.0,
+            observables: Observables {
+                hub_angle: 0.0,
+                tip_displacement: nalgebra::Vector3::zeros(),
+                tip_rotation: nalgebra::Vector3::zeros(),
+                hub_torque: 0.0,
+            },
+            energies: Energies::default(),
+            q: Vec::new(),
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -199,7 +216,8 @@ pub fn step_count(duration: f64, step: f64) -> usize {
 /// Integrates `link` with fixed-step generalized-α by `integration` (`step`, `rho_inf`,
 /// Newton's settings), from the initial state to `duration`, calling `on_step(t)` after
 /// every successful step (module docs). The tip deflection that counts as a divergence is
-/// the link's length.
+/// the link's length. The sample buffers are reserved first ([`Recording::reserve`]),
+/// outside [`Run::wall_time`]; [`simulate_into`] takes them reserved.
 ///
 /// # Errors
 /// [`IntegratorError::NewtonFailed`] or [`IntegratorError::SingularMatrix`] (with the
@@ -212,6 +230,22 @@ pub fn simulate(
     duration: f64,
     on_step: impl FnMut(f64),
 ) -> Result<Run, IntegratorError> {
+    let recording = Recording::reserve(step_count(duration, integration.step), link.dimension());
+    simulate_into(link, integration, duration, recording, on_step)
+}
+
+/// [`simulate`] into buffers reserved at set-up ([`Recording::reserve`] for this
+/// run's steps and `link`'s dimension; other sizes are grown as needed).
+///
+/// # Errors
+/// As [`simulate`].
+pub fn simulate_into(
+    link: &mut FlexibleLink,
+    integration: &Integration,
+    duration: f64,
+    recording: Recording,
+    on_step: impl FnMut(f64),
+) -> Result<Run, IntegratorError> {
     let settings = Settings {
         length: link.length(),
         step: integration.step,
@@ -219,7 +253,41 @@ pub fn simulate(
         duration,
         newton: integration.newton,
     };
-    drive(link, &settings, on_step)
+    drive(link, &settings, recording, on_step)
+}
+
+/// The buffers a run records its samples into, reserved and written once at set-up so
+/// that neither the allocations nor the first touch of their pages fall in the run.
+pub struct Recording {
+    samples: Vec<Sample>,
+    /// One coordinate buffer a sample, each of the dimension's capacity.
+    pool: Vec<Vec<f64>>,
+}
+
+impl Recording {
+    /// Buffers for the samples of a run of `steps` steps of a system of `dimension`
+    /// second-order coordinates: `⌊steps / stride⌋ + 2` of them (the stride of the
+    /// module docs; the sample at `t = 0` and the last step's).
+    pub fn reserve(steps: usize, dimension: usize) -> Recording {
+        let count = steps / sample_stride(steps) + 2;
+        let mut samples = Vec::with_capacity(count);
+        // Write every element once, so its pages are mapped now, not in the run.
+        samples.resize_with(count, Sample::placeholder);
+        samples.clear();
+        let pool = (0..count)
+            .map(|_| {
+                let mut q = vec![0.0; dimension];
+                q.clear();
+                q
+            })
+            .collect();
+        Recording { samples, pool }
+    }
+}
+
+/// Record every `stride`-th step: `⌈steps / MAX_SAMPLES⌉`, at least 1.
+fn sample_stride(steps: usize) -> usize {
+    steps.div_ceil(MAX_SAMPLES).max(1)
 }
 
 /// What the driver needs of a system besides its equations of motion.
@@ -277,6 +345,7 @@ struct Settings {
 fn drive<S: Recorded>(
     system: &mut S,
     settings: &Settings,
+    recording: Recording,
     mut on_step: impl FnMut(f64),
 ) -> Result<Run, IntegratorError> {
     let start = Instant::now();
@@ -286,13 +355,13 @@ fn drive<S: Recorded>(
     let mut state = State::new(0.0, q0, v0, system)?;
 
     let n = step_count(settings.duration, settings.step);
-    let stride = n.div_ceil(MAX_SAMPLES).max(1);
-    let mut samples = Vec::with_capacity(n / stride + 2);
-    // Every sample's coordinates in a buffer reserved here: a step allocates nothing.
-    let dimension = state.q.len();
-    let mut pool: Vec<Vec<f64>> = (0..n / stride + 2)
-        .map(|_| Vec::with_capacity(dimension))
-        .collect();
+    let stride = sample_stride(n);
+    // Every sample and its coordinates in buffers reserved at set-up: a step allocates
+    // nothing.
+    let Recording {
+        mut samples,
+        mut pool,
+    } = recording;
     let mut steps = 0;
     let mut newton_iterations = 0;
     let mut refined_steps = 0;

@@ -435,31 +435,44 @@ impl GeneralizedAlpha {
         } = state;
 
         // The parts of ā, q, v at t_{n+1} that do not depend on a_{n+1}.
+        // On slices throughout the step: nalgebra's strided iterators and checked
+        // indexing cost more than the arithmetic at a few coordinates.
+        let (q0s, v0s, a0s, abar0s) = (
+            q0.as_slice(),
+            v0.as_slice(),
+            a0.as_slice(),
+            abar0.as_slice(),
+        );
         for (i, ((abar_base, q_base), v_base)) in w
             .abar_base
+            .as_mut_slice()
             .iter_mut()
-            .zip(w.q_base.iter_mut())
-            .zip(w.v_base.iter_mut())
+            .zip(w.q_base.as_mut_slice())
+            .zip(w.v_base.as_mut_slice())
             .enumerate()
         {
-            let abar = (af * a0[i] - am * abar0[i]) / (1.0 - am);
+            let abar = (af * a0s[i] - am * abar0s[i]) / (1.0 - am);
             *abar_base = abar;
-            *q_base = q0[i] + h * v0[i] + h * h * ((0.5 - beta) * abar0[i] + beta * abar);
-            *v_base = v0[i] + h * ((1.0 - gamma) * abar0[i] + gamma * abar);
+            *q_base = q0s[i] + h * v0s[i] + h * h * ((0.5 - beta) * abar0s[i] + beta * abar);
+            *v_base = v0s[i] + h * ((1.0 - gamma) * abar0s[i] + gamma * abar);
         }
         // The predictor: q̈ extrapolated linearly from the last step when the state is the
         // one it left, else q̈_n.
-        w.a.copy_from(a0);
-        if w.last_t.to_bits() == state_t.to_bits()
-            && w.last_a_end == *a0
-            && w.last_q_end == *q0
-            && w.last_v_end == *v0
-        {
+        w.a.as_mut_slice().copy_from_slice(a0s);
+        let left_here = w.last_a_end.as_slice() == a0s
+            && w.last_q_end.as_slice() == q0s
+            && w.last_v_end.as_slice() == v0s;
+        if w.last_t.to_bits() == state_t.to_bits() && left_here {
             // At most one last step ahead (a step much longer than the last would
             // extrapolate far).
             let ratio = (h / w.last_h).min(1.0);
-            for i in 0..n {
-                w.a[i] += ratio * (a0[i] - w.last_a_start[i]);
+            for ((a, &a0), &start) in
+                w.a.as_mut_slice()
+                    .iter_mut()
+                    .zip(a0s)
+                    .zip(w.last_a_start.as_slice())
+            {
+                *a += ratio * (a0 - start);
             }
         }
         // The last step's factored matrix, when its cost says so
@@ -470,9 +483,7 @@ impl GeneralizedAlpha {
         let kept = matrix_cost > 1.0
             && (h - w.matrix_h).abs() <= 1e-9 * h
             && (w.last_t - state_t).abs() <= 4.0 * f64::EPSILON * state_t.abs()
-            && w.last_a_end == *a0
-            && w.last_q_end == *q0
-            && w.last_v_end == *v0
+            && left_here
             && (1.0 + w.kept_corrections < matrix_cost + w.fresh_corrections
                 || w.steps_since_kept >= KEEP_RETRY);
         w.matrix_h = f64::NAN;
@@ -485,10 +496,11 @@ impl GeneralizedAlpha {
         let mut matrix_at = (!kept).then_some(0);
         loop {
             for (((q, v), (q_base, v_base)), a) in
-                w.q.iter_mut()
-                    .zip(w.v.iter_mut())
-                    .zip(w.q_base.iter().zip(w.v_base.iter()))
-                    .zip(w.a.iter())
+                w.q.as_mut_slice()
+                    .iter_mut()
+                    .zip(w.v.as_mut_slice())
+                    .zip(w.q_base.as_slice().iter().zip(w.v_base.as_slice()))
+                    .zip(w.a.as_slice())
             {
                 *q = q_base + cq * a;
                 *v = v_base + cv * a;
@@ -509,9 +521,9 @@ impl GeneralizedAlpha {
             let norm = norm_inf(w.r.as_slice());
             if iterations == 0 {
                 // r̂ by linear extrapolation from the first iterate: r(a⁰) − S(a⁰) a⁰.
-                w.r_hat.copy_from(&w.r);
-                for (column, &aj) in w.s.as_slice().chunks_exact(n).zip(w.a.iter()) {
-                    for (r_hat, &s_ij) in w.r_hat.iter_mut().zip(column) {
+                w.r_hat.as_mut_slice().copy_from_slice(w.r.as_slice());
+                for (column, &aj) in w.s.as_slice().chunks_exact(n).zip(w.a.as_slice()) {
+                    for (r_hat, &s_ij) in w.r_hat.as_mut_slice().iter_mut().zip(column) {
                         *r_hat -= s_ij * aj;
                     }
                 }
@@ -519,8 +531,9 @@ impl GeneralizedAlpha {
                     return Err(IntegratorError::NonFinite { t: t1 });
                 }
                 let change =
-                    w.r.iter()
-                        .zip(w.r_hat.iter())
+                    w.r.as_slice()
+                        .iter()
+                        .zip(w.r_hat.as_slice())
                         .fold(0.0_f64, |m, (r, r0)| m.max((r - r0).abs()));
                 scale = norm_inf(w.r_hat.as_slice())
                     .max(change)
@@ -595,8 +608,14 @@ impl GeneralizedAlpha {
             iterations += 1;
         }
 
-        for i in 0..n {
-            w.abar[i] = w.abar_base[i] + c * w.a[i];
+        for ((abar, &base), &a) in w
+            .abar
+            .as_mut_slice()
+            .iter_mut()
+            .zip(w.abar_base.as_slice())
+            .zip(w.a.as_slice())
+        {
+            *abar = base + c * a;
         }
         if !(all_finite(&w.a) && all_finite(&w.abar)) {
             return Err(IntegratorError::NonFinite { t: t1 });
@@ -613,14 +632,14 @@ impl GeneralizedAlpha {
                 w.steps_since_kept += 1;
             }
         }
-        w.last_a_start.copy_from(a0);
-        w.last_q_end.copy_from(&w.q);
-        w.last_v_end.copy_from(&w.v);
-        w.last_a_end.copy_from(&w.a);
-        q0.copy_from(&w.q);
-        v0.copy_from(&w.v);
-        a0.copy_from(&w.a);
-        abar0.copy_from(&w.abar);
+        w.last_a_start.as_mut_slice().copy_from_slice(a0.as_slice());
+        w.last_q_end.as_mut_slice().copy_from_slice(w.q.as_slice());
+        w.last_v_end.as_mut_slice().copy_from_slice(w.v.as_slice());
+        w.last_a_end.as_mut_slice().copy_from_slice(w.a.as_slice());
+        q0.as_mut_slice().copy_from_slice(w.q.as_slice());
+        v0.as_mut_slice().copy_from_slice(w.v.as_slice());
+        a0.as_mut_slice().copy_from_slice(w.a.as_slice());
+        abar0.as_mut_slice().copy_from_slice(w.abar.as_slice());
         state.t = t1;
         Ok(StepReport {
             iterations,
@@ -805,7 +824,8 @@ const INITIAL_REFINEMENTS: usize = 3;
 
 #[inline]
 fn all_finite(x: &DVector<f64>) -> bool {
-    x.iter().all(|x| x.is_finite())
+    // The slice's iterator: nalgebra's strided one costs more than the test itself.
+    x.as_slice().iter().all(|x| x.is_finite())
 }
 
 /// `‖x‖∞`.
@@ -817,14 +837,15 @@ pub(crate) fn norm_inf(x: &[f64]) -> f64 {
 /// `‖x − y‖∞`.
 #[inline]
 fn max_difference(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
-    x.iter()
-        .zip(y.iter())
+    x.as_slice()
+        .iter()
+        .zip(y.as_slice())
         .fold(0.0, |m, (x, y)| m.max((x - y).abs()))
 }
 
 #[inline]
 fn norm_1(x: &DVector<f64>) -> f64 {
-    x.iter().map(|x| x.abs()).sum()
+    x.as_slice().iter().map(|x| x.abs()).sum()
 }
 
 /// An LU factorisation with partial pivoting of an iteration matrix `S`, in place in
