@@ -676,6 +676,19 @@ mod tests {
         }
     }
 
+    /// `drive` into buffers reserved for the run (a toy of one coordinate).
+    fn drive_toy<S: Recorded>(
+        toy: &mut S,
+        settings: &Settings,
+        on_step: impl FnMut(f64),
+    ) -> Result<Run, IntegratorError> {
+        let recording = Recording::reserve(
+            step_count(settings.duration, settings.step),
+            toy.dimension(),
+        );
+        drive(toy, settings, recording, on_step)
+    }
+
     fn settings(step: f64, duration: f64) -> Settings {
         Settings {
             length: 1.0,
@@ -700,7 +713,7 @@ mod tests {
     fn a_completed_run_samples_every_step_and_ends_at_the_duration() {
         let mut toy = Toy::oscillator(0.1);
         let mut ticks = Vec::new();
-        let run = drive(&mut toy, &settings(0.01, 1.05), |t| ticks.push(t)).unwrap();
+        let run = drive_toy(&mut toy, &settings(0.01, 1.05), |t| ticks.push(t)).unwrap();
         assert_eq!(run.status, Status::Completed);
         assert_eq!(run.steps, 105);
         assert_eq!(ticks.len(), 105);
@@ -737,7 +750,7 @@ mod tests {
         let n = 3 * MAX_SAMPLES + 7;
         let step = 1e-4;
         let duration = n as f64 * step;
-        let run = drive(&mut toy, &settings(step, duration), |_| {}).unwrap();
+        let run = drive_toy(&mut toy, &settings(step, duration), |_| {}).unwrap();
         assert_eq!(run.steps, n);
         assert!(
             run.samples.len() <= MAX_SAMPLES + 2,
@@ -753,7 +766,7 @@ mod tests {
     fn a_tip_deflection_beyond_the_length_is_a_divergence() {
         let mut toy = Toy::oscillator(0.1);
         toy.growth = 5.0;
-        let run = drive(&mut toy, &settings(0.01, 10.0), |_| {}).unwrap();
+        let run = drive_toy(&mut toy, &settings(0.01, 10.0), |_| {}).unwrap();
         let Status::Diverged { t, reason } = &run.status else {
             panic!("expected a divergence, got {:?}", run.status);
         };
@@ -781,7 +794,7 @@ mod tests {
     fn a_non_finite_observable_is_a_divergence_and_is_not_recorded() {
         let mut toy = Toy::oscillator(0.1);
         toy.nan_after = 0.5;
-        let run = drive(&mut toy, &settings(0.1, 2.0), |_| {}).unwrap();
+        let run = drive_toy(&mut toy, &settings(0.1, 2.0), |_| {}).unwrap();
         assert_eq!(
             run.status,
             Status::Diverged {
@@ -801,7 +814,7 @@ mod tests {
     fn a_non_finite_step_is_a_divergence() {
         let mut toy = Toy::oscillator(0.1);
         toy.bad_residual_after = 0.3;
-        let run = drive(&mut toy, &settings(0.1, 1.0), |_| {}).unwrap();
+        let run = drive_toy(&mut toy, &settings(0.1, 1.0), |_| {}).unwrap();
         let Status::Diverged { t, reason } = &run.status else {
             panic!("expected a divergence, got {:?}", run.status);
         };

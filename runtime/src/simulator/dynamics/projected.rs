@@ -413,6 +413,9 @@ impl FlexibleLink {
         if let Some(r) = residual.as_deref_mut() {
             r.fill(0.0);
         }
+        // `out` column-major on its slice: entry (i, j) at `j rows + i`.
+        let out_rows = out.nrows();
+        let out_slice = out.as_mut_slice();
         for (&(index, kind, factor), &first) in work.groups.iter().zip(&work.first_rows) {
             equations.forces_tangent(index, &work.z, &mut work.values, &mut work.jacobian);
             let load = ProjectedWork::is_load(kind);
@@ -434,17 +437,19 @@ impl FlexibleLink {
                 // z = (q, q̇, q̈, …): the three blocks of n.
                 let (by_q, rest) = jac[..3 * n].split_at(n);
                 let (by_v, by_a) = rest.split_at(n);
-                for (j, ((a, v), q)) in by_a.iter().zip(by_v).zip(by_q).enumerate() {
-                    out[(i, j)] += factor * (a + cv * v + cq * q);
+                let row = out_slice[i..].iter_mut().step_by(out_rows);
+                for (x, ((a, v), q)) in row.zip(by_a.iter().zip(by_v).zip(by_q)) {
+                    *x += factor * (a + cv * v + cq * q);
                 }
                 if let Some(h) = hub {
                     let d_theta: f64 = (0..3).map(|l| jac[vars.b(l)] * db[l]).sum();
-                    out[(i, h)] += factor * (jac[alpha3] + cv * jac[omega3] + cq * d_theta);
+                    out_slice[h * out_rows + i] +=
+                        factor * (jac[alpha3] + cv * jac[omega3] + cq * d_theta);
                 }
             }
         }
         let elastic = cq + cv * self.damping;
-        let rows = out.nrows();
+        let rows = out_rows;
         let columns = out.as_mut_slice().chunks_exact_mut(rows);
         for (column, stiffness) in columns.zip(self.stiffness.as_slice().chunks_exact(n)) {
             for (x, k) in column.iter_mut().zip(stiffness) {
