@@ -62,7 +62,9 @@ fn run(scene: &Scene, duration: f64, mut each: impl FnMut(&FlexibleLink, &State)
 /// residual's extrapolation alone is 1e-3 of the terms, and a tolerance near round-off
 /// cannot be met (it stalled at 5.8e-13 at t = 1.485 s). With the terms' size in the
 /// scale, 3 s of spin-up converge at `tolerance = 1e-13`, on the projected and the fused
-/// assembly, at one correction a step.
+/// assembly, at one correction a step on a fresh exact tangent; on the fused assembly
+/// with kept matrices too (an iterate of a kept matrix must reach a thirtieth of the
+/// tolerance, `KEPT_MATRIX_TOLERANCE`, here 3e-15), at fewer than two.
 #[test]
 fn spin_up_converges_at_a_tolerance_near_round_off() {
     let scene = load("spin_up.toml", |text| text);
@@ -70,11 +72,12 @@ fn spin_up_converges_at_a_tolerance_near_round_off() {
         tolerance: 1e-13,
         max_iterations: 20,
     };
-    for fused in [false, true] {
+    for (fused, keep, bound) in [(false, true, 1.1), (true, false, 1.1), (true, true, 2.0)] {
         let mut link = link(&scene);
         if fused {
             assert!(link.use_fused(), "spin-up is at order 2");
         }
+        link.keep_matrices(keep);
         let (q0, v0) = link.initial_state();
         let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
         let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
@@ -88,9 +91,10 @@ fn spin_up_converges_at_a_tolerance_near_round_off() {
         }
         let per_step = corrections as f64 / steps as f64;
         eprintln!(
-            "spin-up to 3 s at tolerance 1e-13, fused {fused}: {per_step:.3} corrections a step"
+            "spin-up to 3 s at tolerance 1e-13, fused {fused}, kept matrices {keep}: \
+             {per_step:.3} corrections a step"
         );
-        assert!(per_step <= 1.1, "{per_step}");
+        assert!(per_step <= bound, "{per_step}");
     }
 }
 

@@ -125,6 +125,13 @@ pub trait SecondOrderSystem {
         1.0
     }
 
+    /// The fraction of [`Newton::tolerance`] a step that started on a kept matrix
+    /// ([`SecondOrderSystem::iteration_matrix_cost`]) must reach: `1` by default (the
+    /// tolerance, as on a fresh matrix).
+    fn kept_matrix_tolerance(&self) -> f64 {
+        1.0
+    }
+
     /// The iteration matrix [`GeneralizedAlpha::step`] falls back to when Newton does not
     /// contract on [`SecondOrderSystem::iteration_matrix`] (an approximate tangent): by
     /// default [`finite_difference_iteration_matrix`], accurate to about `1e-10` relative.
@@ -487,6 +494,7 @@ impl GeneralizedAlpha {
             && (1.0 + w.kept_corrections < matrix_cost + w.fresh_corrections
                 || w.steps_since_kept >= KEEP_RETRY);
         w.matrix_h = f64::NAN;
+        let kept_acceptance = system.kept_matrix_tolerance();
         let mut scale = 0.0;
         let mut iterations = 0;
         let mut previous = f64::INFINITY;
@@ -539,7 +547,13 @@ impl GeneralizedAlpha {
                     .max(change)
                     .max(system.largest_residual_term());
             }
-            if norm <= newton.tolerance * scale {
+            // An iterate of the kept matrix (linear convergence) may have to reach further
+            // than one of a matrix evaluated in this step.
+            let acceptance = match matrix_at {
+                None => kept_acceptance,
+                Some(_) => 1.0,
+            };
+            if norm <= newton.tolerance * scale * acceptance {
                 break;
             }
             if iterations >= newton.max_iterations {

@@ -169,6 +169,9 @@ pub struct FlexibleLink {
     /// Whether the Gauss-point loops run their AVX2 build where the CPU has it
     /// ([`FlexibleLink::use_wide_registers`]).
     wide_registers: bool,
+    /// Whether Newton may start a step on the last step's matrix where that is cheaper
+    /// ([`FlexibleLink::keep_matrices`]).
+    keep_matrices: bool,
     /// The static load factor `λ` ([`FlexibleLink::set_load_factor`]): the tip load and
     /// gravity times `λ`, the hub's rate times `√λ` (so the centrifugal load times `λ`).
     load_factor: f64,
@@ -402,6 +405,7 @@ impl FlexibleLink {
             last_evaluation: RefCell::new(LastEvaluation::default()),
             largest_term: std::cell::Cell::new(0.0),
             wide_registers: true,
+            keep_matrices: true,
             load_factor: 1.0,
         };
         flexible.projected = flexible
@@ -462,6 +466,14 @@ impl FlexibleLink {
             self.station_cache.borrow_mut().2.clear();
         }
         self.taylor.is_some()
+    }
+
+    /// Whether Newton may start a step on the last step's factored matrix, Broyden-updated,
+    /// where the cost rule finds that cheaper than a fresh exact tangent (the default; on
+    /// the fused assembly, `SecondOrderSystem::iteration_matrix_cost`), or evaluates the
+    /// tangent at every step's first iterate.
+    pub fn keep_matrices(&mut self, on: bool) {
+        self.keep_matrices = on;
     }
 
     /// Whether the Gauss-point loops (the fused stations, the inertia pass, the exact
@@ -675,6 +687,15 @@ impl FlexibleLink {
     }
 }
 
+/// The fraction of Newton's tolerance a link's iterate must reach when the step runs on
+/// the last step's (Broyden-updated) matrix. On a fresh exact tangent the accepted iterate
+/// lands far below the tolerance (`arm_payload_gravity`: relative residuals 4e-4, 5e-8,
+/// 1e-13 in a step); on a kept matrix, which converges linearly, just below it. At the
+/// full tolerance the arm's `series.csv` then moves by 9.7e-6 of a column's largest value
+/// against the assembly with a fresh tangent every step, at a tenth by 1.2e-6, at a
+/// thirtieth by 4.2e-7 (a fresh tangent: 3.4e-7; docs/BENCHMARKS.md).
+pub const KEPT_MATRIX_TOLERANCE: f64 = 1.0 / 30.0;
+
 impl SecondOrderSystem for FlexibleLink {
     fn dimension(&self) -> usize {
         FlexibleLink::dimension(self)
@@ -684,6 +705,25 @@ impl SecondOrderSystem for FlexibleLink {
     /// load's, the elastic forces `K (q + c q̇)` and the hub's terms.
     fn largest_residual_term(&self) -> f64 {
         self.largest_term.get()
+    }
+
+    /// On the fused assembly, the exact tangent's station work over the residual's
+    /// (`FlexibleLink::fused_tangent_cost`), so that Newton may start a step on the last
+    /// step's matrix where that is cheaper; else `1` (a fresh matrix every step: on the
+    /// projected path the tangent costs less than the extra corrections a kept matrix needs,
+    /// docs/BENCHMARKS.md).
+    fn iteration_matrix_cost(&self) -> f64 {
+        match self.assembly() {
+            Assembly::Fused if self.keep_matrices => self.fused_tangent_cost(),
+            _ => 1.0,
+        }
+    }
+
+    /// [`KEPT_MATRIX_TOLERANCE`]: an iterate a kept matrix converged to (linearly) is
+    /// accepted only as far under the tolerance as a fresh exact tangent's (quadratically)
+    /// typically lands.
+    fn kept_matrix_tolerance(&self) -> f64 {
+        KEPT_MATRIX_TOLERANCE
     }
 
     /// `r = inertia forces + K q + c K q̇ − Q_ext` (and, with a torque-driven hub,

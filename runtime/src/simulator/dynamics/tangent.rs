@@ -283,6 +283,22 @@ impl FlexibleLink {
         self.hub_load_stiffness(t, &q.as_slice()[..n], cq, out);
     }
 
+    /// The fused assembly's exact tangent (its station terms) in residual evaluations,
+    /// `1 + T/R`, from the work a station's loops do with `n` coordinates: the residual
+    /// `R = 24 n² + 40 n` (the Taylor table's two products, the translational rows) plus
+    /// `60 n` for rotary inertia; the tangent `T = 24 n² + 50 n` (the table's product along
+    /// `q̈`, the translational pairs) plus `40 n² + 500 n` for rotary inertia (its pairs and
+    /// each coordinate's 3 × 3 products). Against the criterion medians of
+    /// docs/BENCHMARKS.md (iteration matrix over residual, fused): `arm_payload_gravity`
+    /// 4.9 measured, 4.6 here; `shear_stiff`'s model 5.2 and 4.8; spin-up's 2.2 and 2.1.
+    pub(super) fn fused_tangent_cost(&self) -> f64 {
+        let n = self.n as f64;
+        let rotary = if self.rotary.is_some() { 1.0 } else { 0.0 };
+        let residual = 24.0 * n * n + 40.0 * n + rotary * 60.0 * n;
+        let tangent = 24.0 * n * n + 50.0 * n + rotary * (40.0 * n * n + 500.0 * n);
+        1.0 + tangent / residual
+    }
+
     /// A chain link's own block of the exact tangent under the base motion `base`:
     /// `S = ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q` of its rows (Gauss-point inertia, elastic
     /// forces, its tip load: the chain gives one to its last link only) by its own
