@@ -337,3 +337,53 @@ fn the_spin_up_converges_in_order_to_a_geometrically_exact_chain() {
     assert!((e2 - 3.67e-3).abs() < 5e-5, "{e2:e}");
     assert!(e4.abs() < 7e-5, "{e4:e}");
 }
+
+/// The torque-driven arm (fused assembly) keeps the last step's matrix where the cost rule
+/// finds that cheaper, and an iterate of a kept matrix is accepted only at a thirtieth of
+/// the tolerance (`KEPT_MATRIX_TOLERANCE`): its coordinates then stay within 1e-6 of their
+/// largest values of the run with a fresh exact tangent every step (at the full tolerance
+/// they would move by several times that). 2 s: the torque's both phases.
+#[test]
+fn kept_matrices_keep_the_arm_as_accurate_as_fresh_tangents() {
+    let scene = load("arm_payload_gravity.toml", |text| text);
+    let trajectory = |keep: bool| {
+        let mut link = link(&scene);
+        assert_eq!(link.assembly(), ritz::simulator::dynamics::Assembly::Fused);
+        link.keep_matrices(keep);
+        let (q0, v0) = link.initial_state();
+        let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
+        let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
+        let (mut samples, mut corrections) = (Vec::new(), 0);
+        for _ in 0..2000 {
+            let report = integrator
+                .step(
+                    &mut link,
+                    &mut state,
+                    scene.simulation.step,
+                    &Newton::default(),
+                )
+                .expect("converges");
+            corrections += report.iterations;
+            samples.push(state.q.clone());
+        }
+        (samples, corrections as f64 / 2000.0)
+    };
+    let ((kept, kept_corrections), (fresh, fresh_corrections)) =
+        (trajectory(true), trajectory(false));
+    let mut worst: f64 = 0.0;
+    for i in 0..fresh[0].len() {
+        let largest = fresh.iter().fold(0.0_f64, |m, q| m.max(q[i].abs()));
+        let difference = kept
+            .iter()
+            .zip(&fresh)
+            .fold(0.0_f64, |m, (a, b)| m.max((a[i] - b[i]).abs()));
+        worst = worst.max(difference / largest);
+    }
+    eprintln!(
+        "arm, 2 s: corrections a step {kept_corrections:.2} (kept matrices), \
+         {fresh_corrections:.2} (fresh); largest difference {worst:.1e} of a coordinate's \
+         largest value"
+    );
+    assert!(kept_corrections > fresh_corrections, "matrices were kept");
+    assert!(worst <= 1e-6, "{worst:.2e}");
+}
