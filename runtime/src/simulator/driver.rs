@@ -400,13 +400,12 @@ fn drive<S: Recorded>(
             }
             on_step(state.t);
             let observables = system.observe_at(state.t, &state.q, &state.v, &state.a);
-            let blown = check_observables(&observables, settings.length).is_some();
-            if blown || i % stride == 0 || i == n {
-                status = record_with(
+            let problem = check_observables(&observables, settings.length);
+            if problem.is_some() || i % stride == 0 || i == n {
+                status = record_checked(
                     system,
                     &state,
-                    observables,
-                    settings.length,
+                    (observables, problem),
                     &mut samples,
                     &mut pool,
                 );
@@ -445,17 +444,17 @@ fn record<S: Recorded>(
     pool: &mut Vec<Vec<f64>>,
 ) -> Status {
     let observables = system.observe_at(state.t, &state.q, &state.v, &state.a);
-    record_with(system, state, observables, length, samples, pool)
+    let problem = check_observables(&observables, length);
+    record_checked(system, state, (observables, problem), samples, pool)
 }
 
-/// Records the sample of `state` with its `observables`, and says whether the run goes
-/// on. A sample with a non-finite value is not recorded (it diverged); one whose tip
+/// Records the sample of `state` with its `observables` and what [`check_observables`]
+/// found in them, and says whether the run goes on. A sample with a non-finite value is not recorded (it diverged); one whose tip
 /// deflection exceeds the beam length is (the divergence shows in the series).
-fn record_with<S: Recorded>(
+fn record_checked<S: Recorded>(
     system: &S,
     state: &State,
-    observables: Observables,
-    length: f64,
+    (observables, problem): (Observables, Option<Problem>),
     samples: &mut Vec<Sample>,
     pool: &mut Vec<Vec<f64>>,
 ) -> Status {
@@ -469,7 +468,7 @@ fn record_with<S: Recorded>(
         energies,
         q,
     };
-    let problem = check_observables(&observables, length).or_else(|| check_finite(&sample));
+    let problem = problem.or_else(|| check_finite(&sample));
     match problem {
         None => {
             samples.push(sample);
@@ -496,6 +495,12 @@ struct Problem {
 /// A non-finite observable, or a tip deflection beyond the beam length.
 fn check_observables(observables: &Observables, length: f64) -> Option<Problem> {
     let o = observables;
+    let deflection = o.tip_displacement.norm();
+    // The usual case at once: everything finite (then so is the deflection) and in range.
+    let sum = o.hub_angle + o.tip_rotation.x + o.tip_rotation.y + o.tip_rotation.z + o.hub_torque;
+    if (sum - sum) == 0.0 && deflection <= length {
+        return None;
+    }
     let named = [
         ("hub angle", o.hub_angle),
         ("tip displacement u1", o.tip_displacement[0]),
@@ -512,7 +517,6 @@ fn check_observables(observables: &Observables, length: f64) -> Option<Problem> 
             keep: false,
         });
     }
-    let deflection = o.tip_displacement.norm();
     (deflection > length).then(|| Problem {
         reason: format!(
             "tip deflection {} m exceeds the beam length {} m",

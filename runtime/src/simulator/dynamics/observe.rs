@@ -123,7 +123,13 @@ impl FlexibleLink {
     pub fn truncation_estimate(&self, q: &[f64]) -> Option<f64> {
         let q = &q[..self.n];
         if let Some(term) = self.kinematics.next_term(q) {
-            return Some(term.rotation.amax().max(term.displacement.amax()));
+            // On the slices: nalgebra's `amax` iterates with strides.
+            let entries = term.rotation.as_slice().iter();
+            return Some(
+                entries
+                    .chain(term.displacement.as_slice())
+                    .fold(0.0, |m, x| m.max(x.abs())),
+            );
         }
         let mut evaluator = self.next_term.as_ref()?.borrow_mut();
         evaluator.pose(1.0, q);
