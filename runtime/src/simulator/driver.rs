@@ -498,7 +498,7 @@ fn check_observables(observables: &Observables, length: f64) -> Option<Problem> 
     let deflection = o.tip_displacement.norm();
     // The usual case at once: everything finite (then so is the deflection) and in range.
     let sum = o.hub_angle + o.tip_rotation.x + o.tip_rotation.y + o.tip_rotation.z + o.hub_torque;
-    if (sum - sum) == 0.0 && deflection <= length {
+    if sum.is_finite() && deflection <= length {
         return None;
     }
     let named = [
