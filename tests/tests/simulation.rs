@@ -28,6 +28,26 @@ fn link(scene: &Scene) -> FlexibleLink {
     FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates).expect("link builds")
 }
 
+/// Integrates `link` from its initial state by `steps` steps of `scene`'s step and `ρ∞`
+/// with `newton`, calling `each(link, state, corrections)` after every step.
+fn integrate(
+    link: &mut FlexibleLink,
+    scene: &Scene,
+    steps: usize,
+    newton: &Newton,
+    mut each: impl FnMut(&FlexibleLink, &State, usize),
+) {
+    let (q0, v0) = link.initial_state();
+    let mut state = State::new(0.0, q0, v0, link).expect("consistent start");
+    let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
+    for _ in 0..steps {
+        let report = integrator
+            .step(link, &mut state, scene.simulation.step, newton)
+            .expect("converges");
+        each(link, &state, report.iterations);
+    }
+}
+
 /// Runs `scene` for `duration`, calling `each(t, link, state)` after every step; stops when
 /// the tip deflection exceeds the beam length. Returns the time it stopped at and whether
 /// it diverged.
@@ -78,17 +98,11 @@ fn spin_up_converges_at_a_tolerance_near_round_off() {
             assert!(link.use_fused(), "spin-up is at order 2");
         }
         link.keep_matrices(keep);
-        let (q0, v0) = link.initial_state();
-        let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
-        let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
         let steps = 600;
         let mut corrections = 0;
-        for _ in 0..steps {
-            let report = integrator
-                .step(&mut link, &mut state, scene.simulation.step, &newton)
-                .unwrap_or_else(|e| panic!("fused {fused}: {e}"));
-            corrections += report.iterations;
-        }
+        integrate(&mut link, &scene, steps, &newton, |_, _, k| {
+            corrections += k
+        });
         let per_step = corrections as f64 / steps as f64;
         eprintln!(
             "spin-up to 3 s at tolerance 1e-13, fused {fused}, kept matrices {keep}: \
@@ -186,28 +200,23 @@ fn spin_up_generic_at(order: usize, modes: usize, rate: f64, duration: f64) -> (
             .expect("order in range");
     let mut link =
         FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("link builds");
-    let (q0, v0) = link.initial_state();
-    let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
-    let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid");
     let mut peak = (0.0f64, 0.0);
     let steps = (scene.simulation.duration / scene.simulation.step).round() as usize;
-    for _ in 0..steps {
-        integrator
-            .step(
-                &mut link,
-                &mut state,
-                scene.simulation.step,
-                &Newton::default(),
-            )
-            .expect("converges");
-        let u2 = link
-            .observe(state.t, &state.q, &state.v, &state.a)
-            .tip_displacement
-            .y;
-        if u2.abs() > peak.0 {
-            peak = (u2.abs(), state.t);
-        }
-    }
+    integrate(
+        &mut link,
+        &scene,
+        steps,
+        &Newton::default(),
+        |link, state, _| {
+            let u2 = link
+                .observe(state.t, &state.q, &state.v, &state.a)
+                .tip_displacement
+                .y;
+            if u2.abs() > peak.0 {
+                peak = (u2.abs(), state.t);
+            }
+        },
+    );
     peak
 }
 
@@ -350,22 +359,17 @@ fn kept_matrices_keep_the_arm_as_accurate_as_fresh_tangents() {
         let mut link = link(&scene);
         assert_eq!(link.assembly(), ritz::simulator::dynamics::Assembly::Fused);
         link.keep_matrices(keep);
-        let (q0, v0) = link.initial_state();
-        let mut state = State::new(0.0, q0, v0, &mut link).expect("consistent start");
-        let integrator = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid rho_inf");
         let (mut samples, mut corrections) = (Vec::new(), 0);
-        for _ in 0..2000 {
-            let report = integrator
-                .step(
-                    &mut link,
-                    &mut state,
-                    scene.simulation.step,
-                    &Newton::default(),
-                )
-                .expect("converges");
-            corrections += report.iterations;
-            samples.push(state.q.clone());
-        }
+        integrate(
+            &mut link,
+            &scene,
+            2000,
+            &Newton::default(),
+            |_, state, k| {
+                corrections += k;
+                samples.push(state.q.clone());
+            },
+        );
         (samples, corrections as f64 / 2000.0)
     };
     let ((kept, kept_corrections), (fresh, fresh_corrections)) =
