@@ -354,12 +354,32 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
 /// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
 /// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials — each
 /// pair of terms an integer sum `Σ_jk A_j B_k L/(j+k+1)` over `D_a D_b L`, one rational.
+/// The sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
+/// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
+/// partial sum fits (checked), else in `BigInt`: exact either way.
 fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
     use num_bigint::BigInt;
-    // Each coefficient as (numerators, denominator): `XiPoly::integer_form`.
-    let forms = |x: &QPoly| -> Vec<(Monomial, (Vec<BigInt>, BigInt))> {
+    use num_traits::ToPrimitive;
+    /// A term's coefficient as (numerators, denominator) (`XiPoly::integer_form`), with
+    /// the numerators in `i128` when they fit.
+    struct Form {
+        monomial: Monomial,
+        numerators: Vec<BigInt>,
+        small: Option<Vec<i128>>,
+        denominator: BigInt,
+    }
+    let forms = |x: &QPoly| -> Vec<Form> {
         x.terms()
-            .map(|(m, c)| (m.clone(), c.integer_form()))
+            .map(|(m, c)| {
+                let (numerators, denominator) = c.integer_form();
+                let small = numerators.iter().map(ToPrimitive::to_i128).collect();
+                Form {
+                    monomial: m.clone(),
+                    numerators,
+                    small,
+                    denominator,
+                }
+            })
             .collect()
     };
     let mut sums: std::collections::BTreeMap<Monomial, Rational> =
@@ -369,38 +389,65 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             continue;
         }
         let (fa, fb) = (forms(&a[c]), forms(&b[c]));
-        let degree = fa.iter().map(|(_, p)| p.0.len()).max().unwrap_or(0)
-            + fb.iter().map(|(_, p)| p.0.len()).max().unwrap_or(0);
-        // L = lcm(1, …, degree) and the weights L/(s+1).
+        let length_b = fb.iter().map(|f| f.numerators.len()).max().unwrap_or(0);
+        let degree = fa.iter().map(|f| f.numerators.len()).max().unwrap_or(0) + length_b;
+        // L = lcm(1, …, degree) and the weights L/(s+1) (1 at the tip).
         let l = (1..=degree.max(1) as i64).fold(BigInt::from(1), |acc, k| {
             num_integer::Integer::lcm(&acc, &BigInt::from(k))
         });
         let weights: Vec<BigInt> = (0..degree.max(1))
-            .map(|s| &l / BigInt::from(s as i64 + 1))
+            .map(|s| match station {
+                Station::Beam => &l / BigInt::from(s as i64 + 1),
+                Station::Tip => BigInt::from(1),
+            })
             .collect();
-        for (ma, pa) in &fa {
-            for (mb, pb) in &fb {
-                let mut total = BigInt::from(0);
-                for (j, x) in pa.0.iter().enumerate() {
-                    if x.is_zero() {
-                        continue;
-                    }
-                    for (k, y) in pb.0.iter().enumerate() {
-                        match station {
-                            Station::Beam => total += x * y * &weights[j + k],
-                            Station::Tip => total += x * y,
+        let small_weights: Option<Vec<i128>> = weights.iter().map(ToPrimitive::to_i128).collect();
+        for form_a in &fa {
+            // (H A)_k for k < length_b, exactly, and in i128 when it fits.
+            let weighted: Vec<BigInt> = (0..length_b)
+                .map(|k| {
+                    let mut sum = BigInt::from(0);
+                    for (j, x) in form_a.numerators.iter().enumerate() {
+                        if !x.is_zero() {
+                            sum += x * &weights[j + k];
                         }
                     }
-                }
+                    sum
+                })
+                .collect();
+            let small_weighted: Option<Vec<i128>> = match (&form_a.small, &small_weights) {
+                (Some(_), Some(_)) => weighted.iter().map(ToPrimitive::to_i128).collect(),
+                _ => None,
+            };
+            for form_b in &fb {
+                let fast = match (&small_weighted, &form_b.small) {
+                    (Some(h), Some(y)) => y
+                        .iter()
+                        .zip(h)
+                        .try_fold(0i128, |total, (y, h)| total.checked_add(y.checked_mul(*h)?)),
+                    _ => None,
+                };
+                let total = match fast {
+                    Some(total) => BigInt::from(total),
+                    None => form_b
+                        .numerators
+                        .iter()
+                        .zip(&weighted)
+                        .filter(|(y, _)| !y.is_zero())
+                        .map(|(y, h)| y * h)
+                        .sum(),
+                };
                 if total.is_zero() {
                     continue;
                 }
                 let denominator = match station {
-                    Station::Beam => &pa.1 * &pb.1 * &l,
-                    Station::Tip => &pa.1 * &pb.1,
+                    Station::Beam => &form_a.denominator * &form_b.denominator * &l,
+                    Station::Tip => &form_a.denominator * &form_b.denominator,
                 };
                 let value = Rational::new(total, denominator);
-                let entry = sums.entry(ma.times(mb)).or_insert_with(Rational::zero);
+                let entry = sums
+                    .entry(form_a.monomial.times(&form_b.monomial))
+                    .or_insert_with(Rational::zero);
                 *entry += value;
             }
         }
