@@ -125,9 +125,10 @@ pub trait SecondOrderSystem {
         1.0
     }
 
-    /// The fraction of [`Newton::tolerance`] a step that started on a kept matrix
-    /// ([`SecondOrderSystem::iteration_matrix_cost`]) must reach: `1` by default (the
-    /// tolerance, as on a fresh matrix).
+    /// The fraction of [`Newton::tolerance`] an iterate must reach while a step runs on
+    /// the last step's kept matrix ([`SecondOrderSystem::iteration_matrix_cost`]); once
+    /// the step evaluates a matrix afresh, the tolerance itself applies. `1` by default
+    /// (the tolerance, as on a fresh matrix).
     fn kept_matrix_tolerance(&self) -> f64 {
         1.0
     }
