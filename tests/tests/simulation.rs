@@ -391,3 +391,25 @@ fn kept_matrices_keep_the_arm_as_accurate_as_fresh_tangents() {
     assert!(kept_corrections > fresh_corrections, "matrices were kept");
     assert!(worst <= 1e-6, "{worst:.2e}");
 }
+
+/// A kept matrix spends at most half of `newton_iterations`, then a fresh exact tangent
+/// takes over: the arm, which converges in two corrections on a fresh tangent, still runs
+/// at `newton_iterations = 2` and 3 with kept matrices on (before that rule it stopped
+/// at t = 2 ms: a kept matrix converges linearly, to a thirtieth of the tolerance).
+#[test]
+fn kept_matrices_leave_a_small_newton_budget_enough() {
+    let scene = load("arm_payload_gravity.toml", |text| text);
+    for max_iterations in [2, 3] {
+        let newton = Newton {
+            tolerance: 1e-10,
+            max_iterations,
+        };
+        let mut link = link(&scene);
+        let mut corrections = 0;
+        integrate(&mut link, &scene, 300, &newton, |_, _, k| corrections += k);
+        eprintln!(
+            "arm, 300 steps at newton_iterations = {max_iterations}: {:.3} corrections a step",
+            corrections as f64 / 300.0
+        );
+    }
+}

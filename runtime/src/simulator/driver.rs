@@ -276,7 +276,9 @@ impl Recording {
         samples.clear();
         let pool = (0..count)
             .map(|_| {
-                let mut q = vec![0.0; dimension];
+                // Written explicitly (`vec![0.0; n]` may take zeroed pages untouched).
+                let mut q = Vec::with_capacity(dimension);
+                q.resize(dimension, 0.0);
                 q.clear();
                 q
             })

@@ -492,6 +492,7 @@ impl GeneralizedAlpha {
             && (h - w.matrix_h).abs() <= 1e-9 * h
             && (w.last_t - state_t).abs() <= 4.0 * f64::EPSILON * state_t.abs()
             && left_here
+            && newton.max_iterations >= 2
             && (1.0 + w.kept_corrections < matrix_cost + w.fresh_corrections
                 || w.steps_since_kept >= KEEP_RETRY);
         w.matrix_h = f64::NAN;
@@ -575,6 +576,12 @@ impl GeneralizedAlpha {
                     // A matrix of an earlier iterate: evaluate it here.
                     evaluate = true;
                 }
+            }
+            if matrix_at.is_none() {
+                // The kept matrix spends at most half the corrections, then a fresh one
+                // takes over: a step that converges on a fresh tangent within
+                // `max_iterations` still does.
+                evaluate |= 2 * (iterations + 1) > newton.max_iterations;
             }
             previous = norm;
             if refined {

@@ -690,10 +690,11 @@ impl FlexibleLink {
 /// The fraction of Newton's tolerance a link's iterate must reach when the step runs on
 /// the last step's (Broyden-updated) matrix. On a fresh exact tangent the accepted iterate
 /// lands far below the tolerance (`arm_payload_gravity`: relative residuals 4e-4, 5e-8,
-/// 1e-13 in a step); on a kept matrix, which converges linearly, just below it. At the
-/// full tolerance the arm's `series.csv` then moves by 9.7e-6 of a column's largest value
-/// against the assembly with a fresh tangent every step, at a tenth by 1.2e-6, at a
-/// thirtieth by 4.2e-7 (a fresh tangent: 3.4e-7; docs/BENCHMARKS.md).
+/// 1e-13 in a step); on a kept matrix, which converges linearly, just below it. Against
+/// the original Gauss-point assembly (`bf3d563`), the arm's `series.csv` then moves by
+/// 9.7e-6 of a column's largest value at the full tolerance, by 1.2e-6 at a tenth, by
+/// 4.2e-7 at a thirtieth; with a fresh tangent every step, by 3.4e-7
+/// (docs/BENCHMARKS.md).
 pub const KEPT_MATRIX_TOLERANCE: f64 = 1.0 / 30.0;
 
 impl SecondOrderSystem for FlexibleLink {
