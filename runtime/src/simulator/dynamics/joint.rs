@@ -97,20 +97,35 @@ pub(crate) fn polar_factor(r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
 }
 
 impl FlexibleLink {
+    /// The tip's pose, its derivatives by each coordinate (in the link's tip buffers,
+    /// returned borrowed) and its first and second derivatives along `q̇`, at `(q, q̇)`.
+    pub(super) fn tip_jets(
+        &self,
+        q: &[f64],
+        v: &[f64],
+    ) -> (
+        std::cell::RefMut<'_, super::JacobianColumns>,
+        [crate::Pose; 3],
+    ) {
+        let mut buffers = self.tip_buffers.borrow_mut();
+        let (d_rotation, d_displacement) = &mut *buffers;
+        let pose = self
+            .kinematics
+            .jacobian_at(1.0, q, d_rotation, d_displacement);
+        let [_, rate, convective] = self
+            .kinematics
+            .directional_at(1.0, q, v)
+            .expect("checked in FlexibleLink::new");
+        (buffers, [pose, rate, convective])
+    }
+
     /// The tip's motion at `(q, q̇)` (elastic coordinates), into `tip` (its vectors
     /// resized to the coordinates).
     pub(crate) fn tip_motion_into(&self, qe: &[f64], ve: &[f64], tip: &mut TipMotion) {
         let n = self.n;
         let l = self.length;
-        let mut buffers = self.tip_buffers.borrow_mut();
-        let (d_rotation, d_displacement) = &mut *buffers;
-        let pose = self
-            .kinematics
-            .jacobian_at(1.0, qe, d_rotation, d_displacement);
-        let [_, rate, convective] = self
-            .kinematics
-            .directional_at(1.0, qe, ve)
-            .expect("checked in FlexibleLink::new");
+        let (buffers, [pose, rate, convective]) = self.tip_jets(qe, ve);
+        let (d_rotation, d_displacement) = &*buffers;
         let r = pose.rotation;
         tip.position = Vector3::new(self.radius + l, 0.0, 0.0) + l * pose.displacement;
         tip.velocity = l * rate.displacement;

@@ -91,15 +91,8 @@ impl FlexibleLink {
     /// it was).
     fn tip_polynomials_into(&self, q: &[f64], v: &[f64], out: &mut TipPolynomials) {
         let n = self.n;
-        let mut buffers = self.tip_buffers.borrow_mut();
-        let (d_rotation, d_displacement) = &mut *buffers;
-        let pose = self
-            .kinematics
-            .jacobian_at(1.0, q, d_rotation, d_displacement);
-        let [_, rate, convective] = self
-            .kinematics
-            .directional_at(1.0, q, v)
-            .expect("checked in FlexibleLink::new");
+        let (buffers, [pose, rate, convective]) = self.tip_jets(q, v);
+        let (d_rotation, d_displacement) = &*buffers;
         out.r = pose.rotation;
         out.d_r.clear();
         out.d_r.extend_from_slice(&d_rotation[..n]);

@@ -449,8 +449,7 @@ impl FlexibleLink {
             }
         }
         let elastic = cq + cv * self.damping;
-        let rows = out_rows;
-        let columns = out.as_mut_slice().chunks_exact_mut(rows);
+        let columns = out.as_mut_slice().chunks_exact_mut(out_rows);
         for (column, stiffness) in columns.zip(self.stiffness.as_slice().chunks_exact(n)) {
             for (x, k) in column.iter_mut().zip(stiffness) {
                 *x += elastic * k;
