@@ -10,8 +10,8 @@ pub mod built {
     ritz::include_model!("general_base_fixture");
 }
 
+use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use ritz::nalgebra::Matrix3;
 use ritz::reference::exact::{self, RitzField};
 use ritz::{Coordinate, Pose};

@@ -7,7 +7,7 @@
 //! - `general_base_fixture` (the general class) under random 3-D base motion.
 
 use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
+use rand::rngs::ChaCha8Rng;
 use ritz::nalgebra::{DMatrix, DVector, Vector3};
 use ritz::scene::{self, Scene};
 use ritz::simulator::dynamics::{Assembly, FlexibleLink};

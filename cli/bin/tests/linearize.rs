@@ -34,12 +34,7 @@ fn read_npz(path: &Path) -> BTreeMap<String, (usize, usize, Vec<f64>)> {
     let mut arrays = BTreeMap::new();
     for i in 0..archive.len() {
         let mut file = archive.by_index(i).unwrap();
-        let name = file
-            .name()
-            .unwrap()
-            .strip_suffix(".npy")
-            .expect(".npy")
-            .to_string();
+        let name = file.name().strip_suffix(".npy").expect(".npy").to_string();
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).unwrap();
         assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
