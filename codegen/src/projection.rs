@@ -352,43 +352,85 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
 }
 
 /// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
-/// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials — each
-/// pair of terms an integer sum `Σ_jk A_j B_k L/(j+k+1)` over `D_a D_b L`, one rational.
-/// The sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
+/// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials. Each
+/// component's terms are put over one common denominator (`D_a` for the terms of `a_c`,
+/// `D_b` for those of `b_c`), so that every pair of terms adds the integer
+/// `Σ_jk A_j B_k L/(j+k+1)` to its monomial's numerator over the component's
+/// `D_a D_b L`; one rational per monomial and component, no reduction per pair. The
+/// pair's sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
 /// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
 /// partial sum fits (checked), else in `BigInt`: exact either way.
 fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
     use num_bigint::BigInt;
     use num_traits::ToPrimitive;
-    /// A term's coefficient as (numerators, denominator) (`XiPoly::integer_form`), with
-    /// the numerators in `i128` when they fit.
+    /// A term's coefficient as numerators over its polynomial's common denominator,
+    /// with the numerators in `i128` when they fit.
     struct Form {
         monomial: Monomial,
         numerators: Vec<BigInt>,
         small: Option<Vec<i128>>,
-        denominator: BigInt,
     }
-    let forms = |x: &QPoly| -> Vec<Form> {
-        x.terms()
+    // The terms of `x` over one denominator (the lcm of their `XiPoly::integer_form`s).
+    let forms = |x: &QPoly| -> (Vec<Form>, BigInt) {
+        let integer: Vec<(Monomial, Vec<BigInt>, BigInt)> = x
+            .terms()
             .map(|(m, c)| {
                 let (numerators, denominator) = c.integer_form();
+                (m.clone(), numerators, denominator)
+            })
+            .collect();
+        let common = integer.iter().fold(BigInt::from(1), |d, (_, _, own)| {
+            num_integer::Integer::lcm(&d, own)
+        });
+        let forms = integer
+            .into_iter()
+            .map(|(monomial, numerators, own)| {
+                let numerators: Vec<BigInt> = if own == common {
+                    numerators
+                } else {
+                    let factor = &common / &own;
+                    numerators.iter().map(|x| x * &factor).collect()
+                };
                 let small = numerators.iter().map(ToPrimitive::to_i128).collect();
                 Form {
-                    monomial: m.clone(),
+                    monomial,
                     numerators,
                     small,
-                    denominator,
                 }
             })
-            .collect()
+            .collect();
+        (forms, common)
     };
+    /// A numerator summed in `i128` while it fits, the overflow carried in `BigInt`.
+    #[derive(Default)]
+    struct Numerator {
+        small: i128,
+        big: Option<BigInt>,
+    }
+    impl Numerator {
+        fn add_small(&mut self, x: i128) {
+            match self.small.checked_add(x) {
+                Some(sum) => self.small = sum,
+                None => {
+                    *self.big.get_or_insert_with(|| BigInt::from(0)) += BigInt::from(self.small);
+                    self.small = x;
+                }
+            }
+        }
+        fn add_big(&mut self, x: BigInt) {
+            *self.big.get_or_insert_with(|| BigInt::from(0)) += x;
+        }
+        fn total(self) -> BigInt {
+            self.big.unwrap_or_default() + BigInt::from(self.small)
+        }
+    }
     let mut sums: std::collections::BTreeMap<Monomial, Rational> =
         std::collections::BTreeMap::new();
     for c in 0..3 {
         if a[c].is_zero() || b[c].is_zero() {
             continue;
         }
-        let (fa, fb) = (forms(&a[c]), forms(&b[c]));
+        let ((fa, denominator_a), (fb, denominator_b)) = (forms(&a[c]), forms(&b[c]));
         let length_b = fb.iter().map(|f| f.numerators.len()).max().unwrap_or(0);
         let degree = fa.iter().map(|f| f.numerators.len()).max().unwrap_or(0) + length_b;
         // L = lcm(1, …, degree) and the weights L/(s+1) (1 at the tip).
@@ -402,6 +444,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             })
             .collect();
         let small_weights: Option<Vec<i128>> = weights.iter().map(ToPrimitive::to_i128).collect();
+        let mut numerators: std::collections::BTreeMap<Monomial, Numerator> =
+            std::collections::BTreeMap::new();
         for form_a in &fa {
             // (H A)_k for k < length_b, exactly, and in i128 when it fits.
             let weighted: Vec<BigInt> = (0..length_b)
@@ -427,28 +471,41 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
                         .try_fold(0i128, |total, (y, h)| total.checked_add(y.checked_mul(*h)?)),
                     _ => None,
                 };
-                let total = match fast {
-                    Some(total) => BigInt::from(total),
-                    None => form_b
-                        .numerators
-                        .iter()
-                        .zip(&weighted)
-                        .filter(|(y, _)| !y.is_zero())
-                        .map(|(y, h)| y * h)
-                        .sum(),
-                };
-                if total.is_zero() {
-                    continue;
-                }
-                let denominator = match station {
-                    Station::Beam => &form_a.denominator * &form_b.denominator * &l,
-                    Station::Tip => &form_a.denominator * &form_b.denominator,
-                };
-                let value = Rational::new(total, denominator);
-                let entry = sums
+                let numerator = numerators
                     .entry(form_a.monomial.times(&form_b.monomial))
-                    .or_insert_with(Rational::zero);
-                *entry += value;
+                    .or_default();
+                match fast {
+                    Some(0) => {}
+                    Some(total) => numerator.add_small(total),
+                    None => numerator.add_big(
+                        form_b
+                            .numerators
+                            .iter()
+                            .zip(&weighted)
+                            .filter(|(y, _)| !y.is_zero())
+                            .map(|(y, h)| y * h)
+                            .sum(),
+                    ),
+                }
+            }
+        }
+        let denominator = match station {
+            Station::Beam => &denominator_a * &denominator_b * &l,
+            Station::Tip => &denominator_a * &denominator_b,
+        };
+        for (monomial, numerator) in numerators {
+            let total = numerator.total();
+            if total.is_zero() {
+                continue;
+            }
+            let value = Rational::new(total, denominator.clone());
+            match sums.entry(monomial) {
+                std::collections::btree_map::Entry::Vacant(entry) => {
+                    entry.insert(value);
+                }
+                std::collections::btree_map::Entry::Occupied(mut entry) => {
+                    *entry.get_mut() += value;
+                }
             }
         }
     }
