@@ -199,13 +199,22 @@ type SampledTerm = (f64, Vec<(usize, i32)>);
 /// Sample amplitudes per sign and coordinate in [`rounding_amplification`].
 const FRACTIONS: i32 = 8;
 
-/// `∫₀¹ |ψ(ξ)| dξ`, by the midpoint rule on 256 panels (an amplitude, not an exact value).
+/// `∫₀¹ |ψ(ξ)| dξ`, by the midpoint rule on 256 panels (an amplitude, not an exact value:
+/// `ψ` rounded to `f64` and evaluated by Horner's rule).
 fn mean_magnitude(trial: &XiPoly) -> f64 {
-    const PANELS: i64 = 256;
+    const PANELS: i32 = 256;
+    let coefficients: Vec<f64> = trial.coeffs().iter().map(crate::rational::to_f64).collect();
     let sum: f64 = (0..PANELS)
-        .map(|k| crate::rational::to_f64(&trial.eval(&ratio(2 * k + 1, 2 * PANELS))).abs())
+        .map(|k| {
+            let xi = f64::from(2 * k + 1) / f64::from(2 * PANELS);
+            coefficients
+                .iter()
+                .rev()
+                .fold(0.0, |acc, c| acc * xi + c)
+                .abs()
+        })
         .sum();
-    sum / PANELS as f64
+    sum / f64::from(PANELS)
 }
 
 /// Expression building on `QPoly` in the variables `z`.
@@ -261,11 +270,7 @@ impl Algebra {
                 let mut shifted = m.clone();
                 shifted.0[from] -= 1;
                 shifted.0[to] += 1;
-                let c = if e == 1 {
-                    c.clone()
-                } else {
-                    c.scale(&int(i64::from(e)))
-                };
+                let c = c.map_coefficients(|x| crate::rational::times_integer(x, u32::from(e)));
                 out.add_term(shifted, c);
             }
         }
@@ -520,14 +525,7 @@ pub fn differentiate(p: &ExactPoly, i: usize) -> ExactPoly {
             let mut lowered = m.clone();
             lowered.0[i] -= 1;
             let e = m.0[i];
-            (
-                lowered,
-                if e == 1 {
-                    c.clone()
-                } else {
-                    c * int(i64::from(e))
-                },
-            )
+            (lowered, crate::rational::times_integer(c, u32::from(e)))
         })
         .collect()
 }

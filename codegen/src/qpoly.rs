@@ -212,7 +212,10 @@ impl QPoly {
             }
             let mut lowered = m.clone();
             lowered.0[i] -= 1;
-            out.add_term(lowered, c.scale(&crate::rational::int(e as i64)));
+            out.add_term(
+                lowered,
+                c.map_coefficients(|x| crate::rational::times_integer(x, u32::from(e))),
+            );
         }
         out
     }

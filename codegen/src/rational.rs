@@ -17,6 +17,22 @@ pub fn int(n: i64) -> Rational {
     Rational::from_integer(BigInt::from(n))
 }
 
+/// `r · e` for a small non-negative integer `e` (an exponent brought down by a
+/// derivative), reduced without a general `gcd`: with `r = p/q` in lowest terms and
+/// `g = gcd(e, q mod e)` (= `gcd(e, q)`), `r · e = (p · e/g) / (q/g)`, again in lowest
+/// terms since `gcd(e/g, q/g) = 1`.
+pub fn times_integer(r: &Rational, e: u32) -> Rational {
+    if e == 0 || r.is_zero() {
+        return Rational::zero();
+    }
+    if e == 1 {
+        return r.clone();
+    }
+    let remainder = (r.denom() % e).to_u32().expect("below e");
+    let g = num_integer::Integer::gcd(&e, &remainder);
+    Rational::new_raw(r.numer() * (e / g), r.denom() / g)
+}
+
 /// `p/q` (or `p` when `q = 1`), the exact form reported in JSON and snapshots.
 pub fn to_exact_string(r: &Rational) -> String {
     if r.denom().is_one() {
@@ -44,6 +60,18 @@ pub fn to_f64(r: &Rational) -> f64 {
         return p as f64 / q as f64;
     }
     rounded(r)
+}
+
+/// The `f64` nearest to `a / b` (`b ≠ 0`), rounded once from the exact quotient
+/// `(p_a q_b) / (q_a p_b)` without reducing it (rounding does not need lowest terms).
+pub fn quotient_to_f64(a: &Rational, b: &Rational) -> f64 {
+    let mut numerator = a.numer() * b.denom();
+    let mut denominator = a.denom() * b.numer();
+    if denominator.is_negative() {
+        numerator = -numerator;
+        denominator = -denominator;
+    }
+    to_f64(&Rational::new_raw(numerator, denominator))
 }
 
 /// [`to_f64`] on the exact integers alone (the path for numerators or denominators
@@ -178,6 +206,41 @@ mod tests {
             to_f64(&Rational::new(BigInt::one(), BigInt::one() << 1074u32)),
             f64::from_bits(1)
         );
+    }
+
+    #[test]
+    fn integer_multiples_and_quotients_agree_with_rational_arithmetic() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for case in 0..10_000 {
+            // Small integers (where an off-by-one shows in the f64) and ones beyond 64
+            // bits (the BigInt paths).
+            let big = |x: u64| {
+                if case % 2 == 0 {
+                    BigInt::from(x >> 44)
+                } else {
+                    BigInt::from(x) * BigInt::from(x >> 7)
+                }
+            };
+            let a = Rational::new(big(next()) - big(next()), big(next()) + 1);
+            let b = Rational::new(big(next()) - big(next()), big(next()) + 1);
+            let e = (next() % 40) as u32;
+            // In lowest terms, as `Ratio`'s own product: the same numerator and denominator.
+            let (product, expected) = (times_integer(&a, e), &a * int(i64::from(e)));
+            assert_eq!(
+                (product.numer(), product.denom()),
+                (expected.numer(), expected.denom()),
+                "{a} × {e}"
+            );
+            if !b.is_zero() {
+                assert_eq!(quotient_to_f64(&a, &b), to_f64(&(&a / &b)), "{a} / {b}");
+            }
+        }
     }
 
     #[test]

@@ -91,6 +91,11 @@ impl XiPoly {
         }
     }
 
+    /// `p` with every coefficient mapped by `f` (which maps zero to zero).
+    pub fn map_coefficients(&self, f: impl Fn(&Rational) -> Rational) -> XiPoly {
+        XiPoly::from_coeffs(self.coeffs.iter().map(f).collect())
+    }
+
     /// `∫_0^ξ p(s) ds`.
     pub fn integral(&self) -> XiPoly {
         if self.is_zero() {

@@ -35,11 +35,14 @@ struct Body {
     monomials: usize,
 }
 
-/// A polynomial in `q` alone, normalised so that its first coefficient is `+1`.
-type QPart = Vec<(Monomial, Rational)>;
+/// A polynomial in `q` alone, normalised so that its first coefficient is `+1`: each
+/// coefficient the exact quotient `c_α / c_lead`, rounded once to `f64` (all that the
+/// emitted code and the tables read).
+type QPart = Vec<(Monomial, f64)>;
 
-/// A term `scale · y^β · C_part` of a factored output: `(y^β, scale, part)`.
-type FactoredTerm = (Monomial, Rational, usize);
+/// A term `scale · y^β · C_part` of a factored output: `(y^β, scale, part)`, the scale
+/// (the exact leading coefficient) rounded once.
+type FactoredTerm = (Monomial, f64, usize);
 
 /// Where an output goes: the value array or the Jacobian array, at an index.
 #[derive(Clone, Copy, Debug)]
@@ -87,6 +90,26 @@ fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, 
         .collect()
 }
 
+/// A hash of a normalised part: its monomials and the bits of its coefficients.
+fn fingerprint(part: &[(Monomial, f64)]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut hasher = std::hash::DefaultHasher::new();
+    for (m, c) in part {
+        m.hash(&mut hasher);
+        c.to_bits().hash(&mut hasher);
+    }
+    hasher.finish()
+}
+
+/// Two normalised parts with the same monomials and the same coefficients to the bit:
+/// the emitted code is the same for both, so one of them serves.
+fn same_part(a: &[(Monomial, f64)], b: &[(Monomial, f64)]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|((ma, ca), (mb, cb))| ma == mb && ca.to_bits() == cb.to_bits())
+}
+
 pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
     let split = |m: &Monomial| -> (Monomial, Monomial) {
         let mut q = m.clone();
@@ -96,11 +119,12 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
         (q, y)
     };
     let mut parts: Vec<QPart> = Vec::new();
-    let mut index: BTreeMap<QPart, usize> = BTreeMap::new();
+    // The parts by fingerprint (indices into `parts`).
+    let mut index: std::collections::HashMap<u64, Vec<usize>> = std::collections::HashMap::new();
     let mut factored = Vec::new();
     let mut variables = BTreeSet::new();
     for (target, poly) in outputs {
-        let mut by_y: BTreeMap<Monomial, QPart> = BTreeMap::new();
+        let mut by_y: BTreeMap<Monomial, Vec<(Monomial, &Rational)>> = BTreeMap::new();
         for (m, c) in poly.iter() {
             variables.extend(
                 m.0.iter()
@@ -109,24 +133,34 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
                     .map(|(i, _)| i),
             );
             let (q, y) = split(m);
-            by_y.entry(y).or_default().push((q, c.clone()));
+            by_y.entry(y).or_default().push((q, c));
         }
         let mut terms = Vec::new();
-        for (y, mut part) in by_y {
-            part.sort_by(|a, b| a.0.cmp(&b.0));
-            let lead = part[0].1.clone();
-            for term in &mut part {
-                term.1 = &term.1 / &lead;
-            }
-            let k = match index.get(&part) {
+        for (y, mut exact) in by_y {
+            exact.sort_by(|a, b| a.0.cmp(&b.0));
+            let lead = exact[0].1;
+            let part: QPart = exact
+                .into_iter()
+                .enumerate()
+                .map(|(i, (m, c))| {
+                    let normalised = if i == 0 {
+                        1.0
+                    } else {
+                        rational::quotient_to_f64(c, lead)
+                    };
+                    (m, normalised)
+                })
+                .collect();
+            let candidates = index.entry(fingerprint(&part)).or_default();
+            let k = match candidates.iter().find(|&&k| same_part(&parts[k], &part)) {
                 Some(&k) => k,
                 None => {
-                    index.insert(part.clone(), parts.len());
+                    candidates.push(parts.len());
                     parts.push(part);
                     parts.len() - 1
                 }
             };
-            terms.push((y, lead, k));
+            terms.push((y, rational::to_f64(lead), k));
         }
         factored.push((*target, terms));
     }
@@ -180,12 +214,7 @@ impl Factored {
             }
             let mut sum = String::new();
             for (m, c) in part {
-                push_term(
-                    &mut sum,
-                    rational::to_f64(c),
-                    &name(m, &names),
-                    &mut operations,
-                );
+                push_term(&mut sum, *c, &name(m, &names), &mut operations);
             }
             let _ = writeln!(text, "let c{k} = {sum};");
         }
@@ -202,7 +231,7 @@ impl Factored {
                         format!("{y_name} * c{k}")
                     }
                 };
-                push_term(&mut sum, rational::to_f64(lead), &factor, &mut operations);
+                push_term(&mut sum, *lead, &factor, &mut operations);
             }
             let target = match target {
                 Target::Value(i) => format!("values[{i}]"),
@@ -219,8 +248,7 @@ impl Factored {
 
     /// The operations [`Factored::body`] counts, without writing it.
     fn operations(&self) -> usize {
-        let term = |c: &Rational, factor: bool, first: bool| -> usize {
-            let value = rational::to_f64(c);
+        let term = |value: f64, factor: bool, first: bool| -> usize {
             let multiply = usize::from(factor && value.abs() != 1.0);
             let combine = if first { usize::from(value < 0.0) } else { 1 };
             multiply + combine
@@ -229,7 +257,7 @@ impl Factored {
         for (k, part) in self.parts.iter().enumerate() {
             if !self.constant_part(k) {
                 for (i, (m, c)) in part.iter().enumerate() {
-                    operations += term(c, m.degree() > 0, i == 0);
+                    operations += term(*c, m.degree() > 0, i == 0);
                 }
             }
         }
@@ -237,7 +265,7 @@ impl Factored {
             for (i, (y, lead, k)) in terms.iter().enumerate() {
                 let (has_y, has_part) = (y.degree() > 0, !self.constant_part(*k));
                 operations += usize::from(has_y && has_part);
-                operations += term(lead, has_y || has_part, i == 0);
+                operations += term(*lead, has_y || has_part, i == 0);
             }
         }
         operations
@@ -277,11 +305,7 @@ impl Factored {
                 part_slot.push(0);
                 continue;
             }
-            sums.push(
-                part.iter()
-                    .map(|(m, c)| (rational::to_f64(c), slot(m)))
-                    .collect(),
-            );
+            sums.push(part.iter().map(|(m, c)| (*c, slot(m))).collect());
             part_slot.push(slots);
             slots += 1;
         }
@@ -298,7 +322,7 @@ impl Factored {
                     index,
                     terms: terms
                         .iter()
-                        .map(|(y, lead, k)| (rational::to_f64(lead), slot(y), part_slot[*k]))
+                        .map(|(y, lead, k)| (*lead, slot(y), part_slot[*k]))
                         .collect(),
                 }
             })
