@@ -361,7 +361,8 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
 /// component's terms are put over one common denominator (`D_a` for the terms of `a_c`,
 /// `D_b` for those of `b_c`), so that every pair of terms adds the integer
 /// `Σ_jk A_j B_k L/(j+k+1)` to its monomial's numerator over the component's
-/// `D_a D_b L`; one rational per monomial and component, no reduction per pair. The
+/// `D_a D_b L`; the components' numerators are then brought over one denominator, and
+/// each monomial's sum becomes one rational, reduced once (none per pair). The
 /// pair's sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
 /// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
 /// partial sum fits (checked), else in `BigInt`: exact either way.
@@ -429,8 +430,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             self.big.unwrap_or_default() + BigInt::from(self.small)
         }
     }
-    let mut sums: std::collections::BTreeMap<Monomial, Rational> =
-        std::collections::BTreeMap::new();
+    // Per component: its numerators by monomial, over its denominator.
+    let mut components: Vec<(rustc_hash::FxHashMap<Monomial, Numerator>, BigInt)> = Vec::new();
     for c in 0..3 {
         if a[c].is_zero() || b[c].is_zero() {
             continue;
@@ -449,8 +450,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             })
             .collect();
         let small_weights: Option<Vec<i128>> = weights.iter().map(ToPrimitive::to_i128).collect();
-        let mut numerators: std::collections::BTreeMap<Monomial, Numerator> =
-            std::collections::BTreeMap::new();
+        let mut numerators: rustc_hash::FxHashMap<Monomial, Numerator> =
+            rustc_hash::FxHashMap::default();
         for form_a in &fa {
             // (H A)_k for k < length_b, exactly, and in i128 when it fits.
             let weighted: Vec<BigInt> = (0..length_b)
@@ -498,23 +499,34 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             Station::Beam => &denominator_a * &denominator_b * &l,
             Station::Tip => &denominator_a * &denominator_b,
         };
+        components.push((numerators, denominator));
+    }
+    // One denominator for all components, so that each monomial is reduced once.
+    let common = components.iter().fold(BigInt::from(1), |d, (_, own)| {
+        num_integer::Integer::lcm(&d, own)
+    });
+    let mut totals: rustc_hash::FxHashMap<Monomial, BigInt> = rustc_hash::FxHashMap::default();
+    for (numerators, own) in components {
+        let scale = &common / &own;
         for (monomial, numerator) in numerators {
-            let total = numerator.total();
-            if total.is_zero() {
-                continue;
-            }
-            let value = Rational::new(total, denominator.clone());
-            match sums.entry(monomial) {
-                std::collections::btree_map::Entry::Vacant(entry) => {
-                    entry.insert(value);
+            let total = numerator.total() * &scale;
+            match totals.entry(monomial) {
+                std::collections::hash_map::Entry::Vacant(entry) => {
+                    entry.insert(total);
                 }
-                std::collections::btree_map::Entry::Occupied(mut entry) => {
-                    *entry.get_mut() += value;
+                std::collections::hash_map::Entry::Occupied(mut entry) => {
+                    *entry.get_mut() += total;
                 }
             }
         }
     }
-    sums.into_iter().filter(|(_, c)| !c.is_zero()).collect()
+    let mut sums: ExactPoly = totals
+        .into_iter()
+        .filter(|(_, total)| !total.is_zero())
+        .map(|(monomial, total)| (monomial, Rational::new(total, common.clone())))
+        .collect();
+    sums.sort_by(|a, b| a.0.cmp(&b.0));
+    sums
 }
 
 /// `∂p/∂z_i` of an exact polynomial.
