@@ -175,7 +175,20 @@ pub fn rounding_amplification(
             for terms in parts.values() {
                 sizes.fill((0.0, 0.0));
                 for (c, powers) in terms {
-                    for (q, (value, absolute)) in samples.iter().zip(sizes.iter_mut()) {
+                    // Each sample but q = 0 moves one coordinate: a term in one
+                    // coordinate is nonzero on that coordinate's samples alone, a term in
+                    // two or more on none (skipping its zeros changes no sum).
+                    let range = match powers.as_slice() {
+                        [] => 0..samples.len(),
+                        [(i, _)] => {
+                            let per = 2 * FRACTIONS as usize;
+                            1 + i * per..1 + (i + 1) * per
+                        }
+                        _ => continue,
+                    };
+                    for (q, (value, absolute)) in
+                        samples[range.clone()].iter().zip(&mut sizes[range])
+                    {
                         let term = powers.iter().fold(*c, |t, &(i, e)| t * q[i].powi(e));
                         *value += term;
                         *absolute += term.abs();

@@ -274,7 +274,7 @@ impl Factored {
     /// The same program as a table for `ritz::TabulatedFunction` (slot 0 holds 1), in
     /// `total` variables.
     pub(crate) fn tabulate(&self, total: usize) -> ritz::TabulatedFunction {
-        let mut slot_of: BTreeMap<Monomial, usize> = BTreeMap::new();
+        let mut slot_of: rustc_hash::FxHashMap<Monomial, usize> = rustc_hash::FxHashMap::default();
         let mut slots = 1;
         let mut inputs = Vec::new();
         for &i in &self.variables {
