@@ -122,16 +122,17 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
     // The parts by fingerprint (indices into `parts`).
     let mut index: std::collections::HashMap<u64, Vec<usize>> = std::collections::HashMap::new();
     let mut factored = Vec::new();
-    let mut variables = BTreeSet::new();
+    // Which variables the outputs read.
+    let mut read: Vec<bool> = Vec::new();
     for (target, poly) in outputs {
         let mut by_y: BTreeMap<Monomial, Vec<(Monomial, &Rational)>> = BTreeMap::new();
         for (m, c) in poly.iter() {
-            variables.extend(
-                m.0.iter()
-                    .enumerate()
-                    .filter(|(_, e)| **e > 0)
-                    .map(|(i, _)| i),
-            );
+            if read.len() < m.0.len() {
+                read.resize(m.0.len(), false);
+            }
+            for (r, &e) in read.iter_mut().zip(&m.0) {
+                *r |= e > 0;
+            }
             let (q, y) = split(m);
             by_y.entry(y).or_default().push((q, c));
         }
@@ -171,7 +172,7 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
             .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
     );
     Factored {
-        variables,
+        variables: (0..read.len()).filter(|&i| read[i]).collect(),
         q_monomials,
         y_monomials,
         parts,
