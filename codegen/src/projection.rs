@@ -379,47 +379,60 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
 /// pair's sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
 /// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
 /// partial sum fits (checked), else in `BigInt`: exact either way.
-fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
+/// A term's coefficient as numerators over its polynomial's common denominator, with
+/// the numerators in `i128` when they fit.
+struct Form {
+    monomial: Monomial,
+    numerators: Vec<num_bigint::BigInt>,
+    small: Option<Vec<i128>>,
+}
+
+/// The components of a vector of polynomials in integer form, for [`reduced_dot`]: each
+/// component's terms over one denominator (the lcm of their `XiPoly::integer_form`s).
+/// Formed once per vector, however many products it enters.
+struct IntegerForms([(Vec<Form>, num_bigint::BigInt); 3]);
+
+impl IntegerForms {
+    fn new(x: &Vec3) -> IntegerForms {
+        use num_bigint::BigInt;
+        use num_traits::ToPrimitive;
+        let forms = |x: &QPoly| -> (Vec<Form>, BigInt) {
+            let integer: Vec<(Monomial, Vec<BigInt>, BigInt)> = x
+                .terms()
+                .map(|(m, c)| {
+                    let (numerators, denominator) = c.integer_form();
+                    (m.clone(), numerators, denominator)
+                })
+                .collect();
+            let common = integer.iter().fold(BigInt::from(1), |d, (_, _, own)| {
+                num_integer::Integer::lcm(&d, own)
+            });
+            let forms = integer
+                .into_iter()
+                .map(|(monomial, numerators, own)| {
+                    let numerators: Vec<BigInt> = if own == common {
+                        numerators
+                    } else {
+                        let factor = &common / &own;
+                        numerators.iter().map(|x| x * &factor).collect()
+                    };
+                    let small = numerators.iter().map(ToPrimitive::to_i128).collect();
+                    Form {
+                        monomial,
+                        numerators,
+                        small,
+                    }
+                })
+                .collect();
+            (forms, common)
+        };
+        IntegerForms(std::array::from_fn(|c| forms(&x[c])))
+    }
+}
+
+fn reduced_dot(a: &IntegerForms, b: &IntegerForms, station: Station) -> ExactPoly {
     use num_bigint::BigInt;
     use num_traits::ToPrimitive;
-    /// A term's coefficient as numerators over its polynomial's common denominator,
-    /// with the numerators in `i128` when they fit.
-    struct Form {
-        monomial: Monomial,
-        numerators: Vec<BigInt>,
-        small: Option<Vec<i128>>,
-    }
-    // The terms of `x` over one denominator (the lcm of their `XiPoly::integer_form`s).
-    let forms = |x: &QPoly| -> (Vec<Form>, BigInt) {
-        let integer: Vec<(Monomial, Vec<BigInt>, BigInt)> = x
-            .terms()
-            .map(|(m, c)| {
-                let (numerators, denominator) = c.integer_form();
-                (m.clone(), numerators, denominator)
-            })
-            .collect();
-        let common = integer.iter().fold(BigInt::from(1), |d, (_, _, own)| {
-            num_integer::Integer::lcm(&d, own)
-        });
-        let forms = integer
-            .into_iter()
-            .map(|(monomial, numerators, own)| {
-                let numerators: Vec<BigInt> = if own == common {
-                    numerators
-                } else {
-                    let factor = &common / &own;
-                    numerators.iter().map(|x| x * &factor).collect()
-                };
-                let small = numerators.iter().map(ToPrimitive::to_i128).collect();
-                Form {
-                    monomial,
-                    numerators,
-                    small,
-                }
-            })
-            .collect();
-        (forms, common)
-    };
     /// A numerator summed in `i128` while it fits, the overflow carried in `BigInt`.
     #[derive(Default)]
     struct Numerator {
@@ -446,10 +459,10 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
     // Per component: its numerators by monomial, over its denominator.
     let mut components: Vec<(rustc_hash::FxHashMap<Monomial, Numerator>, BigInt)> = Vec::new();
     for c in 0..3 {
-        if a[c].is_zero() || b[c].is_zero() {
+        let ((fa, denominator_a), (fb, denominator_b)) = (&a.0[c], &b.0[c]);
+        if fa.is_empty() || fb.is_empty() {
             continue;
         }
-        let ((fa, denominator_a), (fb, denominator_b)) = (forms(&a[c]), forms(&b[c]));
         let length_b = fb.iter().map(|f| f.numerators.len()).max().unwrap_or(0);
         let degree = fa.iter().map(|f| f.numerators.len()).max().unwrap_or(0) + length_b;
         // L = lcm(1, …, degree) and the weights L/(s+1) (1 at the tip).
@@ -465,7 +478,7 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
         let small_weights: Option<Vec<i128>> = weights.iter().map(ToPrimitive::to_i128).collect();
         let mut numerators: rustc_hash::FxHashMap<Monomial, Numerator> =
             rustc_hash::FxHashMap::default();
-        for form_a in &fa {
+        for form_a in fa {
             // (H A)_k for k < length_b, exactly, and in i128 when it fits.
             let weighted: Vec<BigInt> = (0..length_b)
                 .map(|k| {
@@ -482,7 +495,7 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
                 (Some(_), Some(_)) => weighted.iter().map(ToPrimitive::to_i128).collect(),
                 _ => None,
             };
-            for form_b in &fb {
+            for form_b in fb {
                 let fast = match (&small_weighted, &form_b.small) {
                     (Some(h), Some(y)) => y
                         .iter()
@@ -509,8 +522,8 @@ fn reduced_dot(a: &Vec3, b: &Vec3, station: Station) -> ExactPoly {
             }
         }
         let denominator = match station {
-            Station::Beam => &denominator_a * &denominator_b * &l,
-            Station::Tip => &denominator_a * &denominator_b,
+            Station::Beam => denominator_a * denominator_b * &l,
+            Station::Tip => denominator_a * denominator_b,
         };
         components.push((numerators, denominator));
     }
@@ -622,13 +635,19 @@ pub fn project(
     );
     let arm = cross(&e3, &p_hat);
     let velocity = add3(&cross(&omega, &p_hat), &u_dot);
+    let column_forms: Vec<IntegerForms> = columns.iter().map(IntegerForms::new).collect();
+    let (accel_forms, arm_forms, velocity_forms) = (
+        IntegerForms::new(&accel),
+        IntegerForms::new(&arm),
+        IntegerForms::new(&velocity),
+    );
     let translation = |station: Station| -> Vec<Row> {
-        let mut rows: Vec<Row> = columns
+        let mut rows: Vec<Row> = column_forms
             .iter()
-            .map(|c| row(reduced_dot(c, &accel, station), d))
+            .map(|c| row(reduced_dot(c, &accel_forms, station), d))
             .collect();
-        rows.push(row(reduced_dot(&arm, &accel, station), d));
-        let kinetic: ExactPoly = reduced_dot(&velocity, &velocity, station)
+        rows.push(row(reduced_dot(&arm_forms, &accel_forms, station), d));
+        let kinetic: ExactPoly = reduced_dot(&velocity_forms, &velocity_forms, station)
             .into_iter()
             .map(|(m, c)| (m, c * ratio(1, 2)))
             .collect();
@@ -641,7 +660,11 @@ pub fn project(
         for c in accel.iter().chain(&velocity) {
             rows.push(root_sum_row(reduce(c, station)));
         }
-        rows.push(root_sum_row(reduced_dot(&arm, &velocity, station)));
+        rows.push(root_sum_row(reduced_dot(
+            &arm_forms,
+            &velocity_forms,
+            station,
+        )));
         rows
     };
     let mut groups = vec![(GroupKind::BeamTranslation, translation(Station::Beam))];
