@@ -170,6 +170,10 @@ fn generic(model: &ModelSpec, file: &Path, table: &str) -> Result<Chosen, Failur
             Some(projection) => Box::new(ritz::WithProjection {
                 kinematics,
                 equations: ritz_codegen::builder::tabulate(&projection),
+                // The truncation estimate's next term as a table too (the generic
+                // recursion at order m + 1 otherwise: 13 % of the order-3 spin-up).
+                next_term: (order < ritz::reference::generic::MAX_ORDER)
+                    .then(|| ritz_codegen::builder::tabulate_next_term(&exact, order)),
             }),
             None => Box::new(kinematics),
         };

@@ -1,7 +1,9 @@
 //! The generated a-posteriori estimate: every truncated-series variant of the catalogue
 //! returns the first omitted terms `R_ek(m+1)(1)`, `u_k(m+1)(1)` from `next_term`, checked
 //! against the series evaluated exactly in rationals at the same `q` (`exact_terms`, an
-//! implementation of its own); Magnus variants return `None`.
+//! implementation of its own); Magnus variants return `None`. The uncompiled path's
+//! table of the same terms (`ritz_codegen::builder::tabulate_next_term`) is checked the
+//! same way.
 
 use ritz::Path;
 use ritz_codegen::rational::to_f64;
@@ -53,4 +55,45 @@ fn next_term_is_the_first_omitted_series_term() {
     // Every series variant at three amplitudes: planar 7 recursive + 4 expanded, spatial
     // 5 + 3, rollup 6 + 6 (docs/ARCHITECTURE.md, "The catalogue").
     assert_eq!(checked, 3 * (11 + 8 + 12), "variants × amplitudes checked");
+}
+
+/// The uncompiled path's table of the next term (`tabulate_next_term`, the series
+/// expanded to `m + 1` and its last term taken at the tip) against the same exact
+/// evaluation, for the fields of every catalogue model at orders 1 to 4.
+#[test]
+fn tabulated_next_term_is_the_first_omitted_series_term() {
+    let mut checked = 0;
+    for model in ritz_catalogue::catalogue() {
+        let specs = series::coordinates(model.fields);
+        for m in 1..=4 {
+            let table = ritz_codegen::builder::tabulate_next_term(&specs, m);
+            let mut random = rng(m as u64 + 29);
+            for amplitude in [0.3, 1.0, 2.0] {
+                let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
+                let computed = table.at(&q);
+                let exact = exact_terms(&specs, &q, 1.0, m + 1);
+                // Each entry sums the term's monomials once, from coefficients rounded
+                // once: the largest error seen is 0.22 ε of the term's magnitude
+                // (planar, order 1), so 2 ε bounds it.
+                let magnitude = exact.magnitude(m + 1);
+                let bound = 2.0 * EPSILON * magnitude;
+                let mut error = 0.0f64;
+                for r in 0..3 {
+                    for c in 0..3 {
+                        let e = computed.rotation[(r, c)] - to_f64(&exact.rotation[m + 1][r][c]);
+                        error = error.max(e.abs());
+                    }
+                    let e = computed.displacement[r] - to_f64(&exact.displacement[m + 1][r]);
+                    error = error.max(e.abs());
+                }
+                assert!(
+                    error <= bound,
+                    "{} order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e} > {bound:e}",
+                    model.name
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 3 * 4 * 3, "models × orders × amplitudes checked");
 }

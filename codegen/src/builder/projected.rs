@@ -13,6 +13,8 @@ use crate::emit::{self, Runtime};
 use crate::projection::{ExactPoly, Projection};
 use crate::qpoly::Monomial;
 use crate::rational::{self, Rational};
+use crate::series::CoordinateSpec;
+use num_traits::Zero;
 
 /// The emitted projected equations of one variant.
 pub(super) struct EmittedProjection {
@@ -467,6 +469,36 @@ pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
         operations_tangent,
     };
     ritz::TabulatedProjection::new(layout, programs)
+}
+
+/// The first omitted series terms at the tip, `R_ek(m+1)(1)` and `u_k(m+1)(1)` of the
+/// model with `coordinates` at `order`, as a table (`ritz::TabulatedNextTerm`): the series
+/// expanded exactly to order `m + 1`, its last term's coefficients taken at `ξ = 1`,
+/// factored as the projected tables are and rounded once.
+pub fn tabulate_next_term(coordinates: &[CoordinateSpec], order: usize) -> ritz::TabulatedNextTerm {
+    let n = coordinates.len();
+    let series = crate::series::expand(coordinates, order + 1);
+    let at_tip = |p: &crate::qpoly::QPoly| -> ExactPoly {
+        p.terms()
+            .map(|(m, c)| (m.clone(), c.at_tip()))
+            .filter(|(_, c)| !c.is_zero())
+            .collect()
+    };
+    let rotation = &series.rotation[order];
+    let displacement = &series.displacement[order];
+    // Column-major R, then u: the layout of ritz::TabulatedNextTerm.
+    let entries: Vec<ExactPoly> = (0..3)
+        .flat_map(|col| (0..3).map(move |row| (row, col)))
+        .map(|(row, col)| at_tip(&rotation[row][col]))
+        .chain(displacement.iter().map(at_tip))
+        .collect();
+    let outputs: Vec<(Target, &ExactPoly)> = entries
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !p.is_empty())
+        .map(|(i, p)| (Target::Value(i), p))
+        .collect();
+    ritz::TabulatedNextTerm::new(&factor(&outputs, n).tabulate(n))
 }
 
 fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {

@@ -29,5 +29,6 @@ pub use model::{
 };
 pub use projected::{
     BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,
-    ProjectedVariables, TabulatedFunction, TabulatedOutput, TabulatedProjection, WithProjection,
+    ProjectedVariables, TabulatedFunction, TabulatedNextTerm, TabulatedOutput, TabulatedProjection,
+    WithProjection,
 };

@@ -394,6 +394,47 @@ impl ProjectedEquations for TabulatedProjection {
     }
 }
 
+/// The first omitted series terms at the tip, `R_ek(m+1)(1)` and `u_k(m+1)(1)`, as a
+/// table (`ritz_codegen::builder::tabulate_next_term`): the uncompiled path's form of the
+/// generated `next_term`, for the a-posteriori truncation estimate. Each entry is a
+/// polynomial of degree `m + 1` in `q` whose coefficients are exact tip values, rounded
+/// once. The table's outputs are the value indices `0..9` (`R`, column-major) and
+/// `9..12` (`u`).
+#[derive(Debug)]
+pub struct TabulatedNextTerm {
+    function: FlatFunction,
+    scratch: std::sync::Mutex<(Vec<f64>, [f64; 12])>,
+}
+
+impl TabulatedNextTerm {
+    /// The table of `function` (no Jacobian outputs, value indices below 12).
+    pub fn new(function: &TabulatedFunction) -> Self {
+        assert!(
+            function.outputs.iter().all(|o| !o.jacobian && o.index < 12),
+            "a next term has 12 value outputs"
+        );
+        TabulatedNextTerm {
+            function: FlatFunction::new(function),
+            scratch: std::sync::Mutex::new((vec![0.0; function.slots], [0.0; 12])),
+        }
+    }
+
+    /// `(R_ek(m+1)(1), u_k(m+1)(1))` at `q`.
+    pub fn at(&self, q: &[f64]) -> crate::Pose {
+        let mut scratch = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (slots, values) = &mut *scratch;
+        values.fill(0.0);
+        self.function.run(q, slots, values, &mut []);
+        crate::Pose {
+            rotation: nalgebra::Matrix3::from_column_slice(&values[..9]),
+            displacement: nalgebra::Vector3::from_column_slice(&values[9..]),
+        }
+    }
+}
+
 /// Kinematics with projected equations attached: the generic evaluator with tables built
 /// at start-up, so an uncompiled model takes the projected path too.
 pub struct WithProjection<K> {
@@ -401,6 +442,9 @@ pub struct WithProjection<K> {
     pub kinematics: K,
     /// Their projected equations.
     pub equations: TabulatedProjection,
+    /// The next series term at the tip as a table, when built; else the kinematics'
+    /// own [`crate::Kinematics::next_term`].
+    pub next_term: Option<TabulatedNextTerm>,
 }
 
 impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
@@ -441,7 +485,10 @@ impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
         self.kinematics.directional_at(xi, q, v)
     }
     fn next_term(&self, q: &[f64]) -> Option<crate::Pose> {
-        self.kinematics.next_term(q)
+        match &self.next_term {
+            Some(table) => Some(table.at(q)),
+            None => self.kinematics.next_term(q),
+        }
     }
     fn projected(&self) -> Option<&dyn ProjectedEquations> {
         Some(&self.equations)
