@@ -170,10 +170,14 @@ fn generic(model: &ModelSpec, file: &Path, table: &str) -> Result<Chosen, Failur
             Some(projection) => Box::new(ritz::WithProjection {
                 kinematics,
                 equations: ritz_codegen::builder::tabulate(&projection),
-                // The truncation estimate's next term as a table too (the generic
-                // recursion at order m + 1 otherwise: 13 % of the order-3 spin-up).
-                next_term: (order < ritz::reference::generic::MAX_ORDER)
-                    .then(|| ritz_codegen::builder::tabulate_next_term(&exact, order)),
+                // The observed tip pose and the truncation estimate's next term as tables
+                // too (the generic recursion otherwise, at every sample: 10 % and 13 %
+                // of the order-3 spin-up).
+                tip: Some(ritz_codegen::builder::tabulate_tip(
+                    &exact,
+                    order,
+                    order < ritz::reference::generic::MAX_ORDER,
+                )),
             }),
             None => Box::new(kinematics),
         };

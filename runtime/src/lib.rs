@@ -33,8 +33,8 @@ pub mod simulator;
 
 pub use kinematics::{
     BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,
-    ProjectedVariables, TabulatedFunction, TabulatedNextTerm, TabulatedOutput, TabulatedProjection,
-    WithProjection,
+    ProjectedVariables, TabulatedFunction, TabulatedOutput, TabulatedPose, TabulatedProjection,
+    TabulatedTip, WithProjection,
 };
 pub use kinematics::{
     Basis, CompiledKinematics, CompiledScene, Coordinate, Field, FieldSpec, Kinematics, ModelInfo,

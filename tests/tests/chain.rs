@@ -1354,7 +1354,7 @@ fn projected_kinematics(
         Box::new(ritz::WithProjection {
             kinematics,
             equations: ritz_codegen::builder::tabulate(&projection),
-            next_term: None,
+            tip: None,
         }),
         coordinates,
     ))

@@ -2,7 +2,7 @@
 //! returns the first omitted terms `R_ek(m+1)(1)`, `u_k(m+1)(1)` from `next_term`, checked
 //! against the series evaluated exactly in rationals at the same `q` (`exact_terms`, an
 //! implementation of its own); Magnus variants return `None`. The uncompiled path's
-//! table of the same terms (`ritz_codegen::builder::tabulate_next_term`) is checked the
+//! table of the same terms (`ritz_codegen::builder::tabulate_tip`) is checked the
 //! same way.
 
 use ritz::Path;
@@ -57,7 +57,7 @@ fn next_term_is_the_first_omitted_series_term() {
     assert_eq!(checked, 3 * (11 + 8 + 12), "variants × amplitudes checked");
 }
 
-/// The uncompiled path's table of the next term (`tabulate_next_term`, the series
+/// The uncompiled path's table of the next term (`tabulate_tip`, the series
 /// expanded to `m + 1` and its last term taken at the tip) against the same exact
 /// evaluation, for the fields of every catalogue model at orders 1 to 4.
 #[test]
@@ -66,7 +66,8 @@ fn tabulated_next_term_is_the_first_omitted_series_term() {
     for model in ritz_catalogue::catalogue() {
         let specs = series::coordinates(model.fields);
         for m in 1..=4 {
-            let table = ritz_codegen::builder::tabulate_next_term(&specs, m);
+            let tip = ritz_codegen::builder::tabulate_tip(&specs, m, true);
+            let table = tip.next_term.expect("asked for");
             let mut random = rng(m as u64 + 29);
             for amplitude in [0.3, 1.0, 2.0] {
                 let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
@@ -89,6 +90,37 @@ fn tabulated_next_term_is_the_first_omitted_series_term() {
                 assert!(
                     error <= bound,
                     "{} order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e} > {bound:e}",
+                    model.name
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 3 * 4 * 3, "models × orders × amplitudes checked");
+}
+
+/// The uncompiled path's table of the tip pose (`tabulate_tip`: the truncated series at
+/// `ξ = 1`) against the exact partial sum, for the fields of every catalogue model at
+/// orders 1 to 4.
+#[test]
+fn tabulated_tip_pose_is_the_truncated_series() {
+    let mut checked = 0;
+    for model in ritz_catalogue::catalogue() {
+        let specs = series::coordinates(model.fields);
+        for m in 1..=4 {
+            let tip = ritz_codegen::builder::tabulate_tip(&specs, m, false);
+            assert!(tip.next_term.is_none());
+            let mut random = rng(m as u64 + 31);
+            for amplitude in [0.3, 1.0, 2.0] {
+                let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
+                let exact = exact_terms(&specs, &q, 1.0, m);
+                let error = exact.rounding_error(m, &tip.pose.at(&q));
+                // Each entry sums its monomials once from coefficients rounded once: the
+                // largest error seen is 0.67 ε of the partial sums' magnitude (2 ε bounds it).
+                let magnitude = exact.magnitude(m);
+                assert!(
+                    error <= 2.0 * EPSILON * magnitude,
+                    "{} order {m} at ∫|K| = {amplitude}: |table − S_m| = {error:e}",
                     model.name
                 );
                 checked += 1;

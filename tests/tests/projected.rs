@@ -785,7 +785,7 @@ fn tabulated_link(scene: &Scene, order: usize) -> (FlexibleLink, Vec<Coordinate>
         kinematics: ritz::reference::generic::GenericKinematics::new(&coordinates, order)
             .expect("order in range"),
         equations: ritz_codegen::builder::tabulate(&projection),
-        next_term: None,
+        tip: None,
     };
     let link =
         FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("builds");

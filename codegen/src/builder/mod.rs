@@ -31,7 +31,7 @@ mod error;
 mod files;
 mod jobs;
 mod projected;
-pub use projected::{tabulate, tabulate_next_term};
+pub use projected::{tabulate, tabulate_tip};
 mod report;
 mod settings;
 mod variant;

@@ -471,34 +471,44 @@ pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
     ritz::TabulatedProjection::new(layout, programs)
 }
 
-/// The first omitted series terms at the tip, `R_ek(m+1)(1)` and `u_k(m+1)(1)` of the
-/// model with `coordinates` at `order`, as a table (`ritz::TabulatedNextTerm`): the series
-/// expanded exactly to order `m + 1`, its last term's coefficients taken at `ξ = 1`,
-/// factored as the projected tables are and rounded once.
-pub fn tabulate_next_term(coordinates: &[CoordinateSpec], order: usize) -> ritz::TabulatedNextTerm {
+/// The tip pose `R_ek(1)`, `u_k(1)` of the model with `coordinates` at `order` and its
+/// first omitted series terms `R_ek(m+1)(1)`, `u_k(m+1)(1)` (when `next_term`), as tables
+/// (`ritz::TabulatedTip`): the series expanded exactly (to `m + 1` for the next term),
+/// its coefficients taken at `ξ = 1`, factored as the projected tables are and rounded
+/// once.
+pub fn tabulate_tip(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    next_term: bool,
+) -> ritz::TabulatedTip {
     let n = coordinates.len();
-    let series = crate::series::expand(coordinates, order + 1);
-    let at_tip = |p: &crate::qpoly::QPoly| -> ExactPoly {
-        p.terms()
-            .map(|(m, c)| (m.clone(), c.at_tip()))
-            .filter(|(_, c)| !c.is_zero())
-            .collect()
+    let series = crate::series::expand(coordinates, order + usize::from(next_term));
+    let table = |rotation: &crate::qpoly::QMat3, displacement: &crate::qpoly::QVec3| {
+        let at_tip = |p: &crate::qpoly::QPoly| -> ExactPoly {
+            p.terms()
+                .map(|(m, c)| (m.clone(), c.at_tip()))
+                .filter(|(_, c)| !c.is_zero())
+                .collect()
+        };
+        // Column-major R, then u: the layout of ritz::TabulatedPose.
+        let entries: Vec<ExactPoly> = (0..3)
+            .flat_map(|col| (0..3).map(move |row| (row, col)))
+            .map(|(row, col)| at_tip(&rotation[row][col]))
+            .chain(displacement.iter().map(at_tip))
+            .collect();
+        let outputs: Vec<(Target, &ExactPoly)> = entries
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| !p.is_empty())
+            .map(|(i, p)| (Target::Value(i), p))
+            .collect();
+        ritz::TabulatedPose::new(&factor(&outputs, n).tabulate(n))
     };
-    let rotation = &series.rotation[order];
-    let displacement = &series.displacement[order];
-    // Column-major R, then u: the layout of ritz::TabulatedNextTerm.
-    let entries: Vec<ExactPoly> = (0..3)
-        .flat_map(|col| (0..3).map(move |row| (row, col)))
-        .map(|(row, col)| at_tip(&rotation[row][col]))
-        .chain(displacement.iter().map(at_tip))
-        .collect();
-    let outputs: Vec<(Target, &ExactPoly)> = entries
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| !p.is_empty())
-        .map(|(i, p)| (Target::Value(i), p))
-        .collect();
-    ritz::TabulatedNextTerm::new(&factor(&outputs, n).tabulate(n))
+    let truncated = series.truncated(order);
+    ritz::TabulatedTip {
+        pose: table(&truncated.total_rotation(), &truncated.total_displacement()),
+        next_term: next_term.then(|| table(&series.rotation[order], &series.displacement[order])),
+    }
 }
 
 fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {

@@ -29,6 +29,6 @@ pub use model::{
 };
 pub use projected::{
     BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,
-    ProjectedVariables, TabulatedFunction, TabulatedNextTerm, TabulatedOutput, TabulatedProjection,
-    WithProjection,
+    ProjectedVariables, TabulatedFunction, TabulatedOutput, TabulatedPose, TabulatedProjection,
+    TabulatedTip, WithProjection,
 };

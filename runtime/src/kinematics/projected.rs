@@ -394,32 +394,32 @@ impl ProjectedEquations for TabulatedProjection {
     }
 }
 
-/// The first omitted series terms at the tip, `R_ek(m+1)(1)` and `u_k(m+1)(1)`, as a
-/// table (`ritz_codegen::builder::tabulate_next_term`): the uncompiled path's form of the
-/// generated `next_term`, for the a-posteriori truncation estimate. Each entry is a
-/// polynomial of degree `m + 1` in `q` whose coefficients are exact tip values, rounded
-/// once. The table's outputs are the value indices `0..9` (`R`, column-major) and
-/// `9..12` (`u`).
+/// A pose at the tip as a table of polynomials in `q` (`ritz_codegen::builder::tabulate_tip`):
+/// the uncompiled path's form of the generated `tip` (the truncated series at `ξ = 1`)
+/// and `next_term` (its first omitted terms `R_ek(m+1)(1)`, `u_k(m+1)(1)`, the
+/// a-posteriori truncation estimate). The coefficients are exact tip values, rounded
+/// once. The table's outputs are the value indices `0..9` (`R`, column-major) and `9..12`
+/// (`u`).
 #[derive(Debug)]
-pub struct TabulatedNextTerm {
+pub struct TabulatedPose {
     function: FlatFunction,
     scratch: std::sync::Mutex<(Vec<f64>, [f64; 12])>,
 }
 
-impl TabulatedNextTerm {
+impl TabulatedPose {
     /// The table of `function` (no Jacobian outputs, value indices below 12).
     pub fn new(function: &TabulatedFunction) -> Self {
         assert!(
             function.outputs.iter().all(|o| !o.jacobian && o.index < 12),
-            "a next term has 12 value outputs"
+            "a pose has 12 value outputs"
         );
-        TabulatedNextTerm {
+        TabulatedPose {
             function: FlatFunction::new(function),
             scratch: std::sync::Mutex::new((vec![0.0; function.slots], [0.0; 12])),
         }
     }
 
-    /// `(R_ek(m+1)(1), u_k(m+1)(1))` at `q`.
+    /// The pose at `q`.
     pub fn at(&self, q: &[f64]) -> crate::Pose {
         let mut scratch = self
             .scratch
@@ -435,6 +435,16 @@ impl TabulatedNextTerm {
     }
 }
 
+/// The tables of the tip pose and of the next series term at the tip
+/// (`ritz_codegen::builder::tabulate_tip`).
+#[derive(Debug)]
+pub struct TabulatedTip {
+    /// `R_ek(1)`, `u_k(1)` of the truncated series.
+    pub pose: TabulatedPose,
+    /// `R_ek(m+1)(1)`, `u_k(m+1)(1)` (none at the generic evaluator's highest order).
+    pub next_term: Option<TabulatedPose>,
+}
+
 /// Kinematics with projected equations attached: the generic evaluator with tables built
 /// at start-up, so an uncompiled model takes the projected path too.
 pub struct WithProjection<K> {
@@ -442,9 +452,9 @@ pub struct WithProjection<K> {
     pub kinematics: K,
     /// Their projected equations.
     pub equations: TabulatedProjection,
-    /// The next series term at the tip as a table, when built; else the kinematics'
-    /// own [`crate::Kinematics::next_term`].
-    pub next_term: Option<TabulatedNextTerm>,
+    /// The tip pose and the next series term at the tip as tables, when built; else
+    /// the kinematics' own [`crate::Kinematics::tip`] and [`crate::Kinematics::next_term`].
+    pub tip: Option<TabulatedTip>,
 }
 
 impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
@@ -458,7 +468,10 @@ impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
         self.kinematics.n_coordinates()
     }
     fn tip(&self, q: &[f64]) -> crate::Pose {
-        self.kinematics.tip(q)
+        match &self.tip {
+            Some(tip) => tip.pose.at(q),
+            None => self.kinematics.tip(q),
+        }
     }
     fn at(&self, xi: f64, q: &[f64]) -> crate::Pose {
         self.kinematics.at(xi, q)
@@ -485,7 +498,7 @@ impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
         self.kinematics.directional_at(xi, q, v)
     }
     fn next_term(&self, q: &[f64]) -> Option<crate::Pose> {
-        match &self.next_term {
+        match self.tip.as_ref().and_then(|tip| tip.next_term.as_ref()) {
             Some(table) => Some(table.at(q)),
             None => self.kinematics.next_term(q),
         }
