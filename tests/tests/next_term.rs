@@ -8,7 +8,21 @@
 use ritz::Path;
 use ritz_codegen::rational::to_f64;
 use ritz_codegen::series;
-use ritz_tests::{EPSILON, exact_terms, random_direction, rng, scaled};
+use ritz_tests::{EPSILON, ExactTerms, exact_terms, random_direction, rng, scaled};
+
+/// Largest entrywise `|computed − (R_ek(m+1)(1), u_k(m+1)(1))|`, the exact term rounded.
+fn next_term_error(computed: &ritz::Pose, exact: &ExactTerms, m: usize) -> f64 {
+    let mut error = 0.0f64;
+    for r in 0..3 {
+        for c in 0..3 {
+            let e = computed.rotation[(r, c)] - to_f64(&exact.rotation[m + 1][r][c]);
+            error = error.max(e.abs());
+        }
+        let e = computed.displacement[r] - to_f64(&exact.displacement[m + 1][r]);
+        error = error.max(e.abs());
+    }
+    error
+}
 
 #[test]
 fn next_term_is_the_first_omitted_series_term() {
@@ -28,15 +42,7 @@ fn next_term_is_the_first_omitted_series_term() {
                 // its magnitude; 64·(m + 1)·ε times their sum bounds it generously.
                 let magnitude = exact.magnitude(m + 1);
                 let bound = 64.0 * (m + 1) as f64 * EPSILON * magnitude;
-                let mut error = 0.0f64;
-                for r in 0..3 {
-                    for c in 0..3 {
-                        let e = computed.rotation[(r, c)] - to_f64(&exact.rotation[m + 1][r][c]);
-                        error = error.max(e.abs());
-                    }
-                    let e = computed.displacement[r] - to_f64(&exact.displacement[m + 1][r]);
-                    error = error.max(e.abs());
-                }
+                let error = next_term_error(&computed, &exact, m);
                 assert!(
                     error <= bound,
                     "{} {:?} order {m} at ∫|K| = {amplitude}: |next_term − exact| = {error:e} > {bound:e}",
@@ -78,15 +84,7 @@ fn tabulated_next_term_is_the_first_omitted_series_term() {
                 // (planar, order 1), so 2 ε bounds it.
                 let magnitude = exact.magnitude(m + 1);
                 let bound = 2.0 * EPSILON * magnitude;
-                let mut error = 0.0f64;
-                for r in 0..3 {
-                    for c in 0..3 {
-                        let e = computed.rotation[(r, c)] - to_f64(&exact.rotation[m + 1][r][c]);
-                        error = error.max(e.abs());
-                    }
-                    let e = computed.displacement[r] - to_f64(&exact.displacement[m + 1][r]);
-                    error = error.max(e.abs());
-                }
+                let error = next_term_error(&computed, &exact, m);
                 assert!(
                     error <= bound,
                     "{} order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e} > {bound:e}",
