@@ -127,7 +127,8 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
     // Which variables the outputs read.
     let mut read: Vec<bool> = Vec::new();
     for (target, poly) in outputs {
-        let mut by_y: BTreeMap<Monomial, Vec<(Monomial, &Rational)>> = BTreeMap::new();
+        let mut by_y: rustc_hash::FxHashMap<Monomial, Vec<(Monomial, &Rational)>> =
+            rustc_hash::FxHashMap::default();
         for (m, c) in poly.iter() {
             if read.len() < m.0.len() {
                 read.resize(m.0.len(), false);
@@ -138,6 +139,9 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
             let (q, y) = split(m);
             by_y.entry(y).or_default().push((q, c));
         }
+        // In the order of the monomials in y, as a BTreeMap would give them.
+        let mut by_y: Vec<(Monomial, Vec<(Monomial, &Rational)>)> = by_y.into_iter().collect();
+        by_y.sort_by(|a, b| a.0.cmp(&b.0));
         let mut terms = Vec::new();
         for (y, mut exact) in by_y {
             exact.sort_by(|a, b| a.0.cmp(&b.0));
