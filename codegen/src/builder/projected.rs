@@ -73,14 +73,17 @@ pub(crate) struct Factored {
 /// The monomials of degree ≥ 2 needed to build `used`, each after its parent (the
 /// monomial with its last variable's exponent lowered), with that variable.
 fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, usize)> {
-    let mut needed: BTreeSet<Monomial> = BTreeSet::new();
+    let mut needed: rustc_hash::FxHashSet<Monomial> = rustc_hash::FxHashSet::default();
     for mut m in used {
-        while m.degree() > 1 && needed.insert(m.clone()) {
+        while m.degree() > 1 && !needed.contains(&m) {
+            needed.insert(m.clone());
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             m.0[last] -= 1;
         }
     }
-    // BTreeSet order is by degree first: parents come before children.
+    // Monomial order is by degree first: parents come before children.
+    let mut needed: Vec<Monomial> = needed.into_iter().collect();
+    needed.sort();
     needed
         .into_iter()
         .map(|m| {
