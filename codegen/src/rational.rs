@@ -62,6 +62,19 @@ pub fn to_f64(r: &Rational) -> f64 {
     rounded(r)
 }
 
+/// `r / d` for a small positive integer `d` (an integral's `1/(k+1)`), reduced without a
+/// general `gcd`: with `r = p/q` in lowest terms and `g = gcd(d, |p| mod d)`,
+/// `r / d = (p/g) / (q · d/g)`, again in lowest terms.
+pub fn over_integer(r: &Rational, d: u32) -> Rational {
+    assert!(d > 0, "division by zero");
+    if d == 1 || r.is_zero() {
+        return r.clone();
+    }
+    let remainder = (r.numer().magnitude() % d).to_u32().expect("below d");
+    let g = num_integer::Integer::gcd(&d, &remainder);
+    Rational::new_raw(r.numer() / g, r.denom() * (d / g))
+}
+
 /// The `f64` nearest to `a / b` (`b ≠ 0`), rounded once from the exact quotient
 /// `(p_a q_b) / (q_a p_b)` without reducing it (rounding does not need lowest terms).
 pub fn quotient_to_f64(a: &Rational, b: &Rational) -> f64 {
@@ -230,12 +243,20 @@ mod tests {
             let a = Rational::new(big(next()) - big(next()), big(next()) + 1);
             let b = Rational::new(big(next()) - big(next()), big(next()) + 1);
             let e = (next() % 40) as u32;
-            // In lowest terms, as `Ratio`'s own product: the same numerator and denominator.
+            // In lowest terms, as `Ratio`'s own product and quotient: the same numerator
+            // and denominator.
             let (product, expected) = (times_integer(&a, e), &a * int(i64::from(e)));
             assert_eq!(
                 (product.numer(), product.denom()),
                 (expected.numer(), expected.denom()),
                 "{a} × {e}"
+            );
+            let (quotient, expected) = (over_integer(&a, e + 1), &a / int(i64::from(e) + 1));
+            assert_eq!(
+                (quotient.numer(), quotient.denom()),
+                (expected.numer(), expected.denom()),
+                "{a} / {}",
+                e + 1
             );
             if !b.is_zero() {
                 assert_eq!(quotient_to_f64(&a, &b), to_f64(&(&a / &b)), "{a} / {b}");

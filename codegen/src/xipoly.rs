@@ -13,7 +13,7 @@ use num_traits::{One, Zero};
 
 #[cfg(test)]
 use crate::rational::ratio;
-use crate::rational::{self, Rational, int};
+use crate::rational::{self, Rational};
 
 /// `p(ξ) = Σ_k c[k] ξ^k` with rational `c[k]`; no trailing zeros (the zero polynomial is empty).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -104,7 +104,7 @@ impl XiPoly {
         let mut coeffs = Vec::with_capacity(self.coeffs.len() + 1);
         coeffs.push(Rational::zero());
         for (k, c) in self.coeffs.iter().enumerate() {
-            coeffs.push(c / int(k as i64 + 1));
+            coeffs.push(rational::over_integer(c, k as u32 + 1));
         }
         XiPoly { coeffs }
     }
@@ -288,6 +288,7 @@ impl fmt::Display for XiPoly {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rational::int;
 
     #[test]
     fn chebyshev_form_is_exact() {
