@@ -283,8 +283,7 @@ impl Algebra {
                 let mut shifted = m.clone();
                 shifted.0[from] -= 1;
                 shifted.0[to] += 1;
-                let c = c.map_coefficients(|x| crate::rational::times_integer(x, u32::from(e)));
-                out.add_term(shifted, c);
+                out.add_term(shifted, c.times_integer(u32::from(e)));
             }
         }
         out
@@ -352,12 +351,14 @@ fn derivative3(x: &Vec3, i: usize) -> Vec3 {
 
 /// Where a row's `ξ`-dependence goes: integrated over the beam, or taken at the tip.
 #[derive(Clone, Copy)]
-enum Station {
+pub(crate) enum Station {
     Beam,
     Tip,
 }
 
-fn reduce(p: &QPoly, station: Station) -> ExactPoly {
+/// The terms of `p` integrated over the beam (`∫₀¹ … dξ`) or taken at the tip, zeros
+/// dropped.
+pub(crate) fn reduce(p: &QPoly, station: Station) -> ExactPoly {
     p.terms()
         .filter_map(|(m, c)| {
             let value = match station {
@@ -369,16 +370,6 @@ fn reduce(p: &QPoly, station: Station) -> ExactPoly {
         .collect()
 }
 
-/// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
-/// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials. Each
-/// component's terms are put over one common denominator (`D_a` for the terms of `a_c`,
-/// `D_b` for those of `b_c`), so that every pair of terms adds the integer
-/// `Σ_jk A_j B_k L/(j+k+1)` to its monomial's numerator over the component's
-/// `D_a D_b L`; the components' numerators are then brought over one denominator, and
-/// each monomial's sum becomes one rational, reduced once (none per pair). The
-/// pair's sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
-/// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
-/// partial sum fits (checked), else in `BigInt`: exact either way.
 /// A term's coefficient as numerators over its polynomial's common denominator, with
 /// the numerators in `i128` when they fit.
 struct Form {
@@ -430,6 +421,16 @@ impl IntegerForms {
     }
 }
 
+/// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip) as an exact polynomial in `z`:
+/// the reduction of `dot(a, b)` without forming the product's `ξ`-polynomials. Each
+/// component's terms are put over one common denominator (`D_a` for the terms of `a_c`,
+/// `D_b` for those of `b_c`), so that every pair of terms adds the integer
+/// `Σ_jk A_j B_k L/(j+k+1)` to its monomial's numerator over the component's
+/// `D_a D_b L`; the components' numerators are then brought over one denominator, and
+/// each monomial's sum becomes one rational, reduced once (none per pair). The
+/// pair's sum is `Σ_k B_k (H A)_k` with the Hankel weights `H_jk = L/(j+k+1)` (at the tip,
+/// `H_jk = 1`), `H A` formed once for each term of `a`; in `i128` where every number and
+/// partial sum fits (checked), else in `BigInt`: exact either way.
 fn reduced_dot(a: &IntegerForms, b: &IntegerForms, station: Station) -> ExactPoly {
     use num_bigint::BigInt;
     use num_traits::ToPrimitive;
@@ -535,15 +536,7 @@ fn reduced_dot(a: &IntegerForms, b: &IntegerForms, station: Station) -> ExactPol
     for (numerators, own) in components {
         let scale = &common / &own;
         for (monomial, numerator) in numerators {
-            let total = numerator.total() * &scale;
-            match totals.entry(monomial) {
-                std::collections::hash_map::Entry::Vacant(entry) => {
-                    entry.insert(total);
-                }
-                std::collections::hash_map::Entry::Occupied(mut entry) => {
-                    *entry.get_mut() += total;
-                }
-            }
+            *totals.entry(monomial).or_default() += numerator.total() * &scale;
         }
     }
     let mut sums: ExactPoly = totals

@@ -212,10 +212,7 @@ impl QPoly {
             }
             let mut lowered = m.clone();
             lowered.0[i] -= 1;
-            out.add_term(
-                lowered,
-                c.map_coefficients(|x| crate::rational::times_integer(x, u32::from(e))),
-            );
+            out.add_term(lowered, c.times_integer(u32::from(e)));
         }
         out
     }

@@ -91,9 +91,15 @@ impl XiPoly {
         }
     }
 
-    /// `p` with every coefficient mapped by `f` (which maps zero to zero).
-    pub fn map_coefficients(&self, f: impl Fn(&Rational) -> Rational) -> XiPoly {
-        XiPoly::from_coeffs(self.coeffs.iter().map(f).collect())
+    /// `e · p` for a small integer `e` (an exponent a derivative brings down), by
+    /// [`rational::times_integer`].
+    pub fn times_integer(&self, e: u32) -> XiPoly {
+        XiPoly::from_coeffs(
+            self.coeffs
+                .iter()
+                .map(|c| rational::times_integer(c, e))
+                .collect(),
+        )
     }
 
     /// `∫_0^ξ p(s) ds`.

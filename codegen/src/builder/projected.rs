@@ -10,11 +10,10 @@ use quote::{format_ident, quote};
 use ritz::GroupKind;
 
 use crate::emit::{self, Runtime};
-use crate::projection::{ExactPoly, Projection};
+use crate::projection::{ExactPoly, Projection, Station, reduce};
 use crate::qpoly::Monomial;
 use crate::rational::{self, Rational};
 use crate::series::CoordinateSpec;
-use num_traits::Zero;
 
 /// The emitted projected equations of one variant.
 pub(super) struct EmittedProjection {
@@ -75,8 +74,7 @@ pub(crate) struct Factored {
 fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, usize)> {
     let mut needed: rustc_hash::FxHashSet<Monomial> = rustc_hash::FxHashSet::default();
     for mut m in used {
-        while m.degree() > 1 && !needed.contains(&m) {
-            needed.insert(m.clone());
+        while m.degree() > 1 && needed.insert(m.clone()) {
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             m.0[last] -= 1;
         }
@@ -491,12 +489,7 @@ pub fn tabulate_tip(
     let n = coordinates.len();
     let series = crate::series::expand(coordinates, order + usize::from(next_term));
     let table = |rotation: &crate::qpoly::QMat3, displacement: &crate::qpoly::QVec3| {
-        let at_tip = |p: &crate::qpoly::QPoly| -> ExactPoly {
-            p.terms()
-                .map(|(m, c)| (m.clone(), c.at_tip()))
-                .filter(|(_, c)| !c.is_zero())
-                .collect()
-        };
+        let at_tip = |p: &crate::qpoly::QPoly| reduce(p, Station::Tip);
         // Column-major R, then u: the layout of ritz::TabulatedPose.
         let entries: Vec<ExactPoly> = (0..3)
             .flat_map(|col| (0..3).map(move |row| (row, col)))
