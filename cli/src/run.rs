@@ -157,30 +157,31 @@ fn generic(model: &ModelSpec, file: &Path, table: &str) -> Result<Chosen, Failur
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
     let kinematics = ritz::reference::generic::GenericKinematics::new(&coordinates, model.order)
         .map_err(|e| Failure::Input(format!("{}: {table}.order: {e}", file.display())))?;
-    // The projected equations, by the builder's cost model: expanded and integrated
-    // exactly here, interpreted as tables; otherwise the Gauss-point assembly.
+    // The projected equations, by the builder's cost model: expanded in f64 on Gauss
+    // nodes and integrated exactly there, interpreted as tables; otherwise the
+    // Gauss-point assembly.
     let inertia = ritz_codegen::projection::Inertia {
         rotary: model.has(Effect::RotaryInertia),
         payload: model.has(Effect::Payload),
     };
     let order = model.order;
     let exact = ritz_codegen::series::coordinates(&fields);
-    let kinematics: Box<dyn ritz::Kinematics> =
-        match ritz_codegen::builder::DEFAULT_COST_MODEL.admit(&exact, order, model.base, inertia) {
-            Some(projection) => Box::new(ritz::WithProjection {
-                kinematics,
-                equations: ritz_codegen::builder::tabulate(&projection),
-                // The observed tip pose and the truncation estimate's next term as tables
-                // too (the generic recursion otherwise, at every sample: 10 % and 13 %
-                // of the order-3 spin-up).
-                tip: Some(ritz_codegen::builder::tabulate_tip(
-                    &exact,
-                    order,
-                    order < ritz::reference::generic::MAX_ORDER,
-                )),
-            }),
-            None => Box::new(kinematics),
-        };
+    // The observed tip pose and the truncation estimate's next term as tables too (the
+    // generic recursion otherwise, at every sample: 10 % and 13 % of the order-3 spin-up).
+    let kinematics: Box<dyn ritz::Kinematics> = match ritz_codegen::builder::uncompiled_tables(
+        &exact,
+        order,
+        model.base,
+        inertia,
+        order < ritz::reference::generic::MAX_ORDER,
+    ) {
+        Some((equations, tip)) => Box::new(ritz::WithProjection {
+            kinematics,
+            equations,
+            tip: Some(tip),
+        }),
+        None => Box::new(kinematics),
+    };
     Ok(Chosen {
         kinematics,
         coordinates: Cow::Owned(coordinates),

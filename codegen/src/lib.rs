@@ -14,6 +14,7 @@ pub mod program;
 pub mod projection;
 pub mod qpoly;
 pub mod rational;
+pub mod ring;
 pub mod series;
 pub mod strategy;
 pub mod xipoly;

@@ -23,8 +23,9 @@ use num_traits::Zero;
 use ritz::{BaseClass, GroupKind, ProjectedVariables};
 
 use crate::qpoly::{Monomial, QMat3, QPoly, QVec3};
-use crate::rational::{Rational, int, ratio};
-use crate::series::{CoordinateSpec, expand};
+use crate::rational::Rational;
+use crate::ring::{Approx, Coefficient, Nodal, Nodes, Scalar};
+use crate::series::{CoordinateSpec, expand_in};
 use crate::xipoly::XiPoly;
 
 /// What the equations include besides the beam's translation.
@@ -36,28 +37,31 @@ pub struct Inertia {
     pub payload: bool,
 }
 
-/// An exact polynomial in `z`: monomials with rational coefficients.
-pub type ExactPoly = Vec<(Monomial, Rational)>;
+/// A polynomial in `z`: monomials with coefficients in `S`.
+pub type Poly<S> = Vec<(Monomial, S)>;
 
-/// One row of the projected equations.
+/// An exact polynomial in `z`: monomials with rational coefficients.
+pub type ExactPoly = Poly<Rational>;
+
+/// One row of the projected equations (exact unless `S` says otherwise).
 #[derive(Clone, Debug)]
-pub struct Row {
+pub struct Row<S = Rational> {
     /// The polynomial.
-    pub value: ExactPoly,
+    pub value: Poly<S>,
     /// Its derivatives by the differentiated variables (`None`: not needed, an energy row).
-    pub derivatives: Option<Vec<ExactPoly>>,
+    pub derivatives: Option<Vec<Poly<S>>>,
     /// A chain link's root sum (inertia force, momentum, angular momentum): emitted in
     /// the group's `root_sums` program alone, so a one-link residual does not pay for it.
     pub root_sum: bool,
 }
 
-/// The projected equations of one model at one order.
+/// The projected equations of one model at one order (exact unless `S` says otherwise).
 #[derive(Clone, Debug)]
-pub struct Projection {
+pub struct Projection<S = Rational> {
     /// The variables.
     pub variables: ProjectedVariables,
     /// The groups in row order, with their rows.
-    pub groups: Vec<(GroupKind, Vec<Row>)>,
+    pub groups: Vec<(GroupKind, Vec<Row<S>>)>,
 }
 
 /// The a-priori size of a projection: the monomials in `q` of its highest-degree rows,
@@ -103,13 +107,67 @@ impl CostModel {
         base: BaseClass,
         inertia: Inertia,
     ) -> Option<Projection> {
+        self.admit_in::<XiPoly>((), coordinates, order, base, inertia)
+    }
+
+    /// [`CostModel::admit`] with the expansion in the ring `C`: the sampled ring
+    /// ([`CostModel::admit_sampled`]) for the uncompiled path.
+    pub fn admit_in<C: Dots>(
+        &self,
+        context: C::Context,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+        base: BaseClass,
+        inertia: Inertia,
+    ) -> Option<Projection<C::Scalar>> {
         if estimated_monomials(coordinates.len(), order, inertia) > self.monomials {
             return None;
         }
-        let projection = project(coordinates, order, base, inertia);
+        let projection = project_in::<C>(context, coordinates, order, base, inertia);
         (rounding_amplification(&projection, coordinates, self.amplitude) <= self.amplification)
             .then_some(projection)
     }
+
+    /// [`CostModel::admit`] in `f64` on [`sampled_nodes`]: the uncompiled path's
+    /// projection, integrated exactly by the Gauss rule (no rational arithmetic).
+    pub fn admit_sampled(
+        &self,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+        base: BaseClass,
+        inertia: Inertia,
+    ) -> Option<Projection<Approx>> {
+        self.admit_in::<Nodal>(
+            sampled_nodes(coordinates, order, inertia),
+            coordinates,
+            order,
+            base,
+            inertia,
+        )
+    }
+}
+
+/// The Gauss nodes on which the sampled projection of the model is exact: with `p` the
+/// highest trial degree, the series to order `m + 1` integrates up to degree `(m + 1)(p + 1)`
+/// (`u_k(m+1)`'s integrand `R_ek(m+1) e1`: at least one node more), the translation rows are of
+/// degree up to `2m(p + 1) + 2` in `ξ` and the rotary rows `4m(p + 1)` (at most `2G − 1`).
+pub fn sampled_nodes(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    inertia: Inertia,
+) -> &'static Nodes {
+    let p = coordinates
+        .iter()
+        .map(|c| c.trial.degree())
+        .max()
+        .unwrap_or(0);
+    let series = (order + 1) * (p + 1) + 1;
+    let rows = if inertia.rotary || inertia.payload {
+        4 * order * (p + 1)
+    } else {
+        2 * order * (p + 1) + 2
+    };
+    crate::ring::nodes(series.max(rows / 2 + 1))
 }
 
 /// The rounding amplification of the monomial form at curvature amplitude `theta`: the
@@ -131,8 +189,8 @@ impl CostModel {
 /// before they cancel (docs/HARD_CASES.md). Evaluated in `f64`; a part that vanishes at
 /// every sample is skipped. Monomials that mix coordinates vanish at these samples: the
 /// measure sees each coordinate's own cancellation, as in the roll-up.
-pub fn rounding_amplification(
-    projection: &Projection,
+pub fn rounding_amplification<S: Scalar>(
+    projection: &Projection<S>,
     coordinates: &[CoordinateSpec],
     theta: f64,
 ) -> f64 {
@@ -167,10 +225,7 @@ pub fn rounding_amplification(
                     .filter(|(_, e)| **e > 0)
                     .map(|(i, &e)| (i, i32::from(e)))
                     .collect();
-                parts
-                    .entry(y)
-                    .or_default()
-                    .push((crate::rational::to_f64(c), powers));
+                parts.entry(y).or_default().push((c.to_f64(), powers));
             }
             for terms in parts.values() {
                 sizes.fill((0.0, 0.0));
@@ -230,26 +285,30 @@ fn mean_magnitude(trial: &XiPoly) -> f64 {
     sum / f64::from(PANELS)
 }
 
-/// Expression building on `QPoly` in the variables `z`.
-struct Algebra {
+/// Expression building on `QPoly` in the variables `z`, in the ring `C`.
+struct Algebra<C: Coefficient> {
     variables: ProjectedVariables,
     total: usize,
+    context: C::Context,
 }
 
-type Vec3 = QVec3;
+type Vec3<C> = QVec3<C>;
 
-impl Algebra {
-    fn zero(&self) -> QPoly {
+impl<C: Coefficient> Algebra<C> {
+    fn zero(&self) -> QPoly<C> {
         QPoly::zero(self.total)
     }
-    fn variable(&self, index: usize) -> QPoly {
-        QPoly::linear(self.total, index, XiPoly::one())
+    fn one(&self) -> C {
+        C::constant(self.context, C::Scalar::ratio(1, 1))
     }
-    fn constant(&self, c: XiPoly) -> QPoly {
+    fn variable(&self, index: usize) -> QPoly<C> {
+        QPoly::linear(self.total, index, self.one())
+    }
+    fn constant(&self, c: C) -> QPoly<C> {
         QPoly::constant(self.total, c)
     }
     /// A polynomial in `q` (`n` variables) as one in `z`.
-    fn embed(&self, p: &QPoly) -> QPoly {
+    fn embed(&self, p: &QPoly<C>) -> QPoly<C> {
         let mut out = self.zero();
         for (m, c) in p.terms() {
             let mut e = m.0.clone();
@@ -258,11 +317,11 @@ impl Algebra {
         }
         out
     }
-    fn vector(&self, f: impl Fn(usize) -> Option<usize>) -> Vec3 {
+    fn vector(&self, f: impl Fn(usize) -> Option<usize>) -> Vec3<C> {
         std::array::from_fn(|j| f(j).map_or_else(|| self.zero(), |i| self.variable(i)))
     }
     /// `𝒟 p = Σ_k (q̇_k ∂p/∂q_k + q̈_k ∂p/∂q̇_k) + Σ_j α_j ∂p/∂ω_j`, term by term.
-    fn rate(&self, p: &QPoly) -> QPoly {
+    fn rate(&self, p: &QPoly<C>) -> QPoly<C> {
         let v = &self.variables;
         // (from, to): each lowers one exponent and raises another.
         let mut pairs: Vec<(usize, usize)> = (0..v.n)
@@ -288,20 +347,20 @@ impl Algebra {
         }
         out
     }
-    fn rate3(&self, a: &Vec3) -> Vec3 {
+    fn rate3(&self, a: &Vec3<C>) -> Vec3<C> {
         std::array::from_fn(|j| self.rate(&a[j]))
     }
 }
 
-fn add3(a: &Vec3, b: &Vec3) -> Vec3 {
+fn add3<C: Coefficient>(a: &Vec3<C>, b: &Vec3<C>) -> Vec3<C> {
     std::array::from_fn(|j| a[j].add(&b[j]))
 }
 
-fn scale3(a: &Vec3, c: &Rational) -> Vec3 {
-    std::array::from_fn(|j| a[j].map(|x| x.scale(c)))
+fn scale3<C: Coefficient>(a: &Vec3<C>, c: &C::Scalar) -> Vec3<C> {
+    std::array::from_fn(|j| a[j].map(|x| x.scaled(c)))
 }
 
-fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+fn cross<C: Coefficient>(a: &Vec3<C>, b: &Vec3<C>) -> Vec3<C> {
     let component = |i: usize, j: usize| {
         let mut out = QPoly::zero(a[0].n());
         out.add_product(&a[i], &b[j]);
@@ -311,7 +370,7 @@ fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
     [component(1, 2), component(2, 0), component(0, 1)]
 }
 
-fn dot(a: &Vec3, b: &Vec3) -> QPoly {
+fn dot<C: Coefficient>(a: &Vec3<C>, b: &Vec3<C>) -> QPoly<C> {
     let mut sum = QPoly::zero(a[0].n());
     for j in 0..3 {
         sum.add_product(&a[j], &b[j]);
@@ -319,55 +378,123 @@ fn dot(a: &Vec3, b: &Vec3) -> QPoly {
     sum
 }
 
-fn transpose(r: &QMat3) -> QMat3 {
+fn transpose<C: Coefficient>(r: &QMat3<C>) -> QMat3<C> {
     std::array::from_fn(|i| std::array::from_fn(|j| r[j][i].clone()))
 }
 
-fn mat_vec(r: &QMat3, x: &Vec3) -> Vec3 {
+fn mat_vec<C: Coefficient>(r: &QMat3<C>, x: &Vec3<C>) -> Vec3<C> {
     std::array::from_fn(|i| dot(&r[i], x))
 }
 
-fn mat_mul(a: &QMat3, b: &QMat3) -> QMat3 {
+fn mat_mul<C: Coefficient>(a: &QMat3<C>, b: &QMat3<C>) -> QMat3<C> {
     crate::qpoly::mat_mul(a, b)
 }
 
 /// `vect(skew(A)) = ½ (A₃₂ − A₂₃, A₁₃ − A₃₁, A₂₁ − A₁₂)`.
-fn axial(a: &QMat3) -> Vec3 {
-    let half = ratio(1, 2);
+fn axial<C: Coefficient>(a: &QMat3<C>) -> Vec3<C> {
+    let half = C::Scalar::ratio(1, 2);
     [
-        a[2][1].sub(&a[1][2]).map(|c| c.scale(&half)),
-        a[0][2].sub(&a[2][0]).map(|c| c.scale(&half)),
-        a[1][0].sub(&a[0][1]).map(|c| c.scale(&half)),
+        a[2][1].sub(&a[1][2]).map(|c| c.scaled(&half)),
+        a[0][2].sub(&a[2][0]).map(|c| c.scaled(&half)),
+        a[1][0].sub(&a[0][1]).map(|c| c.scaled(&half)),
     ]
 }
 
-fn derivative_mat(r: &QMat3, i: usize) -> QMat3 {
+fn derivative_mat<C: Coefficient>(r: &QMat3<C>, i: usize) -> QMat3<C> {
     std::array::from_fn(|a| std::array::from_fn(|b| r[a][b].derivative(i)))
 }
 
-fn derivative3(x: &Vec3, i: usize) -> Vec3 {
+fn derivative3<C: Coefficient>(x: &Vec3<C>, i: usize) -> Vec3<C> {
     std::array::from_fn(|j| x[j].derivative(i))
 }
 
 /// Where a row's `ξ`-dependence goes: integrated over the beam, or taken at the tip.
 #[derive(Clone, Copy)]
-pub(crate) enum Station {
+pub enum Station {
     Beam,
     Tip,
 }
 
 /// The terms of `p` integrated over the beam (`∫₀¹ … dξ`) or taken at the tip, zeros
 /// dropped.
-pub(crate) fn reduce(p: &QPoly, station: Station) -> ExactPoly {
+pub(crate) fn reduce<C: Coefficient>(
+    p: &QPoly<C>,
+    station: Station,
+    context: C::Context,
+) -> Poly<C::Scalar> {
     p.terms()
         .filter_map(|(m, c)| {
             let value = match station {
-                Station::Beam => c.integral().at_tip(),
-                Station::Tip => c.at_tip(),
+                Station::Beam => c.over_beam(context),
+                Station::Tip => c.at_tip(context),
             };
             (!value.is_zero()).then(|| (m.clone(), value))
         })
         .collect()
+}
+
+/// A ring's form of the reduced dot product `Σ_c ∫ a_c b_c` (or at the tip) of two vectors
+/// of polynomials: the exact one on integer forms ([`XiPoly`]), the sampled one by the
+/// Gauss rule ([`Nodal`]).
+pub trait Dots: Coefficient {
+    /// A vector prepared for its products (once, however many it enters).
+    type Forms;
+    /// The prepared form of `x`.
+    fn forms(x: &QVec3<Self>) -> Self::Forms;
+    /// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip), zeros dropped, sorted by monomial.
+    fn reduced_dot(
+        a: &Self::Forms,
+        b: &Self::Forms,
+        station: Station,
+        context: Self::Context,
+    ) -> Poly<Self::Scalar>;
+}
+
+impl Dots for XiPoly {
+    type Forms = IntegerForms;
+    fn forms(x: &QVec3) -> IntegerForms {
+        IntegerForms::new(x)
+    }
+    fn reduced_dot(a: &IntegerForms, b: &IntegerForms, station: Station, (): ()) -> ExactPoly {
+        reduced_dot(a, b, station)
+    }
+}
+
+impl Dots for Nodal {
+    type Forms = QVec3<Nodal>;
+    fn forms(x: &QVec3<Nodal>) -> QVec3<Nodal> {
+        x.clone()
+    }
+    fn reduced_dot(
+        a: &QVec3<Nodal>,
+        b: &QVec3<Nodal>,
+        station: Station,
+        nodes: &'static Nodes,
+    ) -> Poly<Approx> {
+        let mut sums: rustc_hash::FxHashMap<Monomial, Approx> = rustc_hash::FxHashMap::default();
+        let mut key = Monomial(Vec::new());
+        for c in 0..3 {
+            for (ma, ca) in a[c].terms() {
+                for (mb, cb) in b[c].terms() {
+                    let value = Nodal::dot(ca, cb, station, nodes);
+                    key.0.clear();
+                    key.0.extend(ma.0.iter().zip(&mb.0).map(|(x, y)| x + y));
+                    let sum = match sums.get_mut(&key) {
+                        Some(sum) => sum,
+                        None => sums.entry(key.clone()).or_insert_with(Approx::zero),
+                    };
+                    let total = sum.value + value.value;
+                    *sum = Approx {
+                        value: total,
+                        error: sum.error + value.error + 0.5 * f64::EPSILON * total.abs(),
+                    };
+                }
+            }
+        }
+        let mut sums: Poly<Approx> = sums.into_iter().filter(|(_, s)| !s.is_zero()).collect();
+        sums.sort_by(|a, b| a.0.cmp(&b.0));
+        sums
+    }
 }
 
 /// A term's coefficient as numerators over its polynomial's common denominator, with
@@ -381,10 +508,10 @@ struct Form {
 /// The components of a vector of polynomials in integer form, for [`reduced_dot`]: each
 /// component's terms over one denominator (the lcm of their `XiPoly::integer_form`s).
 /// Formed once per vector, however many products it enters.
-struct IntegerForms([(Vec<Form>, num_bigint::BigInt); 3]);
+pub struct IntegerForms([(Vec<Form>, num_bigint::BigInt); 3]);
 
 impl IntegerForms {
-    fn new(x: &Vec3) -> IntegerForms {
+    fn new(x: &QVec3) -> IntegerForms {
         use num_bigint::BigInt;
         use num_traits::ToPrimitive;
         let forms = |x: &QPoly| -> (Vec<Form>, BigInt) {
@@ -548,20 +675,20 @@ fn reduced_dot(a: &IntegerForms, b: &IntegerForms, station: Station) -> ExactPol
     sums
 }
 
-/// `∂p/∂z_i` of an exact polynomial.
-pub fn differentiate(p: &ExactPoly, i: usize) -> ExactPoly {
+/// `∂p/∂z_i` of a polynomial.
+pub fn differentiate<S: Scalar>(p: &Poly<S>, i: usize) -> Poly<S> {
     p.iter()
         .filter(|(m, _)| m.0[i] > 0)
         .map(|(m, c)| {
             let mut lowered = m.clone();
             lowered.0[i] -= 1;
             let e = m.0[i];
-            (lowered, crate::rational::times_integer(c, u32::from(e)))
+            (lowered, c.times_integer(u32::from(e)))
         })
         .collect()
 }
 
-fn row(value: ExactPoly, differentiated: Option<usize>) -> Row {
+fn row<S: Scalar>(value: Poly<S>, differentiated: Option<usize>) -> Row<S> {
     let derivatives = differentiated.map(|d| (0..d).map(|i| differentiate(&value, i)).collect());
     Row {
         value,
@@ -571,7 +698,7 @@ fn row(value: ExactPoly, differentiated: Option<usize>) -> Row {
 }
 
 /// A chain link's root-sum row (value only).
-fn root_sum_row(value: ExactPoly) -> Row {
+fn root_sum_row<S: Scalar>(value: Poly<S>) -> Row<S> {
     Row {
         root_sum: true,
         ..row(value, None)
@@ -586,36 +713,46 @@ pub fn project(
     base: BaseClass,
     inertia: Inertia,
 ) -> Projection {
+    project_in::<XiPoly>((), coordinates, order, base, inertia)
+}
+
+/// [`project`] with the expansion and the integrals in the ring `C`.
+pub fn project_in<C: Dots>(
+    context: C::Context,
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    base: BaseClass,
+    inertia: Inertia,
+) -> Projection<C::Scalar> {
     let n = coordinates.len();
     let variables = ProjectedVariables { n, base };
-    let algebra = Algebra {
+    let algebra = Algebra::<C> {
         variables,
         total: variables.total(),
+        context,
     };
     let g = &algebra;
     let d = Some(variables.differentiated());
-    let series = expand(coordinates, order);
-    let rotation: QMat3 = series
+    let series = expand_in::<C>(context, coordinates, order);
+    let rotation: QMat3<C> = series
         .total_rotation()
         .map(|row| row.map(|p| algebra.embed(&p)));
-    let displacement: Vec3 = series.total_displacement().map(|p| algebra.embed(&p));
+    let displacement: Vec3<C> = series.total_displacement().map(|p| algebra.embed(&p));
 
     let omega = g.vector(|j| variables.omega(j));
     let alpha = g.vector(|j| variables.alpha(j));
     let b = g.vector(|j| Some(variables.b(j)));
-    let e3 = [g.zero(), g.zero(), g.constant(XiPoly::one())];
+    let e3 = [g.zero(), g.zero(), g.constant(g.one())];
     let rho = g.variable(variables.rho());
     // p̂ = (ρ + ξ) e1 + u.
-    let p_hat: Vec3 = [
-        displacement[0]
-            .add(&rho)
-            .add(&g.constant(XiPoly::monomial(1))),
+    let p_hat: Vec3<C> = [
+        displacement[0].add(&rho).add(&g.constant(C::xi(context))),
         displacement[1].clone(),
         displacement[2].clone(),
     ];
     let u_dot = g.rate3(&displacement);
     let u_ddot = g.rate3(&u_dot);
-    let columns: Vec<Vec3> = (0..n)
+    let columns: Vec<Vec3<C>> = (0..n)
         .map(|i| derivative3(&displacement, variables.q(i)))
         .collect();
     // Â = b + α × p̂ + ω × (ω × p̂) + 2 ω × u̇ + ü.
@@ -623,41 +760,40 @@ pub fn project(
         &add3(&b, &cross(&alpha, &p_hat)),
         &add3(
             &cross(&omega, &cross(&omega, &p_hat)),
-            &add3(&scale3(&cross(&omega, &u_dot), &int(2)), &u_ddot),
+            &add3(
+                &scale3(&cross(&omega, &u_dot), &C::Scalar::ratio(2, 1)),
+                &u_ddot,
+            ),
         ),
     );
     let arm = cross(&e3, &p_hat);
     let velocity = add3(&cross(&omega, &p_hat), &u_dot);
-    let column_forms: Vec<IntegerForms> = columns.iter().map(IntegerForms::new).collect();
-    let (accel_forms, arm_forms, velocity_forms) = (
-        IntegerForms::new(&accel),
-        IntegerForms::new(&arm),
-        IntegerForms::new(&velocity),
-    );
-    let translation = |station: Station| -> Vec<Row> {
-        let mut rows: Vec<Row> = column_forms
+    let column_forms: Vec<C::Forms> = columns.iter().map(C::forms).collect();
+    let (accel_forms, arm_forms, velocity_forms) =
+        (C::forms(&accel), C::forms(&arm), C::forms(&velocity));
+    let dots =
+        |a: &C::Forms, b: &C::Forms, station: Station| C::reduced_dot(a, b, station, context);
+    let half = C::Scalar::ratio(1, 2);
+    let translation = |station: Station| -> Vec<Row<C::Scalar>> {
+        let mut rows: Vec<Row<C::Scalar>> = column_forms
             .iter()
-            .map(|c| row(reduced_dot(c, &accel_forms, station), d))
+            .map(|c| row(dots(c, &accel_forms, station), d))
             .collect();
-        rows.push(row(reduced_dot(&arm_forms, &accel_forms, station), d));
-        let kinetic: ExactPoly = reduced_dot(&velocity_forms, &velocity_forms, station)
+        rows.push(row(dots(&arm_forms, &accel_forms, station), d));
+        let kinetic: Poly<C::Scalar> = dots(&velocity_forms, &velocity_forms, station)
             .into_iter()
-            .map(|(m, c)| (m, c * ratio(1, 2)))
+            .map(|(m, c)| (m, c.times(&half)))
             .collect();
         rows.push(row(kinetic, None));
         for p in &p_hat {
-            rows.push(row(reduce(p, station), None));
+            rows.push(row(reduce(p, station, context), None));
         }
         // The root sums of a chain's link: inertia force, momentum, angular momentum
         // about e3 ((p̂ × v̂)₃ = (e3 × p̂)·v̂).
         for c in accel.iter().chain(&velocity) {
-            rows.push(root_sum_row(reduce(c, station)));
+            rows.push(root_sum_row(reduce(c, station, context)));
         }
-        rows.push(root_sum_row(reduced_dot(
-            &arm_forms,
-            &velocity_forms,
-            station,
-        )));
+        rows.push(root_sum_row(dots(&arm_forms, &velocity_forms, station)));
         rows
     };
     let mut groups = vec![(GroupKind::BeamTranslation, translation(Station::Beam))];
@@ -666,7 +802,7 @@ pub fn project(
     }
 
     // W_i = vect(skew(Rᵀ R_{,i})) of a rotation (as functions of ξ, or at the tip).
-    let w_columns_of = |rotation: &QMat3| -> Vec<Vec3> {
+    let w_columns_of = |rotation: &QMat3<C>| -> Vec<Vec3<C>> {
         let rt = transpose(rotation);
         (0..n)
             .map(|i| axial(&mat_mul(&rt, &derivative_mat(rotation, variables.q(i)))))
@@ -675,14 +811,14 @@ pub fn project(
     let rt = transpose(&rotation);
     if inertia.rotary || inertia.payload {
         let w_columns = w_columns_of(&rotation);
-        let r_dot: QMat3 = rotation.clone().map(|row| row.map(|p| g.rate(&p)));
+        let r_dot: QMat3<C> = rotation.clone().map(|row| row.map(|p| g.rate(&p)));
         // ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ)).
         let omega_s = add3(&mat_vec(&rt, &omega), &axial(&mat_mul(&rt, &r_dot)));
         let omega_s_dot = g.rate3(&omega_s);
         let axis = mat_vec(&rt, &e3);
         let axis_dot = g.rate3(&axis);
-        let rotary = |station: Station, c: usize| -> Vec<Row> {
-            let mut rows: Vec<Row> = (0..n)
+        let rotary = |station: Station, c: usize| -> Vec<Row<C::Scalar>> {
+            let mut rows: Vec<Row<C::Scalar>> = (0..n)
                 .map(|i| {
                     let w = &w_columns[i][c];
                     let force = g
@@ -690,17 +826,21 @@ pub fn project(
                         .mul(&omega_s[c])
                         .add(&w.mul(&omega_s_dot[c]))
                         .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
-                    row(reduce(&force, station), d)
+                    row(reduce(&force, station, context), d)
                 })
                 .collect();
             let hub = axis_dot[c]
                 .mul(&omega_s[c])
                 .add(&axis[c].mul(&omega_s_dot[c]));
-            rows.push(row(reduce(&hub, station), d));
-            let kinetic = omega_s[c].mul(&omega_s[c]).map(|x| x.scale(&ratio(1, 2)));
-            rows.push(row(reduce(&kinetic, station), None));
+            rows.push(row(reduce(&hub, station, context), d));
+            let kinetic = omega_s[c].mul(&omega_s[c]).map(|x| x.scaled(&half));
+            rows.push(row(reduce(&kinetic, station, context), None));
             // The section's angular momentum about e3, (Rᵀe3)_c ω_{s,c} (per J_c).
-            rows.push(root_sum_row(reduce(&axis[c].mul(&omega_s[c]), station)));
+            rows.push(root_sum_row(reduce(
+                &axis[c].mul(&omega_s[c]),
+                station,
+                context,
+            )));
             rows
         };
         for c in 0..3 {
@@ -716,14 +856,14 @@ pub fn project(
     }
 
     // Tip loads: the tip values of u_{,i}, W_i and R.
-    let tip = |p: &QPoly| -> QPoly { p.map(|c| XiPoly::constant(c.at_tip())) };
-    let tip3 = |x: &Vec3| -> Vec3 { std::array::from_fn(|j| tip(&x[j])) };
-    let r_tip: QMat3 = rotation.clone().map(|row| row.map(|p| tip(&p)));
+    let tip = |p: &QPoly<C>| -> QPoly<C> { p.map(|c| C::constant(context, c.at_tip(context))) };
+    let tip3 = |x: &Vec3<C>| -> Vec3<C> { std::array::from_fn(|j| tip(&x[j])) };
+    let r_tip: QMat3<C> = rotation.clone().map(|row| row.map(|p| tip(&p)));
     // Evaluating at the tip commutes with products and q-derivatives: W_i(1) from R(1).
     let w_tip = w_columns_of(&r_tip);
     let force = g.vector(|j| Some(variables.force(j)));
     let moment = g.vector(|j| Some(variables.moment(j)));
-    let load = |follower: bool| -> Vec<Row> {
+    let load = |follower: bool| -> Vec<Row<C::Scalar>> {
         let (f, m) = if follower {
             (mat_vec(&r_tip, &force), moment.clone())
         } else {
@@ -732,7 +872,7 @@ pub fn project(
         (0..n)
             .map(|i| {
                 let q = dot(&tip3(&columns[i]), &f).add(&dot(&w_tip[i], &m));
-                row(reduce(&q, Station::Tip), d)
+                row(reduce(&q, Station::Tip, context), d)
             })
             .collect()
     };
@@ -745,7 +885,7 @@ pub fn project(
     Projection { variables, groups }
 }
 
-impl Projection {
+impl<S> Projection<S> {
     /// Rows in all.
     pub fn rows(&self) -> usize {
         self.groups.iter().map(|(_, rows)| rows.len()).sum()

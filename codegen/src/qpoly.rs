@@ -5,6 +5,7 @@ use std::cmp::Ordering;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use crate::ring::Coefficient;
 use crate::xipoly::XiPoly;
 
 /// A monomial `q^α = Π_i q_i^α_i`, ordered by total degree, then `q_0` first.
@@ -67,16 +68,17 @@ impl PartialOrd for Monomial {
     }
 }
 
-/// `p(q, ξ) = Σ_α c_α(ξ) q^α`, a sparse sum over monomials in `n` coordinates.
+/// `p(q, ξ) = Σ_α c_α(ξ) q^α`, a sparse sum over monomials in `n` coordinates, with
+/// coefficients in the ring `C` (exact [`XiPoly`] unless said otherwise).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct QPoly {
+pub struct QPoly<C = XiPoly> {
     n: usize,
-    terms: BTreeMap<Monomial, XiPoly>,
+    terms: BTreeMap<Monomial, C>,
 }
 
-impl QPoly {
+impl<C: Coefficient> QPoly<C> {
     /// Zero in `n` coordinates.
-    pub fn zero(n: usize) -> QPoly {
+    pub fn zero(n: usize) -> QPoly<C> {
         QPoly {
             n,
             terms: BTreeMap::new(),
@@ -84,14 +86,14 @@ impl QPoly {
     }
 
     /// The `q`-independent polynomial `c(ξ)`.
-    pub fn constant(n: usize, c: XiPoly) -> QPoly {
+    pub fn constant(n: usize, c: C) -> QPoly<C> {
         let mut p = QPoly::zero(n);
         p.add_term(Monomial::one(n), c);
         p
     }
 
     /// `c(ξ) q_i`.
-    pub fn linear(n: usize, i: usize, c: XiPoly) -> QPoly {
+    pub fn linear(n: usize, i: usize, c: C) -> QPoly<C> {
         let mut p = QPoly::zero(n);
         p.add_term(Monomial::variable(n, i), c);
         p
@@ -108,7 +110,7 @@ impl QPoly {
     }
 
     /// The terms, sorted by monomial.
-    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, &XiPoly)> {
+    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, &C)> {
         self.terms.iter()
     }
 
@@ -123,13 +125,13 @@ impl QPoly {
     }
 
     /// Adds `c(ξ) q^α`, dropping terms that cancel.
-    pub fn add_term(&mut self, monomial: Monomial, c: XiPoly) {
+    pub fn add_term(&mut self, monomial: Monomial, c: C) {
         if c.is_zero() {
             return;
         }
         match self.terms.get_mut(&monomial) {
             Some(existing) => {
-                let sum = &*existing + &c;
+                let sum = existing.plus(&c);
                 if sum.is_zero() {
                     self.terms.remove(&monomial);
                 } else {
@@ -143,7 +145,7 @@ impl QPoly {
     }
 
     /// `self + other`.
-    pub fn add(&self, other: &QPoly) -> QPoly {
+    pub fn add(&self, other: &QPoly<C>) -> QPoly<C> {
         let mut sum = self.clone();
         for (m, c) in &other.terms {
             sum.add_term(m.clone(), c.clone());
@@ -152,44 +154,44 @@ impl QPoly {
     }
 
     /// `self += other`, in place.
-    pub fn add_assign(&mut self, other: &QPoly) {
+    pub fn add_assign(&mut self, other: &QPoly<C>) {
         for (m, c) in &other.terms {
             self.add_term(m.clone(), c.clone());
         }
     }
 
     /// `self += a · b`, in place (no intermediate product).
-    pub fn add_product(&mut self, a: &QPoly, b: &QPoly) {
+    pub fn add_product(&mut self, a: &QPoly<C>, b: &QPoly<C>) {
         for (ma, ca) in &a.terms {
             for (mb, cb) in &b.terms {
-                self.add_term(ma.times(mb), ca * cb);
+                self.add_term(ma.times(mb), ca.times(cb));
             }
         }
     }
 
     /// `self − other`.
-    pub fn sub(&self, other: &QPoly) -> QPoly {
+    pub fn sub(&self, other: &QPoly<C>) -> QPoly<C> {
         self.add(&other.neg())
     }
 
     /// `−self`.
-    pub fn neg(&self) -> QPoly {
-        self.map(|c| -c)
+    pub fn neg(&self) -> QPoly<C> {
+        self.map(C::negated)
     }
 
     /// `self · other`.
-    pub fn mul(&self, other: &QPoly) -> QPoly {
+    pub fn mul(&self, other: &QPoly<C>) -> QPoly<C> {
         let mut product = QPoly::zero(self.n);
         for (ma, ca) in &self.terms {
             for (mb, cb) in &other.terms {
-                product.add_term(ma.times(mb), ca * cb);
+                product.add_term(ma.times(mb), ca.times(cb));
             }
         }
         product
     }
 
     /// Applies `f` to every coefficient (terms that become zero are dropped).
-    pub fn map(&self, f: impl Fn(&XiPoly) -> XiPoly) -> QPoly {
+    pub fn map(&self, f: impl Fn(&C) -> C) -> QPoly<C> {
         let mut out = QPoly::zero(self.n);
         for (m, c) in &self.terms {
             out.add_term(m.clone(), f(c));
@@ -198,12 +200,12 @@ impl QPoly {
     }
 
     /// `∫_0^ξ p(q, s) ds`, coefficient by coefficient.
-    pub fn integral(&self) -> QPoly {
-        self.map(XiPoly::integral)
+    pub fn antiderivative(&self, context: C::Context) -> QPoly<C> {
+        self.map(|c| c.antiderivative(context))
     }
 
     /// `∂p/∂q_i`.
-    pub fn derivative(&self, i: usize) -> QPoly {
+    pub fn derivative(&self, i: usize) -> QPoly<C> {
         let mut out = QPoly::zero(self.n);
         for (m, c) in &self.terms {
             let e = m.0[i];
@@ -218,7 +220,7 @@ impl QPoly {
     }
 
     /// The terms of total degree at most `max_degree`.
-    pub fn truncated(&self, max_degree: usize) -> QPoly {
+    pub fn truncated(&self, max_degree: usize) -> QPoly<C> {
         QPoly {
             n: self.n,
             terms: self
@@ -233,6 +235,13 @@ impl QPoly {
     /// Largest total degree of a term (0 for zero).
     pub fn degree(&self) -> usize {
         self.terms.keys().map(Monomial::degree).max().unwrap_or(0)
+    }
+}
+
+impl QPoly {
+    /// `∫_0^ξ p(q, s) ds`, coefficient by coefficient (exact).
+    pub fn integral(&self) -> QPoly {
+        self.map(XiPoly::integral)
     }
 
     /// One line per term: `q0 q1^2: 1/2 ξ - ξ^3`, sorted; `0` when empty.
@@ -250,21 +259,29 @@ impl QPoly {
 }
 
 /// A 3×3 matrix of [`QPoly`], row-major.
-pub type QMat3 = [[QPoly; 3]; 3];
+pub type QMat3<C = XiPoly> = [[QPoly<C>; 3]; 3];
 /// A 3-vector of [`QPoly`].
-pub type QVec3 = [QPoly; 3];
+pub type QVec3<C = XiPoly> = [QPoly<C>; 3];
 
 /// The zero matrix.
-pub fn zero_mat(n: usize) -> QMat3 {
+pub fn zero_mat<C: Coefficient>(n: usize) -> QMat3<C> {
     std::array::from_fn(|_| std::array::from_fn(|_| QPoly::zero(n)))
 }
 
-/// The identity matrix.
+/// The identity matrix (exact).
 pub fn identity_mat(n: usize) -> QMat3 {
+    identity_mat_in((), n)
+}
+
+/// The identity matrix in the ring `C`.
+pub fn identity_mat_in<C: Coefficient>(context: C::Context, n: usize) -> QMat3<C> {
     std::array::from_fn(|r| {
         std::array::from_fn(|c| {
             if r == c {
-                QPoly::constant(n, XiPoly::one())
+                QPoly::constant(
+                    n,
+                    C::constant(context, <C::Scalar as crate::ring::Scalar>::ratio(1, 1)),
+                )
             } else {
                 QPoly::zero(n)
             }
@@ -273,7 +290,7 @@ pub fn identity_mat(n: usize) -> QMat3 {
 }
 
 /// `a · b`, skipping zero entries.
-pub fn mat_mul(a: &QMat3, b: &QMat3) -> QMat3 {
+pub fn mat_mul<C: Coefficient>(a: &QMat3<C>, b: &QMat3<C>) -> QMat3<C> {
     let n = a[0][0].n();
     std::array::from_fn(|r| {
         std::array::from_fn(|c| {
@@ -287,7 +304,7 @@ pub fn mat_mul(a: &QMat3, b: &QMat3) -> QMat3 {
 }
 
 /// The skew matrix `ã` of `a`, with `ã b = a × b`.
-pub fn skew(a: &QVec3) -> QMat3 {
+pub fn skew<C: Coefficient>(a: &QVec3<C>) -> QMat3<C> {
     let n = a[0].n();
     let z = || QPoly::zero(n);
     [

@@ -4,7 +4,8 @@
 use ritz::{Field, FieldSpec};
 
 use crate::basis::trial_function;
-use crate::qpoly::{QMat3, QPoly, QVec3, identity_mat, mat_mul, skew};
+use crate::qpoly::{QMat3, QPoly, QVec3, identity_mat_in, mat_mul, skew};
+use crate::ring::Coefficient;
 use crate::xipoly::XiPoly;
 
 /// A generalised coordinate `q_i` and its exact trial function `ψ_i`.
@@ -49,11 +50,20 @@ pub fn coordinate_names(coordinates: &[CoordinateSpec]) -> Vec<String> {
 
 /// The strain field `f(ξ) = Σ_{i ∈ f} ψ_i(ξ) q_i` as a [`QPoly`] (zero when `f` is inactive).
 pub fn field_polynomial(coordinates: &[CoordinateSpec], field: Field) -> QPoly {
+    field_polynomial_in((), coordinates, field)
+}
+
+/// [`field_polynomial`] in the ring `C`.
+fn field_polynomial_in<C: Coefficient>(
+    context: C::Context,
+    coordinates: &[CoordinateSpec],
+    field: Field,
+) -> QPoly<C> {
     let n = coordinates.len();
     let mut p = QPoly::zero(n);
     for (i, c) in coordinates.iter().enumerate() {
         if c.field == field {
-            p = p.add(&QPoly::linear(n, i, c.trial.clone()));
+            p = p.add(&QPoly::linear(n, i, C::from_exact(context, &c.trial)));
         }
     }
     p
@@ -62,13 +72,15 @@ pub fn field_polynomial(coordinates: &[CoordinateSpec], field: Field) -> QPoly {
 /// The terms of the truncated series: `rotation[j−1] = R_ekj`, `displacement[j−1] = u_kj`,
 /// each homogeneous of degree `j` in `q`.
 #[derive(Clone, Debug)]
-pub struct Series {
+pub struct Series<C: Coefficient = XiPoly> {
     /// Number of coordinates.
     pub n: usize,
     /// `R_ek1 … R_ekm`.
-    pub rotation: Vec<QMat3>,
+    pub rotation: Vec<QMat3<C>>,
     /// `u_k1 … u_km`.
-    pub displacement: Vec<QVec3>,
+    pub displacement: Vec<QVec3<C>>,
+    /// The ring's context (the node set of a sampled series).
+    pub context: C::Context,
 }
 
 /// Expands to order `m`:
@@ -76,23 +88,33 @@ pub struct Series {
 /// (the small-shear tangent `kt = e1 + φ` of [3.27]),
 /// `u_kj = ∫_0^ξ (R_ekj e1 + R_ek(j−1) φ) ds` [3.29]–[3.30] (total degree `j`).
 pub fn expand(coordinates: &[CoordinateSpec], order: usize) -> Series {
+    expand_in((), coordinates, order)
+}
+
+/// [`expand`] in the ring `C` (the trial functions brought into it by
+/// [`Coefficient::from_exact`]).
+pub fn expand_in<C: Coefficient>(
+    context: C::Context,
+    coordinates: &[CoordinateSpec],
+    order: usize,
+) -> Series<C> {
     let n = coordinates.len();
-    let curvature: QVec3 =
-        [Field::K1, Field::K2, Field::K3].map(|f| field_polynomial(coordinates, f));
+    let curvature: QVec3<C> =
+        [Field::K1, Field::K2, Field::K3].map(|f| field_polynomial_in(context, coordinates, f));
     let k_skew = skew(&curvature);
-    let phi12 = field_polynomial(coordinates, Field::Phi12);
-    let phi13 = field_polynomial(coordinates, Field::Phi13);
-    let mut previous = identity_mat(n);
+    let phi12 = field_polynomial_in(context, coordinates, Field::Phi12);
+    let phi13 = field_polynomial_in(context, coordinates, Field::Phi13);
+    let mut previous = identity_mat_in(context, n);
     let mut rotation = Vec::with_capacity(order);
     let mut displacement = Vec::with_capacity(order);
     for _ in 1..=order {
         let product = mat_mul(&previous, &k_skew);
-        let r_j: QMat3 = product.map(|row| row.map(|p| p.integral()));
-        let u_j: QVec3 = std::array::from_fn(|a| {
+        let r_j: QMat3<C> = product.map(|row| row.map(|p| p.antiderivative(context)));
+        let u_j: QVec3<C> = std::array::from_fn(|a| {
             r_j[a][0]
                 .add(&previous[a][1].mul(&phi12))
                 .add(&previous[a][2].mul(&phi13))
-                .integral()
+                .antiderivative(context)
         });
         rotation.push(r_j.clone());
         displacement.push(u_j);
@@ -102,13 +124,14 @@ pub fn expand(coordinates: &[CoordinateSpec], order: usize) -> Series {
         n,
         rotation,
         displacement,
+        context,
     }
 }
 
-impl Series {
+impl<C: Coefficient> Series<C> {
     /// The first `order` terms (the series to a lower order: the terms do not depend on
     /// where it is truncated).
-    pub fn truncated(&self, order: usize) -> Series {
+    pub fn truncated(&self, order: usize) -> Series<C> {
         assert!(
             order <= self.order(),
             "cannot extend a series by truncating it"
@@ -117,6 +140,7 @@ impl Series {
             n: self.n,
             rotation: self.rotation[..order].to_vec(),
             displacement: self.displacement[..order].to_vec(),
+            context: self.context,
         }
     }
 
@@ -126,8 +150,8 @@ impl Series {
     }
 
     /// `R_ek^(m) = I + R_ek1 + … + R_ekm`.
-    pub fn total_rotation(&self) -> QMat3 {
-        let mut sum = identity_mat(self.n);
+    pub fn total_rotation(&self) -> QMat3<C> {
+        let mut sum = identity_mat_in(self.context, self.n);
         for term in &self.rotation {
             for r in 0..3 {
                 for c in 0..3 {
@@ -139,8 +163,8 @@ impl Series {
     }
 
     /// `u_k^(m) = u_k1 + … + u_km`.
-    pub fn total_displacement(&self) -> QVec3 {
-        let mut sum: QVec3 = std::array::from_fn(|_| QPoly::zero(self.n));
+    pub fn total_displacement(&self) -> QVec3<C> {
+        let mut sum: QVec3<C> = std::array::from_fn(|_| QPoly::zero(self.n));
         for term in &self.displacement {
             for a in 0..3 {
                 sum[a] = sum[a].add(&term[a]);
@@ -148,7 +172,9 @@ impl Series {
         }
         sum
     }
+}
 
+impl Series {
     /// Readable algebra of every term, for snapshots: one block per `R_ekj[r][c]` and
     /// `u_kj[a]` that is not zero, terms sorted.
     pub fn display(&self, coordinates: &[CoordinateSpec]) -> String {

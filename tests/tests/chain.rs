@@ -1347,14 +1347,14 @@ fn projected_kinematics(
         payload: model.has(scene::Effect::Payload),
     };
     let exact = ritz_codegen::series::coordinates(&model.field_specs());
-    let projection = ritz_codegen::builder::DEFAULT_COST_MODEL
-        .admit(&exact, model.order, model.base, inertia)
-        .ok_or("the cost model declines the projected equations")?;
+    let (equations, tip) =
+        ritz_codegen::builder::uncompiled_tables(&exact, model.order, model.base, inertia, false)
+            .ok_or("the cost model declines the projected equations")?;
     Ok((
         Box::new(ritz::WithProjection {
             kinematics,
-            equations: ritz_codegen::builder::tabulate(&projection),
-            tip: None,
+            equations,
+            tip: Some(tip),
         }),
         coordinates,
     ))

@@ -63,67 +63,114 @@ fn next_term_is_the_first_omitted_series_term() {
     assert_eq!(checked, 3 * (11 + 8 + 12), "variants × amplitudes checked");
 }
 
-/// The uncompiled path's table of the next term (`tabulate_tip`, the series
-/// expanded to `m + 1` and its last term taken at the tip) against the same exact
-/// evaluation, for the fields of every catalogue model at orders 1 to 4.
+/// The tip tables of `specs` at order `m` as the uncompiled path can form them: from the
+/// exact series (`tabulate_tip`, the path above `SAMPLED_MAX_ORDER`) and from the series
+/// in `f64` on Gauss nodes (`tabulate_tip_in::<Nodal>`, the path up to it), with the bound
+/// each is held to, in units of ε of the magnitude: 2 (coefficients rounded once, largest
+/// errors seen 0.22 ε for the next term and 0.67 ε for the pose) and 8 (largest seen
+/// 1.18 ε and 1.03 ε).
+fn tip_tables(
+    specs: &[series::CoordinateSpec],
+    m: usize,
+    next_term: bool,
+) -> [(&'static str, ritz::TabulatedTip, f64); 2] {
+    let translation = ritz_codegen::projection::Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let nodes = ritz_codegen::projection::sampled_nodes(specs, m, translation);
+    [
+        (
+            "exact",
+            ritz_codegen::builder::tabulate_tip(specs, m, next_term),
+            2.0,
+        ),
+        (
+            "sampled",
+            ritz_codegen::builder::tabulate_tip_in::<ritz_codegen::ring::Nodal>(
+                nodes, specs, m, next_term,
+            ),
+            8.0,
+        ),
+    ]
+}
+
+/// The uncompiled path's tables of the next term (the series expanded to `m + 1` and its
+/// last term taken at the tip) against the same exact evaluation, for the fields of every
+/// catalogue model at orders 1 to 4.
 #[test]
 fn tabulated_next_term_is_the_first_omitted_series_term() {
     let mut checked = 0;
+    let mut worst = [0.0f64; 2];
     for model in ritz_catalogue::catalogue() {
         let specs = series::coordinates(model.fields);
         for m in 1..=4 {
-            let tip = ritz_codegen::builder::tabulate_tip(&specs, m, true);
-            let table = tip.next_term.expect("asked for");
-            let mut random = rng(m as u64 + 29);
-            for amplitude in [0.3, 1.0, 2.0] {
-                let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
-                let computed = table.at(&q);
-                let exact = exact_terms(&specs, &q, 1.0, m + 1);
-                // Each entry sums the term's monomials once, from coefficients rounded
-                // once: the largest error seen is 0.22 ε of the term's magnitude
-                // (planar, order 1), so 2 ε bounds it.
-                let magnitude = exact.magnitude(m + 1);
-                let bound = 2.0 * EPSILON * magnitude;
-                let error = next_term_error(&computed, &exact, m);
-                assert!(
-                    error <= bound,
-                    "{} order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e} > {bound:e}",
-                    model.name
-                );
-                checked += 1;
+            for (k, (kind, tip, units)) in tip_tables(&specs, m, true).into_iter().enumerate() {
+                let table = tip.next_term.expect("asked for");
+                let mut random = rng(m as u64 + 29);
+                for amplitude in [0.3, 1.0, 2.0] {
+                    let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
+                    let computed = table.at(&q);
+                    let exact = exact_terms(&specs, &q, 1.0, m + 1);
+                    let magnitude = exact.magnitude(m + 1);
+                    let error = next_term_error(&computed, &exact, m);
+                    worst[k] = worst[k].max(error / (EPSILON * magnitude));
+                    assert!(
+                        error <= units * EPSILON * magnitude,
+                        "{} ({kind}) order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e}",
+                        model.name
+                    );
+                    checked += 1;
+                }
             }
         }
     }
-    assert_eq!(checked, 3 * 4 * 3, "models × orders × amplitudes checked");
+    eprintln!(
+        "next term: largest error {:.2} ε (exact), {:.2} ε (sampled)",
+        worst[0], worst[1]
+    );
+    assert_eq!(
+        checked,
+        2 * 3 * 4 * 3,
+        "kinds × models × orders × amplitudes checked"
+    );
 }
 
-/// The uncompiled path's table of the tip pose (`tabulate_tip`: the truncated series at
-/// `ξ = 1`) against the exact partial sum, for the fields of every catalogue model at
-/// orders 1 to 4.
+/// The uncompiled path's tables of the tip pose (the truncated series at `ξ = 1`) against
+/// the exact partial sum, for the fields of every catalogue model at orders 1 to 4.
 #[test]
 fn tabulated_tip_pose_is_the_truncated_series() {
     let mut checked = 0;
+    let mut worst = [0.0f64; 2];
     for model in ritz_catalogue::catalogue() {
         let specs = series::coordinates(model.fields);
         for m in 1..=4 {
-            let tip = ritz_codegen::builder::tabulate_tip(&specs, m, false);
-            assert!(tip.next_term.is_none());
-            let mut random = rng(m as u64 + 31);
-            for amplitude in [0.3, 1.0, 2.0] {
-                let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
-                let exact = exact_terms(&specs, &q, 1.0, m);
-                let error = exact.rounding_error(m, &tip.pose.at(&q));
-                // Each entry sums its monomials once from coefficients rounded once: the
-                // largest error seen is 0.67 ε of the partial sums' magnitude (2 ε bounds it).
-                let magnitude = exact.magnitude(m);
-                assert!(
-                    error <= 2.0 * EPSILON * magnitude,
-                    "{} order {m} at ∫|K| = {amplitude}: |table − S_m| = {error:e}",
-                    model.name
-                );
-                checked += 1;
+            for (k, (kind, tip, units)) in tip_tables(&specs, m, false).into_iter().enumerate() {
+                assert!(tip.next_term.is_none());
+                let mut random = rng(m as u64 + 31);
+                for amplitude in [0.3, 1.0, 2.0] {
+                    let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
+                    let exact = exact_terms(&specs, &q, 1.0, m);
+                    let error = exact.rounding_error(m, &tip.pose.at(&q));
+                    let magnitude = exact.magnitude(m);
+                    worst[k] = worst[k].max(error / (EPSILON * magnitude));
+                    assert!(
+                        error <= units * EPSILON * magnitude,
+                        "{} ({kind}) order {m} at ∫|K| = {amplitude}: |table − S_m| = {error:e}",
+                        model.name
+                    );
+                    checked += 1;
+                }
             }
         }
     }
-    assert_eq!(checked, 3 * 4 * 3, "models × orders × amplitudes checked");
+    eprintln!(
+        "tip pose: largest error {:.2} ε (exact), {:.2} ε (sampled)",
+        worst[0], worst[1]
+    );
+    assert_eq!(
+        checked,
+        2 * 3 * 4 * 3,
+        "kinds × models × orders × amplitudes checked"
+    );
 }

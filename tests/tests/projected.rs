@@ -763,8 +763,10 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
 }
 
 /// The spin-up scene's link on the generic evaluator with projected equations tabulated
-/// at start-up (the uncompiled path), at `order`.
-fn tabulated_link(scene: &Scene, order: usize) -> (FlexibleLink, Vec<Coordinate>) {
+/// at start-up, at `order`: as the uncompiled path forms them (`sampled`: expanded in
+/// `f64` on Gauss nodes, `ritz_codegen::builder::uncompiled_tables`), or from the exact
+/// rational projection.
+fn tabulated_link(scene: &Scene, order: usize, sampled: bool) -> (FlexibleLink, Vec<Coordinate>) {
     let fields = [ritz::FieldSpec {
         field: ritz::Field::K3,
         basis: ritz::Basis::Legendre,
@@ -772,19 +774,29 @@ fn tabulated_link(scene: &Scene, order: usize) -> (FlexibleLink, Vec<Coordinate>
     }];
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
     let exact = ritz_codegen::series::coordinates(&fields);
-    let projection = ritz_codegen::projection::project(
-        &exact,
-        order,
-        ritz::BaseClass::Planar,
-        ritz_codegen::projection::Inertia {
-            rotary: false,
-            payload: false,
-        },
-    );
+    let inertia = ritz_codegen::projection::Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let equations = if sampled {
+        ritz_codegen::builder::uncompiled_tables(
+            &exact,
+            order,
+            ritz::BaseClass::Planar,
+            inertia,
+            false,
+        )
+        .expect("admitted")
+        .0
+    } else {
+        let projection =
+            ritz_codegen::projection::project(&exact, order, ritz::BaseClass::Planar, inertia);
+        ritz_codegen::builder::tabulate(&projection)
+    };
     let kinematics = ritz::WithProjection {
         kinematics: ritz::reference::generic::GenericKinematics::new(&coordinates, order)
             .expect("order in range"),
-        equations: ritz_codegen::builder::tabulate(&projection),
+        equations,
         tip: None,
     };
     let link =
@@ -799,26 +811,38 @@ fn the_uncompiled_path_tabulates_the_same_equations() {
         .find(|(name, ..)| name == "spin_up.toml")
         .expect("spin_up is shipped");
     // Order 2: the tables against the generated code, residual and tangent.
-    let (mut tabulated, _) = tabulated_link(&scene, 2);
+    let (mut tabulated, _) = tabulated_link(&scene, 2, true);
     assert_eq!(tabulated.assembly(), Assembly::Projected);
     let (mut compiled, _) = pair(&scene.link(), kinematics, coordinates);
     let mut rng = ritz_tests::rng(31);
     let n = compiled.dimension();
+    // The tables are the uncompiled path's (f64 on Gauss nodes): their coefficients are
+    // a few ulps off the exactly rounded ones the generated code holds.
+    let (mut worst_residual, mut worst_matrix) = (0.0f64, 0.0f64);
     for _ in 0..20 {
         let [q, v, a] = random_full_state(&mut rng, &compiled, coordinates);
         let t = rng.random_range(0.0..20.0);
         let (mut r_t, mut r_c) = (DVector::zeros(n), DVector::zeros(n));
         tabulated.residual(t, &q, &v, &a, &mut r_t);
         compiled.residual(t, &q, &v, &a, &mut r_c);
-        assert!(norm_inf((&r_t - &r_c).as_slice()) <= 1e-14 * norm_inf(r_c.as_slice()));
+        let scale = compiled
+            .largest_residual_term()
+            .max(norm_inf(r_c.as_slice()));
+        worst_residual = worst_residual.max(norm_inf((&r_t - &r_c).as_slice()) / scale);
         let (mut s_t, mut s_c) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
         tabulated.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_t);
         compiled.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_c);
-        assert!((&s_t - &s_c).amax() <= 1e-14 * s_c.amax());
+        worst_matrix = worst_matrix.max((&s_t - &s_c).amax() / s_c.amax());
     }
+    eprintln!(
+        "uncompiled order 2 against the generated code: residual {worst_residual:.2e} of its \
+         largest term, iteration matrix {worst_matrix:.2e} of its largest entry"
+    );
+    assert!(worst_residual <= 1e-14, "{worst_residual:e}");
+    assert!(worst_matrix <= 1e-14, "{worst_matrix:e}");
     // Order 3 (no compiled model): the tables against the Gauss points on the generic
     // evaluator.
-    let (tabulated, coordinates) = tabulated_link(&scene, 3);
+    let (tabulated, coordinates) = tabulated_link(&scene, 3, true);
     let mut gauss = FlexibleLink::new(
         &scene.link(),
         Box::new(
@@ -849,7 +873,8 @@ fn rolled_up_states_stay_within_the_monomial_rounding_bound() {
         .replace("modes = 4", "modes = 1");
     let scene = scene::parse(&text, std::path::Path::new("rollup.toml")).expect("parses");
     let order = 32;
-    let (tabulated, coordinates) = tabulated_link(&scene, order);
+    let (tabulated, coordinates) = tabulated_link(&scene, order, false);
+    let (sampled, _) = tabulated_link(&scene, order, true);
     let mut gauss = FlexibleLink::new(
         &scene.link(),
         Box::new(
@@ -889,6 +914,7 @@ fn rolled_up_states_stay_within_the_monomial_rounding_bound() {
             gravity: Vector3::zeros(),
         };
         let (f_t, _, _) = tabulated.inertia_under(&base, &[q], &[v], &[a]);
+        let (f_s, _, _) = sampled.inertia_under(&base, &[q], &[v], &[a]);
         let (f_g, _, _) = gauss.inertia_under(&base, &[q], &[v], &[a]);
         // z at the state (ρ = 0: spin_up has no hub radius), exactly.
         let mut z = vec![0.0; vars.total()];
@@ -919,6 +945,8 @@ fn rolled_up_states_stay_within_the_monomial_rounding_bound() {
             f_g[0],
             absolute / to_f64(&value).abs()
         );
+        // Above `SAMPLED_MAX_ORDER` the uncompiled path projects exactly: the same tables.
+        assert_eq!(f_s[0].to_bits(), f_t[0].to_bits());
         assert!(error <= bound, "{error:e} > {bound:e}");
         assert!(
             relative_to_gauss <= gauss_tolerance,
@@ -1146,4 +1174,112 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
     };
     assert!(tight.admit(&rollup, 32, planar, translation).is_none());
     assert!(tight.admit(&k3(4), 2, planar, translation).is_some());
+}
+
+/// The uncompiled path's projection — expanded in `f64` on Gauss nodes, integrated by the
+/// Gauss rule, each value with a running rounding bound (`ritz_codegen::ring::Nodal`) —
+/// against the exact rational one, on models across the admitted range: every row and
+/// derivative has the same monomials (the exact cancellations are recognised), and each
+/// coefficient agrees to a few ulps of the row's largest.
+#[test]
+fn the_sampled_projection_matches_the_exact_one() {
+    use ritz::{BaseClass, Basis, Field, FieldSpec};
+    use ritz_codegen::projection::{Inertia, project, project_in, sampled_nodes};
+    use ritz_codegen::ring::{Nodal, Scalar};
+    let spec = |field, modes| FieldSpec {
+        field,
+        basis: Basis::Legendre,
+        modes,
+    };
+    let (translation, rotary_payload) = (
+        Inertia {
+            rotary: false,
+            payload: false,
+        },
+        Inertia {
+            rotary: true,
+            payload: true,
+        },
+    );
+    let cases = [
+        (
+            "K3 × 4, order 3",
+            vec![spec(Field::K3, 4)],
+            3,
+            BaseClass::Planar,
+            translation,
+        ),
+        (
+            "K3 × 7, order 2",
+            vec![spec(Field::K3, 7)],
+            2,
+            BaseClass::Planar,
+            translation,
+        ),
+        (
+            "K3 × 1, order 16",
+            vec![spec(Field::K3, 1)],
+            16,
+            BaseClass::Planar,
+            translation,
+        ),
+        (
+            "K1, K2, K3, order 2, rotary and payload, general base",
+            vec![spec(Field::K1, 1), spec(Field::K2, 1), spec(Field::K3, 1)],
+            2,
+            BaseClass::General,
+            rotary_payload,
+        ),
+        (
+            "K3 × 2 and φ12 × 2, order 2, rotary and payload",
+            vec![spec(Field::K3, 2), spec(Field::Phi12, 2)],
+            2,
+            BaseClass::Planar,
+            rotary_payload,
+        ),
+        (
+            "K2, K3 × 2, order 3, rotary",
+            vec![spec(Field::K2, 1), spec(Field::K3, 2)],
+            3,
+            BaseClass::Planar,
+            Inertia {
+                rotary: true,
+                payload: false,
+            },
+        ),
+    ];
+    let mut worst_overall = 0.0f64;
+    for (name, fields, order, base, inertia) in cases {
+        let coordinates = ritz_codegen::series::coordinates(&fields);
+        let exact = project(&coordinates, order, base, inertia);
+        let nodes = sampled_nodes(&coordinates, order, inertia);
+        let sampled = project_in::<Nodal>(nodes, &coordinates, order, base, inertia);
+        let (mut terms, mut worst) = (0, 0.0f64);
+        for ((kind, rows), (_, sampled_rows)) in exact.groups.iter().zip(&sampled.groups) {
+            for (row, (e, s)) in rows.iter().zip(sampled_rows).enumerate() {
+                let exact_polys = std::iter::once(&e.value).chain(e.derivatives.iter().flatten());
+                let sampled_polys = std::iter::once(&s.value).chain(s.derivatives.iter().flatten());
+                for (pe, ps) in exact_polys.zip(sampled_polys) {
+                    let monomials_e: Vec<_> = pe.iter().map(|(m, _)| m).collect();
+                    let monomials_s: Vec<_> = ps.iter().map(|(m, _)| m).collect();
+                    assert_eq!(monomials_e, monomials_s, "{name}: {kind:?} row {row}");
+                    let scale = pe.iter().fold(0.0f64, |m, (_, c)| {
+                        m.max(ritz_codegen::rational::to_f64(c).abs())
+                    });
+                    for ((_, ce), (_, cs)) in pe.iter().zip(ps) {
+                        let difference = (ritz_codegen::rational::to_f64(ce) - cs.to_f64()).abs();
+                        worst = worst.max(difference / scale);
+                    }
+                    terms += pe.len();
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {terms} terms on {} Gauss nodes, worst difference {worst:.2e} of the \
+             row's largest coefficient",
+            nodes.gauss()
+        );
+        worst_overall = worst_overall.max(worst);
+    }
+    assert!(worst_overall <= 1e-12, "{worst_overall:e}");
 }

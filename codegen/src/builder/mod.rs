@@ -31,7 +31,9 @@ mod error;
 mod files;
 mod jobs;
 mod projected;
-pub use projected::{tabulate, tabulate_tip};
+pub use projected::{
+    SAMPLED_MAX_ORDER, tabulate, tabulate_tip, tabulate_tip_in, uncompiled_tables,
+};
 mod report;
 mod settings;
 mod variant;

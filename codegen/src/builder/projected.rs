@@ -10,10 +10,12 @@ use quote::{format_ident, quote};
 use ritz::GroupKind;
 
 use crate::emit::{self, Runtime};
-use crate::projection::{ExactPoly, Projection, Station, reduce};
+use crate::projection::{ExactPoly, Poly, Projection, Station, reduce};
 use crate::qpoly::Monomial;
-use crate::rational::{self, Rational};
+use crate::rational;
+use crate::ring::{Coefficient, Scalar};
 use crate::series::CoordinateSpec;
+use crate::xipoly::XiPoly;
 
 /// The emitted projected equations of one variant.
 pub(super) struct EmittedProjection {
@@ -74,7 +76,8 @@ pub(crate) struct Factored {
 fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, usize)> {
     let mut needed: rustc_hash::FxHashSet<Monomial> = rustc_hash::FxHashSet::default();
     for mut m in used {
-        while m.degree() > 1 && needed.insert(m.clone()) {
+        while m.degree() > 1 && !needed.contains(&m) {
+            needed.insert(m.clone());
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             m.0[last] -= 1;
         }
@@ -96,7 +99,7 @@ fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, 
 /// A hash of a normalised part: its monomials and the bits of its coefficients.
 fn fingerprint(part: &[(Monomial, f64)]) -> u64 {
     use std::hash::{Hash, Hasher};
-    let mut hasher = std::hash::DefaultHasher::new();
+    let mut hasher = rustc_hash::FxHasher::default();
     for (m, c) in part {
         m.hash(&mut hasher);
         c.to_bits().hash(&mut hasher);
@@ -113,7 +116,7 @@ fn same_part(a: &[(Monomial, f64)], b: &[(Monomial, f64)]) -> bool {
             .all(|((ma, ca), (mb, cb))| ma == mb && ca.to_bits() == cb.to_bits())
 }
 
-pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
+pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
     let split = |m: &Monomial| -> (Monomial, Monomial) {
         let mut q = m.clone();
         let mut y = m.clone();
@@ -128,7 +131,7 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
     // Which variables the outputs read.
     let mut read: Vec<bool> = Vec::new();
     for (target, poly) in outputs {
-        let mut by_y: rustc_hash::FxHashMap<Monomial, Vec<(Monomial, &Rational)>> =
+        let mut by_y: rustc_hash::FxHashMap<Monomial, Vec<(Monomial, &S)>> =
             rustc_hash::FxHashMap::default();
         for (m, c) in poly.iter() {
             if read.len() < m.0.len() {
@@ -141,7 +144,7 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
             by_y.entry(y).or_default().push((q, c));
         }
         // In the order of the monomials in y, as a BTreeMap would give them.
-        let mut by_y: Vec<(Monomial, Vec<(Monomial, &Rational)>)> = by_y.into_iter().collect();
+        let mut by_y: Vec<(Monomial, Vec<(Monomial, &S)>)> = by_y.into_iter().collect();
         by_y.sort_by(|a, b| a.0.cmp(&b.0));
         let mut terms = Vec::new();
         for (y, mut exact) in by_y {
@@ -151,11 +154,7 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
                 .into_iter()
                 .enumerate()
                 .map(|(i, (m, c))| {
-                    let normalised = if i == 0 {
-                        1.0
-                    } else {
-                        rational::quotient_to_f64(c, lead)
-                    };
+                    let normalised = if i == 0 { 1.0 } else { c.quotient_to_f64(lead) };
                     (m, normalised)
                 })
                 .collect();
@@ -168,7 +167,7 @@ pub(crate) fn factor(outputs: &[(Target, &ExactPoly)], n: usize) -> Factored {
                     parts.len() - 1
                 }
             };
-            terms.push((y, rational::to_f64(lead), k));
+            terms.push((y, lead.to_f64(), k));
         }
         factored.push((*target, terms));
     }
@@ -381,12 +380,12 @@ fn body(outputs: &[(Target, &ExactPoly)], n: usize) -> Body {
 /// (forces, hub row and energies from one program: the residual's), and a chain link's
 /// root sums (`Row::root_sum`, in that program alone).
 /// Rows `0..n` are forces; a differentiated row after them is the hub row.
-fn functions(
-    rows: &[crate::projection::Row],
+fn functions<S>(
+    rows: &[crate::projection::Row<S>],
     first_row: usize,
     n: usize,
     d: usize,
-) -> [Vec<(Target, &ExactPoly)>; FUNCTIONS] {
+) -> [Vec<(Target, &Poly<S>)>; FUNCTIONS] {
     let [
         mut forces_tangent,
         mut hub,
@@ -441,7 +440,7 @@ const FUNCTIONS: usize = ritz::PROJECTED_FUNCTIONS;
 /// The projected equations as tables the runtime interprets
 /// (`ritz::TabulatedProjection`): the uncompiled path's form of the same factored
 /// program the generator emits, coefficients rounded once.
-pub fn tabulate(projection: &Projection) -> ritz::TabulatedProjection {
+pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProjection {
     let variables = projection.variables;
     let d = variables.differentiated();
     let total = variables.total();
@@ -486,17 +485,29 @@ pub fn tabulate_tip(
     order: usize,
     next_term: bool,
 ) -> ritz::TabulatedTip {
+    tabulate_tip_in::<XiPoly>((), coordinates, order, next_term)
+}
+
+/// [`tabulate_tip`] with the series expanded in the ring `C` (the sampled ring for the
+/// uncompiled path: the tip values by the nodes' integration matrix).
+pub fn tabulate_tip_in<C: Coefficient>(
+    context: C::Context,
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    next_term: bool,
+) -> ritz::TabulatedTip {
     let n = coordinates.len();
-    let series = crate::series::expand(coordinates, order + usize::from(next_term));
-    let table = |rotation: &crate::qpoly::QMat3, displacement: &crate::qpoly::QVec3| {
-        let at_tip = |p: &crate::qpoly::QPoly| reduce(p, Station::Tip);
+    let series =
+        crate::series::expand_in::<C>(context, coordinates, order + usize::from(next_term));
+    let table = |rotation: &crate::qpoly::QMat3<C>, displacement: &crate::qpoly::QVec3<C>| {
+        let at_tip = |p: &crate::qpoly::QPoly<C>| reduce(p, Station::Tip, context);
         // Column-major R, then u: the layout of ritz::TabulatedPose.
-        let entries: Vec<ExactPoly> = (0..3)
+        let entries: Vec<Poly<C::Scalar>> = (0..3)
             .flat_map(|col| (0..3).map(move |row| (row, col)))
             .map(|(row, col)| at_tip(&rotation[row][col]))
             .chain(displacement.iter().map(at_tip))
             .collect();
-        let outputs: Vec<(Target, &ExactPoly)> = entries
+        let outputs: Vec<(Target, &Poly<C::Scalar>)> = entries
             .iter()
             .enumerate()
             .filter(|(_, p)| !p.is_empty())
@@ -509,6 +520,44 @@ pub fn tabulate_tip(
         pose: table(&truncated.total_rotation(), &truncated.total_displacement()),
         next_term: next_term.then(|| table(&series.rotation[order], &series.displacement[order])),
     }
+}
+
+/// The highest order at which the uncompiled path projects in `f64`
+/// ([`uncompiled_tables`]). Above it the roll-up's cancellation defeats `f64`: the
+/// coefficients of high powers of `q` are sums whose terms exceed them by factors like
+/// `2^k`, and at `4π` their errors, times `q^k`, reach the row (one `K3` mode at 4π,
+/// row error over `Σ|terms|`: 2e-15 at order 16, 3e-6 at order 24, 2e-5 at order 32,
+/// `scratch`-measured in the session of 2026-12-24; the exact projection keeps 1.4e-11
+/// at order 32, `tests/tests/projected.rs`).
+pub const SAMPLED_MAX_ORDER: usize = 16;
+
+/// The uncompiled path's tables of a model (start-up, no compiler): the projected
+/// equations by the default cost model, expanded and integrated in `f64` on the Gauss
+/// nodes of [`crate::projection::sampled_nodes`] up to [`SAMPLED_MAX_ORDER`]
+/// ([`crate::projection::CostModel::admit_sampled`]: no rational arithmetic), in exact
+/// rationals above; and the tip pose with, when `next_term`, the first omitted series
+/// term. `None` where the cost model sends the model to the Gauss points.
+pub fn uncompiled_tables(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    base: ritz::BaseClass,
+    inertia: crate::projection::Inertia,
+    next_term: bool,
+) -> Option<(ritz::TabulatedProjection, ritz::TabulatedTip)> {
+    let cost = super::DEFAULT_COST_MODEL;
+    if order > SAMPLED_MAX_ORDER {
+        let projection = cost.admit(coordinates, order, base, inertia)?;
+        return Some((
+            tabulate(&projection),
+            tabulate_tip(coordinates, order, next_term),
+        ));
+    }
+    let projection = cost.admit_sampled(coordinates, order, base, inertia)?;
+    let nodes = crate::projection::sampled_nodes(coordinates, order, inertia);
+    Some((
+        tabulate(&projection),
+        tabulate_tip_in::<crate::ring::Nodal>(nodes, coordinates, order, next_term),
+    ))
 }
 
 fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {
