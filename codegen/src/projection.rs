@@ -491,9 +491,14 @@ impl Dots for Nodal {
                 }
             }
         }
-        let mut sums: Poly<Approx> = sums.into_iter().filter(|(_, s)| !s.is_zero()).collect();
-        sums.sort_by(|a, b| a.0.cmp(&b.0));
-        sums
+        // Sorted by monomial (degree first), each degree computed once.
+        let mut sums: Vec<(usize, Monomial, Approx)> = sums
+            .into_iter()
+            .filter(|(_, s)| !s.is_zero())
+            .map(|(m, s)| (m.degree(), m, s))
+            .collect();
+        sums.sort_unstable_by(|a, b| a.0.cmp(&b.0).then_with(|| b.1.0.cmp(&a.1.0)));
+        sums.into_iter().map(|(_, m, s)| (m, s)).collect()
     }
 }
 

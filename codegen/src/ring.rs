@@ -35,6 +35,10 @@ pub trait Scalar: Clone + Debug {
     fn to_f64(&self) -> f64;
     /// `self / lead` in `f64` (exact scalars: the exact quotient rounded once).
     fn quotient_to_f64(&self, lead: &Self) -> f64;
+    /// How far apart, relative to their size, two normalised coefficients of a factored
+    /// program may be and still share code: `0` for exact scalars (the same `f64` to the
+    /// bit), a few thousand ulps for computed ones, whose last bits are rounding.
+    const SHARED_WITHIN: f64 = 0.0;
 }
 
 impl Scalar for Rational {
@@ -155,6 +159,9 @@ pub struct Approx {
 }
 
 impl Scalar for Approx {
+    /// 2^-40 ≈ 9e-13: 4096 ulps, ten times the largest coefficient error seen (2.2e-13 of
+    /// the row's largest, seven Legendre modes at order 2).
+    const SHARED_WITHIN: f64 = 1.0 / (1u64 << 40) as f64;
     fn zero() -> Self {
         Approx {
             value: 0.0,

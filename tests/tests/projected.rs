@@ -1283,3 +1283,29 @@ fn the_sampled_projection_matches_the_exact_one() {
     }
     assert!(worst_overall <= 1e-12, "{worst_overall:e}");
 }
+
+#[test]
+#[ignore]
+fn scratch_operations() {
+    use ritz::ProjectedEquations;
+    use ritz_codegen::projection::{Inertia, project};
+    let c = ritz_codegen::series::coordinates(&[ritz::FieldSpec {
+        field: ritz::Field::K3,
+        basis: ritz::Basis::Legendre,
+        modes: 4,
+    }]);
+    let tr = Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let exact = ritz_codegen::builder::tabulate(&project(&c, 3, ritz::BaseClass::Planar, tr));
+    let (sampled, _) =
+        ritz_codegen::builder::uncompiled_tables(&c, 3, ritz::BaseClass::Planar, tr, true).unwrap();
+    for t in [&exact, &sampled] {
+        let l = t.layout();
+        eprintln!(
+            "values {} tangent {} monomials {}",
+            l.operations_values, l.operations_tangent, l.monomials
+        );
+    }
+}

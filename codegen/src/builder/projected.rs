@@ -96,78 +96,98 @@ fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, 
         .collect()
 }
 
-/// A hash of a normalised part: its monomials and the bits of its coefficients.
-fn fingerprint(part: &[(Monomial, f64)]) -> u64 {
+/// A hash of a normalised part: its monomials' exponents in `q` and the leading 20 bits of
+/// its coefficients' significands, so that parts equal within [`Scalar::SHARED_WITHIN`]
+/// almost always meet (values a few ulps apart straddle a 2^-20 boundary about once in
+/// 10^7; the parts are then compared in full).
+fn fingerprint<'a>(part: impl Iterator<Item = (&'a [u8], &'a f64)>) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut hasher = rustc_hash::FxHasher::default();
     for (m, c) in part {
         m.hash(&mut hasher);
-        c.to_bits().hash(&mut hasher);
+        (c.to_bits() >> 32).hash(&mut hasher);
     }
     hasher.finish()
 }
 
-/// Two normalised parts with the same monomials and the same coefficients to the bit:
-/// the emitted code is the same for both, so one of them serves.
-fn same_part(a: &[(Monomial, f64)], b: &[(Monomial, f64)]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .all(|((ma, ca), (mb, cb))| ma == mb && ca.to_bits() == cb.to_bits())
+/// [`Monomial`]'s order on exponent slices of the same length whose degrees are given.
+fn monomial_order(a: (&[u8], usize), b: (&[u8], usize)) -> std::cmp::Ordering {
+    a.1.cmp(&b.1).then_with(|| b.0.cmp(a.0))
+}
+
+/// The exponents `e` as a monomial in `total` variables, after `offset` zeros (a part in
+/// `y` alone) or followed by zeros (a part in `q` alone).
+fn padded(offset: usize, e: &[u8], total: usize) -> Monomial {
+    let mut exponents = vec![0; total];
+    exponents[offset..offset + e.len()].copy_from_slice(e);
+    Monomial(exponents)
 }
 
 pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
-    let split = |m: &Monomial| -> (Monomial, Monomial) {
-        let mut q = m.clone();
-        let mut y = m.clone();
-        q.0[n..].iter_mut().for_each(|e| *e = 0);
-        y.0[..n].iter_mut().for_each(|e| *e = 0);
-        (q, y)
-    };
+    let degree = |e: &[u8]| e.iter().map(|&x| usize::from(x)).sum::<usize>();
     let mut parts: Vec<QPart> = Vec::new();
     // The parts by fingerprint (indices into `parts`).
-    let mut index: std::collections::HashMap<u64, Vec<usize>> = std::collections::HashMap::new();
+    let mut index: rustc_hash::FxHashMap<u64, Vec<usize>> = rustc_hash::FxHashMap::default();
     let mut factored = Vec::new();
     // Which variables the outputs read.
     let mut read: Vec<bool> = Vec::new();
+    let mut normalised: Vec<f64> = Vec::new();
     for (target, poly) in outputs {
-        let mut by_y: rustc_hash::FxHashMap<Monomial, Vec<(Monomial, &S)>> =
+        // The terms by their exponents in y, each as its exponents in q, their degree and
+        // its coefficient (borrowed: a part is copied only when it is new).
+        type Term<'a, S> = (&'a [u8], usize, &'a S);
+        let mut by_y: rustc_hash::FxHashMap<&[u8], Vec<Term<'_, S>>> =
             rustc_hash::FxHashMap::default();
+        let mut total = 0;
         for (m, c) in poly.iter() {
-            if read.len() < m.0.len() {
-                read.resize(m.0.len(), false);
+            total = m.0.len();
+            if read.len() < total {
+                read.resize(total, false);
             }
             for (r, &e) in read.iter_mut().zip(&m.0) {
                 *r |= e > 0;
             }
-            let (q, y) = split(m);
-            by_y.entry(y).or_default().push((q, c));
+            let (q, y) = m.0.split_at(n);
+            by_y.entry(y).or_default().push((q, degree(q), c));
         }
         // In the order of the monomials in y, as a BTreeMap would give them.
-        let mut by_y: Vec<(Monomial, Vec<(Monomial, &S)>)> = by_y.into_iter().collect();
-        by_y.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut by_y: Vec<(&[u8], usize, Vec<Term<'_, S>>)> =
+            by_y.into_iter().map(|(y, t)| (y, degree(y), t)).collect();
+        by_y.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
         let mut terms = Vec::new();
-        for (y, mut exact) in by_y {
-            exact.sort_by(|a, b| a.0.cmp(&b.0));
-            let lead = exact[0].1;
-            let part: QPart = exact
-                .into_iter()
-                .enumerate()
-                .map(|(i, (m, c))| {
-                    let normalised = if i == 0 { 1.0 } else { c.quotient_to_f64(lead) };
-                    (m, normalised)
-                })
-                .collect();
-            let candidates = index.entry(fingerprint(&part)).or_default();
-            let k = match candidates.iter().find(|&&k| same_part(&parts[k], &part)) {
+        for (y, _, mut exact) in by_y {
+            exact.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
+            let lead = exact[0].2;
+            normalised.clear();
+            normalised.extend(exact.iter().enumerate().map(|(i, (_, _, c))| {
+                if i == 0 { 1.0 } else { c.quotient_to_f64(lead) }
+            }));
+            let fingerprint = fingerprint(exact.iter().map(|t| t.0).zip(&normalised));
+            let candidates = index.entry(fingerprint).or_default();
+            let same = |k: &usize| {
+                let part = &parts[*k];
+                part.len() == exact.len()
+                    && part.iter().zip(&exact).zip(&normalised).all(|(((m, a), t), b)| {
+                        m.0[..n] == *t.0
+                            && (a.to_bits() == b.to_bits()
+                                || (a - b).abs() <= S::SHARED_WITHIN * a.abs().max(b.abs()))
+                    })
+            };
+            let k = match candidates.iter().find(|k| same(k)) {
                 Some(&k) => k,
                 None => {
                     candidates.push(parts.len());
-                    parts.push(part);
+                    parts.push(
+                        exact
+                            .iter()
+                            .zip(&normalised)
+                            .map(|(t, &c)| (padded(0, t.0, total), c))
+                            .collect(),
+                    );
                     parts.len() - 1
                 }
             };
-            terms.push((y, lead.to_f64(), k));
+            terms.push((padded(n, y, total), lead.to_f64(), k));
         }
         factored.push((*target, terms));
     }
@@ -456,6 +476,13 @@ pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProject
         });
         let lists = functions(rows, row, variables.n, d);
         row += rows.len();
+        if std::env::var_os("RITZ_SCRATCH").is_some() {
+            let counts: Vec<usize> = lists
+                .iter()
+                .map(|l| l.iter().map(|(_, p)| p.len()).sum())
+                .collect();
+            eprintln!("{kind:?}: terms per function {counts:?}");
+        }
         let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
         operations_values += factored[4].operations();
         operations_tangent += factored[0].operations();
