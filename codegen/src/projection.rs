@@ -437,6 +437,14 @@ pub(crate) fn reduce<C: Coefficient>(
 /// of polynomials: the exact one on integer forms ([`XiPoly`]), the sampled one by the
 /// Gauss rule ([`Nodal`]).
 pub trait Dots: Coefficient {
+    /// The series to `order` in this ring.
+    fn series(
+        context: Self::Context,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+    ) -> crate::series::Series<Self> {
+        expand_in::<Self>(context, coordinates, order)
+    }
     /// A vector prepared for its products (once, however many it enters).
     type Forms;
     /// The prepared form of `x`.
@@ -461,6 +469,36 @@ impl Dots for XiPoly {
 }
 
 impl Dots for Nodal {
+    /// Expanded exactly and sampled: the antiderivatives of the oscillating trial
+    /// functions lose digits in `f64`.
+    fn series(
+        nodes: &'static Nodes,
+        coordinates: &[CoordinateSpec],
+        order: usize,
+    ) -> crate::series::Series<Nodal> {
+        let exact = crate::series::expand(coordinates, order);
+        let sample = |p: &QPoly| -> QPoly<Nodal> {
+            let mut out = QPoly::zero(p.n());
+            for (m, c) in p.terms() {
+                out.add_term(m.clone(), Nodal::from_exact(nodes, c));
+            }
+            out
+        };
+        crate::series::Series {
+            n: exact.n,
+            rotation: exact
+                .rotation
+                .iter()
+                .map(|r| r.each_ref().map(|row| row.each_ref().map(sample)))
+                .collect(),
+            displacement: exact
+                .displacement
+                .iter()
+                .map(|u| u.each_ref().map(sample))
+                .collect(),
+            context: nodes,
+        }
+    }
     type Forms = QVec3<Nodal>;
     fn forms(x: &QVec3<Nodal>) -> QVec3<Nodal> {
         x.clone()
@@ -738,7 +776,7 @@ pub fn project_in<C: Dots>(
     };
     let g = &algebra;
     let d = Some(variables.differentiated());
-    let series = expand_in::<C>(context, coordinates, order);
+    let series = C::series(context, coordinates, order);
     let rotation: QMat3<C> = series
         .total_rotation()
         .map(|row| row.map(|p| algebra.embed(&p)));

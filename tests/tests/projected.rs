@@ -1178,9 +1178,11 @@ fn the_cost_model_weighs_the_rounding_at_large_amplitude() {
 
 /// The uncompiled path's projection — expanded in `f64` on Gauss nodes, integrated by the
 /// Gauss rule, each value with a running rounding bound (`ritz_codegen::ring::Nodal`) —
-/// against the exact rational one, on models across the admitted range: every row and
-/// derivative has the same monomials (the exact cancellations are recognised), and each
-/// coefficient agrees to a few ulps of the row's largest.
+/// against the exact rational one, on models across the range it serves (order ≤
+/// `SAMPLED_MAX_ORDER`, the cost model's limit): every row and derivative has the same
+/// monomials (the exact cancellations are recognised), each coefficient agrees to a few
+/// ulps of the row's largest, and at 4π, where high powers of `q` count, each polynomial
+/// to a few hundred ulps of the sum of its terms' magnitudes.
 #[test]
 fn the_sampled_projection_matches_the_exact_one() {
     use ritz::{BaseClass, Basis, Field, FieldSpec};
@@ -1248,13 +1250,13 @@ fn the_sampled_projection_matches_the_exact_one() {
             },
         ),
     ];
-    let mut worst_overall = 0.0f64;
+    let (mut worst_overall, mut worst_amplitude_overall) = (0.0f64, 0.0f64);
     for (name, fields, order, base, inertia) in cases {
         let coordinates = ritz_codegen::series::coordinates(&fields);
         let exact = project(&coordinates, order, base, inertia);
         let nodes = sampled_nodes(&coordinates, order, inertia);
         let sampled = project_in::<Nodal>(nodes, &coordinates, order, base, inertia);
-        let (mut terms, mut worst) = (0, 0.0f64);
+        let (mut terms, mut worst, mut worst_at_amplitude) = (0, 0.0f64, 0.0f64);
         for ((kind, rows), (_, sampled_rows)) in exact.groups.iter().zip(&sampled.groups) {
             for (row, (e, s)) in rows.iter().zip(sampled_rows).enumerate() {
                 let exact_polys = std::iter::once(&e.value).chain(e.derivatives.iter().flatten());
@@ -1270,42 +1272,47 @@ fn the_sampled_projection_matches_the_exact_one() {
                         let difference = (ritz_codegen::rational::to_f64(ce) - cs.to_f64()).abs();
                         worst = worst.max(difference / scale);
                     }
+                    // At large amplitude, where the high powers of q count: each coordinate
+                    // alone at ±4π (|ψ| ≤ 1: a total curvature of at most 4π), every other
+                    // variable 1; the difference over the sum of the terms' magnitudes.
+                    let n = exact.variables.n;
+                    for i in 0..n {
+                        for q in [-2.0 * std::f64::consts::TAU, 2.0 * std::f64::consts::TAU] {
+                            let power = |m: &ritz_codegen::qpoly::Monomial| {
+                                if m.0[..n].iter().enumerate().any(|(k, &e)| k != i && e > 0) {
+                                    0.0
+                                } else {
+                                    q.powi(i32::from(m.0[i]))
+                                }
+                            };
+                            let (mut difference, mut magnitude) = (0.0f64, 0.0f64);
+                            for ((m, ce), (_, cs)) in pe.iter().zip(ps) {
+                                let ce = ritz_codegen::rational::to_f64(ce);
+                                difference += (ce - cs.to_f64()) * power(m);
+                                magnitude += (ce * power(m)).abs();
+                            }
+                            if magnitude > 0.0 {
+                                worst_at_amplitude =
+                                    worst_at_amplitude.max(difference.abs() / magnitude);
+                            }
+                        }
+                    }
                     terms += pe.len();
                 }
             }
         }
         eprintln!(
             "{name}: {terms} terms on {} Gauss nodes, worst difference {worst:.2e} of the \
-             row's largest coefficient",
+             row's largest coefficient, {worst_at_amplitude:.2e} of the terms' magnitude at 4π",
             nodes.gauss()
         );
         worst_overall = worst_overall.max(worst);
+        worst_amplitude_overall = worst_amplitude_overall.max(worst_at_amplitude);
     }
-    assert!(worst_overall <= 1e-12, "{worst_overall:e}");
-}
-
-#[test]
-#[ignore]
-fn scratch_operations() {
-    use ritz::ProjectedEquations;
-    use ritz_codegen::projection::{Inertia, project};
-    let c = ritz_codegen::series::coordinates(&[ritz::FieldSpec {
-        field: ritz::Field::K3,
-        basis: ritz::Basis::Legendre,
-        modes: 4,
-    }]);
-    let tr = Inertia {
-        rotary: false,
-        payload: false,
-    };
-    let exact = ritz_codegen::builder::tabulate(&project(&c, 3, ritz::BaseClass::Planar, tr));
-    let (sampled, _) =
-        ritz_codegen::builder::uncompiled_tables(&c, 3, ritz::BaseClass::Planar, tr, true).unwrap();
-    for t in [&exact, &sampled] {
-        let l = t.layout();
-        eprintln!(
-            "values {} tangent {} monomials {}",
-            l.operations_values, l.operations_tangent, l.monomials
-        );
-    }
+    // Measured: 3.9e-15 and 8.9e-14, both seven Legendre modes at order 2.
+    assert!(worst_overall <= 2e-14, "{worst_overall:e}");
+    assert!(
+        worst_amplitude_overall <= 5e-13,
+        "{worst_amplitude_overall:e}"
+    );
 }

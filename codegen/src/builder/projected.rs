@@ -136,6 +136,7 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
         // The terms by their exponents in y, each as its exponents in q, their degree and
         // its coefficient (borrowed: a part is copied only when it is new).
         type Term<'a, S> = (&'a [u8], usize, &'a S);
+        type Group<'a, S> = (&'a [u8], usize, Vec<Term<'a, S>>);
         let mut by_y: rustc_hash::FxHashMap<&[u8], Vec<Term<'_, S>>> =
             rustc_hash::FxHashMap::default();
         let mut total = 0;
@@ -151,7 +152,7 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
             by_y.entry(y).or_default().push((q, degree(q), c));
         }
         // In the order of the monomials in y, as a BTreeMap would give them.
-        let mut by_y: Vec<(&[u8], usize, Vec<Term<'_, S>>)> =
+        let mut by_y: Vec<Group<'_, S>> =
             by_y.into_iter().map(|(y, t)| (y, degree(y), t)).collect();
         by_y.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
         let mut terms = Vec::new();
@@ -167,11 +168,15 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
             let same = |k: &usize| {
                 let part = &parts[*k];
                 part.len() == exact.len()
-                    && part.iter().zip(&exact).zip(&normalised).all(|(((m, a), t), b)| {
-                        m.0[..n] == *t.0
-                            && (a.to_bits() == b.to_bits()
-                                || (a - b).abs() <= S::SHARED_WITHIN * a.abs().max(b.abs()))
-                    })
+                    && part
+                        .iter()
+                        .zip(&exact)
+                        .zip(&normalised)
+                        .all(|(((m, a), t), b)| {
+                            m.0[..n] == *t.0
+                                && (a.to_bits() == b.to_bits()
+                                    || (a - b).abs() <= S::SHARED_WITHIN * a.abs().max(b.abs()))
+                        })
             };
             let k = match candidates.iter().find(|k| same(k)) {
                 Some(&k) => k,
@@ -476,13 +481,6 @@ pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProject
         });
         let lists = functions(rows, row, variables.n, d);
         row += rows.len();
-        if std::env::var_os("RITZ_SCRATCH").is_some() {
-            let counts: Vec<usize> = lists
-                .iter()
-                .map(|l| l.iter().map(|(_, p)| p.len()).sum())
-                .collect();
-            eprintln!("{kind:?}: terms per function {counts:?}");
-        }
         let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
         operations_values += factored[4].operations();
         operations_tangent += factored[0].operations();
@@ -551,11 +549,11 @@ pub fn tabulate_tip_in<C: Coefficient>(
 
 /// The highest order at which the uncompiled path projects in `f64`
 /// ([`uncompiled_tables`]). Above it the roll-up's cancellation defeats `f64`: the
-/// coefficients of high powers of `q` are sums whose terms exceed them by factors like
-/// `2^k`, and at `4π` their errors, times `q^k`, reach the row (one `K3` mode at 4π,
-/// row error over `Σ|terms|`: 2e-15 at order 16, 3e-6 at order 24, 2e-5 at order 32,
-/// `scratch`-measured in the session of 2026-12-24; the exact projection keeps 1.4e-11
-/// at order 32, `tests/tests/projected.rs`).
+/// coefficients of high powers of `q` carry errors that the powers, at `4π`, bring up to
+/// the row. One `K3` mode at 4π, the worst difference from the exact projection over the
+/// sum of the terms' magnitudes (measured in the session of 2026-12-24): 2.4e-15 at order
+/// 16, 2.0e-13 at order 24, 2.0e-11 at order 32, where that sum is 3.6e4 times the value
+/// (`tests/tests/projected.rs`: the exact tables stay within `ε Σ|terms|` there).
 pub const SAMPLED_MAX_ORDER: usize = 16;
 
 /// The uncompiled path's tables of a model (start-up, no compiler): the projected
