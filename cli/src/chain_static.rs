@@ -72,7 +72,10 @@ pub(crate) fn build_with_sources(
     let mut failure = None;
     let mut sources = Vec::new();
     let chain = scene.chain(|k, model| {
-        match choose_model(compiled, model, &scene.file, &format!("link[{k}].model")) {
+        // A chain's link: every row (the root sums carry it to its predecessor).
+        let table = format!("link[{k}].model");
+        let uses = ritz_codegen::projection::Uses::ALL;
+        match choose_model(compiled, model, &scene.file, &table, uses) {
             Ok(chosen) => {
                 sources.push((k, chosen.source));
                 Ok((chosen.kinematics, chosen.coordinates.into_owned()))

@@ -121,16 +121,27 @@ pub(crate) fn validate_initial(scene: &Scene) -> Result<(), Failure> {
 
 /// The compiled model of the scene's key, or the generic evaluator.
 pub(crate) fn choose(compiled: &'static [CompiledScene], scene: &Scene) -> Result<Chosen, Failure> {
-    choose_model(compiled, &scene.model, &scene.file, "model")
+    // One link: no root sums, only the scene's tip load, if any, and the base's
+    // derivatives only for a torque-driven hub.
+    let follower = scene.load.as_ref().map(|load| load.follower);
+    let uses = ritz_codegen::projection::Uses {
+        root_sums: false,
+        dead_load: follower == Some(false),
+        follower_load: follower == Some(true),
+        base_tangent: matches!(scene.hub.motion, ritz::scene::HubMotion::Torque { .. }),
+    };
+    choose_model(compiled, &scene.model, &scene.file, "model", uses)
 }
 
-/// The compiled model of `model`'s key, or the generic evaluator; `file` and `table`
-/// (`model`, `link[1].model`) name it in messages.
+/// The compiled model of `model`'s key, or the generic evaluator (whose projected
+/// equations hold the rows of `uses`: what the scene uses); `file` and `table` (`model`,
+/// `link[1].model`) name it in messages.
 pub(crate) fn choose_model(
     compiled: &'static [CompiledScene],
     model: &ModelSpec,
     file: &Path,
     table: &str,
+    uses: ritz_codegen::projection::Uses,
 ) -> Result<Chosen, Failure> {
     let key = model.key();
     if let Some((kinematics, coordinates, variant)) = CompiledScene::find(compiled, &key) {
@@ -142,7 +153,7 @@ pub(crate) fn choose_model(
             },
         });
     }
-    let chosen = generic(model, file, table)?;
+    let chosen = generic(model, file, table, uses)?;
     eprintln!(
         "notice: scene model {key} is not compiled: using the generic evaluator (slower; add \
          the scene under scenes/ and rebuild to compile it)"
@@ -152,7 +163,12 @@ pub(crate) fn choose_model(
 
 /// The generic evaluator (with its second-order jets) for a model that is not compiled:
 /// the coordinates come from the exact bases, as the build script would emit them.
-fn generic(model: &ModelSpec, file: &Path, table: &str) -> Result<Chosen, Failure> {
+fn generic(
+    model: &ModelSpec,
+    file: &Path,
+    table: &str,
+    uses: ritz_codegen::projection::Uses,
+) -> Result<Chosen, Failure> {
     let fields = model.field_specs();
     let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
     let kinematics = ritz::reference::generic::GenericKinematics::new(&coordinates, model.order)
@@ -173,6 +189,7 @@ fn generic(model: &ModelSpec, file: &Path, table: &str) -> Result<Chosen, Failur
         order,
         model.base,
         inertia,
+        uses,
         order < ritz::reference::generic::MAX_ORDER,
     ) {
         Some((equations, tip)) => Box::new(ritz::WithProjection {

@@ -43,6 +43,34 @@ pub type Poly<S> = Vec<(Monomial, S)>;
 /// An exact polynomial in `z`: monomials with rational coefficients.
 pub type ExactPoly = Poly<Rational>;
 
+/// Which of the rows that serve particular uses a projection holds: all of them for a
+/// generated model (any scene may use it), only what its one scene uses on the uncompiled
+/// path. A load group left out is absent from the groups, so a link that has that load
+/// falls back to the Gauss points (`ProjectedWork::new`) rather than miss it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Uses {
+    /// A chain link's root sums (`Row::root_sum`; left out: empty rows).
+    pub root_sums: bool,
+    /// The dead tip load's group.
+    pub dead_load: bool,
+    /// The follower tip load's group.
+    pub follower_load: bool,
+    /// The derivatives by the base's motion (`ω`, `α`, `b`) and those of the hub row:
+    /// the tangent of a torque-driven hub's angle and a chain's couplings (left out:
+    /// empty, for a prescribed hub, whose tangent reads only the `q`, `q̇`, `q̈` columns).
+    pub base_tangent: bool,
+}
+
+impl Uses {
+    /// Every row.
+    pub const ALL: Uses = Uses {
+        root_sums: true,
+        dead_load: true,
+        follower_load: true,
+        base_tangent: true,
+    };
+}
+
 /// One row of the projected equations (exact unless `S` says otherwise).
 #[derive(Clone, Debug)]
 pub struct Row<S = Rational> {
@@ -107,7 +135,7 @@ impl CostModel {
         base: BaseClass,
         inertia: Inertia,
     ) -> Option<Projection> {
-        self.admit_in::<XiPoly>((), coordinates, order, base, inertia)
+        self.admit_in::<XiPoly>((), coordinates, order, base, inertia, Uses::ALL)
     }
 
     /// [`CostModel::admit`] with the expansion in the ring `C`: the sampled ring
@@ -119,11 +147,12 @@ impl CostModel {
         order: usize,
         base: BaseClass,
         inertia: Inertia,
+        uses: Uses,
     ) -> Option<Projection<C::Scalar>> {
         if estimated_monomials(coordinates.len(), order, inertia) > self.monomials {
             return None;
         }
-        let projection = project_in::<C>(context, coordinates, order, base, inertia);
+        let projection = project_in::<C>(context, coordinates, order, base, inertia, uses);
         (rounding_amplification(&projection, coordinates, self.amplitude) <= self.amplification)
             .then_some(projection)
     }
@@ -136,6 +165,7 @@ impl CostModel {
         order: usize,
         base: BaseClass,
         inertia: Inertia,
+        uses: Uses,
     ) -> Option<Projection<Approx>> {
         self.admit_in::<Nodal>(
             sampled_nodes(coordinates, order, inertia),
@@ -143,6 +173,7 @@ impl CostModel {
             order,
             base,
             inertia,
+            uses,
         )
     }
 }
@@ -731,8 +762,17 @@ pub fn differentiate<S: Scalar>(p: &Poly<S>, i: usize) -> Poly<S> {
         .collect()
 }
 
-fn row<S: Scalar>(value: Poly<S>, differentiated: Option<usize>) -> Row<S> {
-    let derivatives = differentiated.map(|d| (0..d).map(|i| differentiate(&value, i)).collect());
+/// A row with, for `Some((d, kept))`, its derivatives by the `d` differentiated
+/// variables, of which those from `kept` on are left empty (not used).
+fn row<S: Scalar>(value: Poly<S>, differentiated: Option<(usize, usize)>) -> Row<S> {
+    let derivatives = differentiated.map(|(d, kept)| {
+        (0..d)
+            .map(|i| match i < kept {
+                true => differentiate(&value, i),
+                false => Vec::new(),
+            })
+            .collect()
+    });
     Row {
         value,
         derivatives,
@@ -756,16 +796,18 @@ pub fn project(
     base: BaseClass,
     inertia: Inertia,
 ) -> Projection {
-    project_in::<XiPoly>((), coordinates, order, base, inertia)
+    project_in::<XiPoly>((), coordinates, order, base, inertia, Uses::ALL)
 }
 
-/// [`project`] with the expansion and the integrals in the ring `C`.
+/// [`project`] with the expansion and the integrals in the ring `C`, holding the rows of
+/// `uses`.
 pub fn project_in<C: Dots>(
     context: C::Context,
     coordinates: &[CoordinateSpec],
     order: usize,
     base: BaseClass,
     inertia: Inertia,
+    uses: Uses,
 ) -> Projection<C::Scalar> {
     let n = coordinates.len();
     let variables = ProjectedVariables { n, base };
@@ -775,7 +817,11 @@ pub fn project_in<C: Dots>(
         context,
     };
     let g = &algebra;
-    let d = Some(variables.differentiated());
+    let d = variables.differentiated();
+    let (force_d, hub_d) = match uses.base_tangent {
+        true => (Some((d, d)), Some((d, d))),
+        false => (Some((d, 3 * n)), Some((d, 0))),
+    };
     let series = C::series(context, coordinates, order);
     let rotation: QMat3<C> = series
         .total_rotation()
@@ -820,9 +866,9 @@ pub fn project_in<C: Dots>(
     let translation = |station: Station| -> Vec<Row<C::Scalar>> {
         let mut rows: Vec<Row<C::Scalar>> = column_forms
             .iter()
-            .map(|c| row(dots(c, &accel_forms, station), d))
+            .map(|c| row(dots(c, &accel_forms, station), force_d))
             .collect();
-        rows.push(row(dots(&arm_forms, &accel_forms, station), d));
+        rows.push(row(dots(&arm_forms, &accel_forms, station), hub_d));
         let kinetic: Poly<C::Scalar> = dots(&velocity_forms, &velocity_forms, station)
             .into_iter()
             .map(|(m, c)| (m, c.times(&half)))
@@ -834,9 +880,15 @@ pub fn project_in<C: Dots>(
         // The root sums of a chain's link: inertia force, momentum, angular momentum
         // about e3 ((p̂ × v̂)₃ = (e3 × p̂)·v̂).
         for c in accel.iter().chain(&velocity) {
-            rows.push(root_sum_row(reduce(c, station, context)));
+            rows.push(root_sum_row(match uses.root_sums {
+                true => reduce(c, station, context),
+                false => Vec::new(),
+            }));
         }
-        rows.push(root_sum_row(dots(&arm_forms, &velocity_forms, station)));
+        rows.push(root_sum_row(match uses.root_sums {
+            true => dots(&arm_forms, &velocity_forms, station),
+            false => Vec::new(),
+        }));
         rows
     };
     let mut groups = vec![(GroupKind::BeamTranslation, translation(Station::Beam))];
@@ -869,21 +921,20 @@ pub fn project_in<C: Dots>(
                         .mul(&omega_s[c])
                         .add(&w.mul(&omega_s_dot[c]))
                         .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
-                    row(reduce(&force, station, context), d)
+                    row(reduce(&force, station, context), force_d)
                 })
                 .collect();
             let hub = axis_dot[c]
                 .mul(&omega_s[c])
                 .add(&axis[c].mul(&omega_s_dot[c]));
-            rows.push(row(reduce(&hub, station, context), d));
+            rows.push(row(reduce(&hub, station, context), hub_d));
             let kinetic = omega_s[c].mul(&omega_s[c]).map(|x| x.scaled(&half));
             rows.push(row(reduce(&kinetic, station, context), None));
             // The section's angular momentum about e3, (Rᵀe3)_c ω_{s,c} (per J_c).
-            rows.push(root_sum_row(reduce(
-                &axis[c].mul(&omega_s[c]),
-                station,
-                context,
-            )));
+            rows.push(root_sum_row(match uses.root_sums {
+                true => reduce(&axis[c].mul(&omega_s[c]), station, context),
+                false => Vec::new(),
+            }));
             rows
         };
         for c in 0..3 {
@@ -915,12 +966,16 @@ pub fn project_in<C: Dots>(
         (0..n)
             .map(|i| {
                 let q = dot(&tip3(&columns[i]), &f).add(&dot(&w_tip[i], &m));
-                row(reduce(&q, Station::Tip, context), d)
+                row(reduce(&q, Station::Tip, context), force_d)
             })
             .collect()
     };
-    groups.push((GroupKind::DeadLoad, load(false)));
-    groups.push((GroupKind::FollowerLoad, load(true)));
+    if uses.dead_load {
+        groups.push((GroupKind::DeadLoad, load(false)));
+    }
+    if uses.follower_load {
+        groups.push((GroupKind::FollowerLoad, load(true)));
+    }
     debug_assert!(
         groups.iter().all(|(kind, rows)| rows.len() == kind.rows(n)),
         "every group has the rows ritz::GroupKind::rows promises"

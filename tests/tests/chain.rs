@@ -1347,9 +1347,15 @@ fn projected_kinematics(
         payload: model.has(scene::Effect::Payload),
     };
     let exact = ritz_codegen::series::coordinates(&model.field_specs());
-    let (equations, tip) =
-        ritz_codegen::builder::uncompiled_tables(&exact, model.order, model.base, inertia, false)
-            .ok_or("the cost model declines the projected equations")?;
+    let (equations, tip) = ritz_codegen::builder::uncompiled_tables(
+        &exact,
+        model.order,
+        model.base,
+        inertia,
+        ritz_codegen::projection::Uses::ALL,
+        false,
+    )
+    .ok_or("the cost model declines the projected equations")?;
     Ok((
         Box::new(ritz::WithProjection {
             kinematics,

@@ -784,6 +784,7 @@ fn tabulated_link(scene: &Scene, order: usize, sampled: bool) -> (FlexibleLink, 
             order,
             ritz::BaseClass::Planar,
             inertia,
+            ritz_codegen::projection::Uses::ALL,
             false,
         )
         .expect("admitted")
@@ -1255,7 +1256,8 @@ fn the_sampled_projection_matches_the_exact_one() {
         let coordinates = ritz_codegen::series::coordinates(&fields);
         let exact = project(&coordinates, order, base, inertia);
         let nodes = sampled_nodes(&coordinates, order, inertia);
-        let sampled = project_in::<Nodal>(nodes, &coordinates, order, base, inertia);
+        let uses = ritz_codegen::projection::Uses::ALL;
+        let sampled = project_in::<Nodal>(nodes, &coordinates, order, base, inertia, uses);
         let (mut terms, mut worst, mut worst_at_amplitude) = (0, 0.0f64, 0.0f64);
         for ((kind, rows), (_, sampled_rows)) in exact.groups.iter().zip(&sampled.groups) {
             for (row, (e, s)) in rows.iter().zip(sampled_rows).enumerate() {
@@ -1315,4 +1317,20 @@ fn the_sampled_projection_matches_the_exact_one() {
         worst_amplitude_overall <= 5e-13,
         "{worst_amplitude_overall:e}"
     );
+}
+
+
+#[test]
+#[ignore]
+fn scratch_operations() {
+    use ritz::ProjectedEquations;
+    use ritz_codegen::projection::{Inertia, Uses};
+    let c = ritz_codegen::series::coordinates(&[ritz::FieldSpec { field: ritz::Field::K3, basis: ritz::Basis::Legendre, modes: 4 }]);
+    let tr = Inertia { rotary: false, payload: false };
+    let one = Uses { root_sums: false, dead_load: false, follower_load: false, base_tangent: false };
+    for uses in [Uses::ALL, one] {
+        let (t, _) = ritz_codegen::builder::uncompiled_tables(&c, 3, ritz::BaseClass::Planar, tr, uses, true).unwrap();
+        let l = t.layout();
+        eprintln!("values {} tangent {} monomials {}", l.operations_values, l.operations_tangent, l.monomials);
+    }
 }

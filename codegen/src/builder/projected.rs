@@ -560,24 +560,26 @@ pub const SAMPLED_MAX_ORDER: usize = 16;
 /// equations by the default cost model, expanded and integrated in `f64` on the Gauss
 /// nodes of [`crate::projection::sampled_nodes`] up to [`SAMPLED_MAX_ORDER`]
 /// ([`crate::projection::CostModel::admit_sampled`]: no rational arithmetic), in exact
-/// rationals above; and the tip pose with, when `next_term`, the first omitted series
-/// term. `None` where the cost model sends the model to the Gauss points.
+/// rationals above, holding the rows of `uses` (what the one scene of the run uses); and
+/// the tip pose with, when `next_term`, the first omitted series term. `None` where the
+/// cost model sends the model to the Gauss points.
 pub fn uncompiled_tables(
     coordinates: &[CoordinateSpec],
     order: usize,
     base: ritz::BaseClass,
     inertia: crate::projection::Inertia,
+    uses: crate::projection::Uses,
     next_term: bool,
 ) -> Option<(ritz::TabulatedProjection, ritz::TabulatedTip)> {
     let cost = super::DEFAULT_COST_MODEL;
     if order > SAMPLED_MAX_ORDER {
-        let projection = cost.admit(coordinates, order, base, inertia)?;
+        let projection = cost.admit_in::<XiPoly>((), coordinates, order, base, inertia, uses)?;
         return Some((
             tabulate(&projection),
             tabulate_tip(coordinates, order, next_term),
         ));
     }
-    let projection = cost.admit_sampled(coordinates, order, base, inertia)?;
+    let projection = cost.admit_sampled(coordinates, order, base, inertia, uses)?;
     let nodes = crate::projection::sampled_nodes(coordinates, order, inertia);
     Some((
         tabulate(&projection),
