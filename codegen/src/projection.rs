@@ -500,13 +500,20 @@ impl Dots for XiPoly {
 }
 
 impl Dots for Nodal {
-    /// Expanded exactly and sampled: the antiderivatives of the oscillating trial
-    /// functions lose digits in `f64`.
+    /// Expanded in `f64` for trial functions up to cubic; above, expanded exactly and
+    /// sampled, since the antiderivatives of oscillating trial functions lose digits in
+    /// `f64`. Measured at 4π against the exact projection (each polynomial's worst
+    /// difference over the sum of its terms' magnitudes, order 2, `K3` Legendre modes,
+    /// `f64` series / exact series): 4 modes (cubic) 1.1e-14 / 3.1e-15 with rotary inertia,
+    /// 5 modes 2.1e-14 / 1.6e-15, 6 modes 3.8e-13 / 2.8e-14, 7 modes 2.4e-12 / 8.9e-14.
     fn series(
         nodes: &'static Nodes,
         coordinates: &[CoordinateSpec],
         order: usize,
     ) -> crate::series::Series<Nodal> {
+        if coordinates.iter().all(|c| c.trial.degree() <= 3) {
+            return expand_in::<Nodal>(nodes, coordinates, order);
+        }
         let exact = crate::series::expand(coordinates, order);
         let sample = |p: &QPoly| -> QPoly<Nodal> {
             let mut out = QPoly::zero(p.n());

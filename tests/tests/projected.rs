@@ -1213,6 +1213,27 @@ fn the_sampled_projection_matches_the_exact_one() {
             translation,
         ),
         (
+            "K3 × 5, order 2",
+            vec![spec(Field::K3, 5)],
+            2,
+            BaseClass::Planar,
+            translation,
+        ),
+        (
+            "K3 × 6, order 2",
+            vec![spec(Field::K3, 6)],
+            2,
+            BaseClass::Planar,
+            translation,
+        ),
+        (
+            "K3 × 4, order 2, rotary",
+            vec![spec(Field::K3, 4)],
+            2,
+            BaseClass::Planar,
+            rotary_payload,
+        ),
+        (
             "K3 × 7, order 2",
             vec![spec(Field::K3, 7)],
             2,
@@ -1311,7 +1332,8 @@ fn the_sampled_projection_matches_the_exact_one() {
         worst_overall = worst_overall.max(worst);
         worst_amplitude_overall = worst_amplitude_overall.max(worst_at_amplitude);
     }
-    // Measured: 3.9e-15 and 8.9e-14, both seven Legendre modes at order 2.
+    // Measured: 7.5e-15 (four modes with rotary inertia, the series in f64) and 8.9e-14
+    // (seven modes, the series exact).
     assert!(worst_overall <= 2e-14, "{worst_overall:e}");
     assert!(
         worst_amplitude_overall <= 5e-13,
@@ -1319,18 +1341,40 @@ fn the_sampled_projection_matches_the_exact_one() {
     );
 }
 
-
 #[test]
 #[ignore]
 fn scratch_operations() {
     use ritz::ProjectedEquations;
     use ritz_codegen::projection::{Inertia, Uses};
-    let c = ritz_codegen::series::coordinates(&[ritz::FieldSpec { field: ritz::Field::K3, basis: ritz::Basis::Legendre, modes: 4 }]);
-    let tr = Inertia { rotary: false, payload: false };
-    let one = Uses { root_sums: false, dead_load: false, follower_load: false, base_tangent: false };
+    let c = ritz_codegen::series::coordinates(&[ritz::FieldSpec {
+        field: ritz::Field::K3,
+        basis: ritz::Basis::Legendre,
+        modes: 4,
+    }]);
+    let tr = Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let one = Uses {
+        root_sums: false,
+        dead_load: false,
+        follower_load: false,
+        base_tangent: false,
+    };
     for uses in [Uses::ALL, one] {
-        let (t, _) = ritz_codegen::builder::uncompiled_tables(&c, 3, ritz::BaseClass::Planar, tr, uses, true).unwrap();
+        let (t, _) = ritz_codegen::builder::uncompiled_tables(
+            &c,
+            3,
+            ritz::BaseClass::Planar,
+            tr,
+            uses,
+            true,
+        )
+        .unwrap();
         let l = t.layout();
-        eprintln!("values {} tangent {} monomials {}", l.operations_values, l.operations_tangent, l.monomials);
+        eprintln!(
+            "values {} tangent {} monomials {}",
+            l.operations_values, l.operations_tangent, l.monomials
+        );
     }
 }
