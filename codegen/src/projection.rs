@@ -477,7 +477,7 @@ pub trait Dots: Coefficient {
         expand_in::<Self>(context, coordinates, order)
     }
     /// A vector prepared for its products (once, however many it enters).
-    type Forms;
+    type Forms: Sync;
     /// The prepared form of `x`.
     fn forms(x: &QVec3<Self>) -> Self::Forms;
     /// `Σ_c ∫ a_c b_c` (beam) or `Σ_c a_c(1) b_c(1)` (tip), zeros dropped, sorted by monomial.
@@ -871,16 +871,22 @@ pub fn project_in<C: Dots>(
         |a: &C::Forms, b: &C::Forms, station: Station| C::reduced_dot(a, b, station, context);
     let half = C::Scalar::ratio(1, 2);
     let translation = |station: Station| -> Vec<Row<C::Scalar>> {
-        let mut rows: Vec<Row<C::Scalar>> = column_forms
-            .iter()
-            .map(|c| row(dots(c, &accel_forms, station), force_d))
-            .collect();
-        rows.push(row(dots(&arm_forms, &accel_forms, station), hub_d));
-        let kinetic: Poly<C::Scalar> = dots(&velocity_forms, &velocity_forms, station)
-            .into_iter()
-            .map(|(m, c)| (m, c.times(&half)))
-            .collect();
-        rows.push(row(kinetic, None));
+        // The force rows, the hub row and the kinetic energy, one reduced dot product
+        // each, on the cores (`run_jobs`; the same rows in the same order).
+        let jobs: Vec<usize> = (0..n + 2).collect();
+        let mut rows: Vec<Row<C::Scalar>> = crate::builder::run_jobs(&jobs, |&k| {
+            if k < n {
+                row(dots(&column_forms[k], &accel_forms, station), force_d)
+            } else if k == n {
+                row(dots(&arm_forms, &accel_forms, station), hub_d)
+            } else {
+                let kinetic = dots(&velocity_forms, &velocity_forms, station)
+                    .into_iter()
+                    .map(|(m, c)| (m, c.times(&half)))
+                    .collect();
+                row(kinetic, None)
+            }
+        });
         for p in &p_hat {
             rows.push(row(reduce(p, station, context), None));
         }
@@ -919,9 +925,10 @@ pub fn project_in<C: Dots>(
         let omega_s_dot = g.rate3(&omega_s);
         let axis = mat_vec(&rt, &e3);
         let axis_dot = g.rate3(&axis);
+        let coordinates: Vec<usize> = (0..n).collect();
         let rotary = |station: Station, c: usize| -> Vec<Row<C::Scalar>> {
-            let mut rows: Vec<Row<C::Scalar>> = (0..n)
-                .map(|i| {
+            let mut rows: Vec<Row<C::Scalar>> =
+                crate::builder::run_jobs(&coordinates, |&i| {
                     let w = &w_columns[i][c];
                     let force = g
                         .rate(w)
@@ -929,8 +936,7 @@ pub fn project_in<C: Dots>(
                         .add(&w.mul(&omega_s_dot[c]))
                         .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
                     row(reduce(&force, station, context), force_d)
-                })
-                .collect();
+                });
             let hub = axis_dot[c]
                 .mul(&omega_s[c])
                 .add(&axis[c].mul(&omega_s_dot[c]));

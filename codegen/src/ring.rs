@@ -20,7 +20,7 @@ use crate::xipoly::XiPoly;
 
 /// The scalars of a ring: integrals and tip values of its polynomials, the coefficients of
 /// the projected rows.
-pub trait Scalar: Clone + Debug {
+pub trait Scalar: Clone + Debug + Send + Sync {
     /// `0`.
     fn zero() -> Self;
     /// `n / d`.
@@ -66,11 +66,11 @@ impl Scalar for Rational {
 }
 
 /// A polynomial coefficient ring in `ξ`.
-pub trait Coefficient: Clone + Debug + PartialEq {
+pub trait Coefficient: Clone + Debug + PartialEq + Send + Sync {
     /// Its scalars.
     type Scalar: Scalar;
     /// What creating a polynomial needs (the node set).
-    type Context: Copy;
+    type Context: Copy + Send + Sync;
     /// `0`.
     fn zero() -> Self;
     /// `true` for zero (for [`Nodal`], within its rounding bound at every node).

@@ -380,7 +380,7 @@ enum JobResult {
 
 /// Runs `work` on every job, on [`threads_for`] threads (each thread takes the next job
 /// not yet taken); results in the order of `jobs`.
-fn run_jobs<J: Sync, R: Send>(jobs: &[J], work: impl Fn(&J) -> R + Sync) -> Vec<R> {
+pub(crate) fn run_jobs<J: Sync, R: Send>(jobs: &[J], work: impl Fn(&J) -> R + Sync) -> Vec<R> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let threads = threads_for(jobs.len());
     let next = AtomicUsize::new(0);

@@ -30,6 +30,7 @@ use ritz::Path;
 mod error;
 mod files;
 mod jobs;
+pub(crate) use jobs::run_jobs;
 mod projected;
 pub use projected::{
     SAMPLED_MAX_ORDER, tabulate, tabulate_tip, tabulate_tip_in, uncompiled_tables,
