@@ -547,26 +547,36 @@ impl Dots for Nodal {
         station: Station,
         nodes: &'static Nodes,
     ) -> Poly<Approx> {
-        let mut sums: rustc_hash::FxHashMap<Monomial, Approx> = rustc_hash::FxHashMap::default();
-        let mut key = Monomial(Vec::new());
-        for c in 0..3 {
-            for (ma, ca) in a[c].terms() {
-                for (mb, cb) in b[c].terms() {
-                    let value = Nodal::dot(ca, cb, station, nodes);
-                    key.0.clear();
-                    key.0.extend(ma.0.iter().zip(&mb.0).map(|(x, y)| x + y));
-                    let sum = match sums.get_mut(&key) {
-                        Some(sum) => sum,
-                        None => sums.entry(key.clone()).or_insert_with(Approx::zero),
-                    };
-                    let total = sum.value + value.value;
-                    *sum = Approx {
-                        value: total,
-                        error: sum.error + value.error + 0.5 * f64::EPSILON * total.abs(),
-                    };
-                }
-            }
+        let total = a
+            .iter()
+            .chain(b)
+            .flat_map(|x| x.terms())
+            .map(|(m, _)| m.0.len())
+            .next()
+            .unwrap_or(0);
+        let packable = total <= 8 * PACKED_WORDS
+            && a.iter()
+                .chain(b)
+                .flat_map(|x| x.terms())
+                .all(|(m, _)| m.0.iter().all(|&e| e < 128));
+        if packable {
+            // Sorted by monomial: degree first, then the exponents in descending
+            // lexicographic order, which the big-endian words give as integers.
+            let mut sums: Vec<(u64, Packed, Approx)> =
+                nodal_dots(a, b, station, nodes, pack, |x, y| {
+                    std::array::from_fn(|w| x[w] + y[w])
+                })
+                .into_iter()
+                .filter(|(_, s)| !s.is_zero())
+                .map(|(key, s)| (key.iter().map(|w| byte_sum(*w)).sum(), key, s))
+                .collect();
+            sums.sort_unstable_by(|x, y| x.0.cmp(&y.0).then_with(|| y.1.cmp(&x.1)));
+            return sums
+                .into_iter()
+                .map(|(_, key, s)| (unpack(&key, total), s))
+                .collect();
         }
+        let sums = nodal_dots(a, b, station, nodes, Monomial::clone, Monomial::times);
         // Sorted by monomial (degree first), each degree computed once.
         let mut sums: Vec<(usize, Monomial, Approx)> = sums
             .into_iter()
@@ -576,6 +586,64 @@ impl Dots for Nodal {
         sums.sort_unstable_by(|a, b| a.0.cmp(&b.0).then_with(|| b.1.0.cmp(&a.1.0)));
         sums.into_iter().map(|(_, m, s)| (m, s)).collect()
     }
+}
+
+/// Words of a packed monomial: 8 exponents to a `u64`, at most 32 variables.
+const PACKED_WORDS: usize = 4;
+
+/// A monomial's exponents packed 8 to a word, the first in the highest byte (each below
+/// 128, so the sum of two packed monomials is their product's, word by word, without
+/// carries, and the words compare as the exponents do, lexicographically).
+type Packed = [u64; PACKED_WORDS];
+
+fn pack(m: &Monomial) -> Packed {
+    let mut packed = [0; PACKED_WORDS];
+    for (i, &e) in m.0.iter().enumerate() {
+        packed[i / 8] |= u64::from(e) << (56 - 8 * (i % 8));
+    }
+    packed
+}
+
+fn unpack(packed: &Packed, total: usize) -> Monomial {
+    Monomial(
+        (0..total)
+            .map(|i| ((packed[i / 8] >> (56 - 8 * (i % 8))) & 0xff) as u8)
+            .collect(),
+    )
+}
+
+/// The sum of the bytes of `w` (below 256: a packed monomial's degree in one word).
+fn byte_sum(w: u64) -> u64 {
+    w.wrapping_mul(0x0101_0101_0101_0101) >> 56
+}
+
+/// The sums of [`Nodal::dot`] over every pair of terms of `a_c` and `b_c`, by the key of
+/// the pair's monomial (`key` of each term, `product` of two keys).
+fn nodal_dots<K: std::hash::Hash + Eq>(
+    a: &QVec3<Nodal>,
+    b: &QVec3<Nodal>,
+    station: Station,
+    nodes: &'static Nodes,
+    key: impl Fn(&Monomial) -> K,
+    product: impl Fn(&K, &K) -> K,
+) -> Vec<(K, Approx)> {
+    let mut sums: rustc_hash::FxHashMap<K, Approx> = rustc_hash::FxHashMap::default();
+    for c in 0..3 {
+        let terms_b: Vec<(K, &Nodal)> = b[c].terms().map(|(m, x)| (key(m), x)).collect();
+        for (ma, ca) in a[c].terms() {
+            let ka = key(ma);
+            for (kb, cb) in &terms_b {
+                let value = Nodal::dot(ca, cb, station, nodes);
+                let sum = sums.entry(product(&ka, kb)).or_insert_with(Approx::zero);
+                let total = sum.value + value.value;
+                *sum = Approx {
+                    value: total,
+                    error: sum.error + value.error + 0.5 * f64::EPSILON * total.abs(),
+                };
+            }
+        }
+    }
+    sums.into_iter().collect()
 }
 
 /// A term's coefficient as numerators over its polynomial's common denominator, with
@@ -927,16 +995,15 @@ pub fn project_in<C: Dots>(
         let axis_dot = g.rate3(&axis);
         let coordinates: Vec<usize> = (0..n).collect();
         let rotary = |station: Station, c: usize| -> Vec<Row<C::Scalar>> {
-            let mut rows: Vec<Row<C::Scalar>> =
-                crate::builder::run_jobs(&coordinates, |&i| {
-                    let w = &w_columns[i][c];
-                    let force = g
-                        .rate(w)
-                        .mul(&omega_s[c])
-                        .add(&w.mul(&omega_s_dot[c]))
-                        .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
-                    row(reduce(&force, station, context), force_d)
-                });
+            let mut rows: Vec<Row<C::Scalar>> = crate::builder::run_jobs(&coordinates, |&i| {
+                let w = &w_columns[i][c];
+                let force = g
+                    .rate(w)
+                    .mul(&omega_s[c])
+                    .add(&w.mul(&omega_s_dot[c]))
+                    .sub(&omega_s[c].derivative(variables.q(i)).mul(&omega_s[c]));
+                row(reduce(&force, station, context), force_d)
+            });
             let hub = axis_dot[c]
                 .mul(&omega_s[c])
                 .add(&axis[c].mul(&omega_s_dot[c]));

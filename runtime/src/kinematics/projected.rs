@@ -238,51 +238,82 @@ pub struct TabulatedFunction {
     pub slots: usize,
 }
 
+/// A slot index of a [`FlatFunction`]: `u16` where the function has at most 65 536
+/// slots (the tables a tenth smaller, so the streams of a step displace fewer slots from
+/// the cache), else `u32`.
+trait SlotIndex: Copy + Default + std::fmt::Debug {
+    fn from_usize(i: usize) -> Self;
+    fn get(self) -> usize;
+}
+
+impl SlotIndex for u16 {
+    fn from_usize(i: usize) -> Self {
+        u16::try_from(i).expect("checked against the slot count")
+    }
+    fn get(self) -> usize {
+        usize::from(self)
+    }
+}
+
+impl SlotIndex for u32 {
+    fn from_usize(i: usize) -> Self {
+        u32::try_from(i).expect("tables index below 2^32")
+    }
+    fn get(self) -> usize {
+        self as usize
+    }
+}
+
 /// A [`TabulatedFunction`] in contiguous arrays, the form [`TabulatedProjection`] runs:
-/// every sum's and every output's terms in one array each, delimited by end offsets.
-/// The same operations in the same order as the table (and as the emitted code).
+/// every sum's and every output's coefficients and slots in arrays of their own,
+/// delimited by end offsets. The same operations in the same order as the table (and as
+/// the emitted code).
 #[derive(Debug, Default)]
-struct FlatFunction {
-    inputs: Vec<u32>,
-    products: Vec<(u32, u32)>,
-    /// `(c, slot)` of every sum, in order.
-    sum_terms: Vec<(f64, u32)>,
+struct Flat<I> {
+    inputs: Vec<I>,
+    products: Vec<[I; 2]>,
+    /// `c` of every sum's terms, in order.
+    sum_coefficients: Vec<f64>,
+    /// The slot of every sum's terms.
+    sum_slots: Vec<I>,
     /// Where each sum's terms end.
     sum_ends: Vec<u32>,
-    /// `(c, a, b)` of every output, in order.
-    output_terms: Vec<(f64, u32, u32)>,
+    /// `c` of every output's terms `c · slot[a] · slot[b]`, in order.
+    output_coefficients: Vec<f64>,
+    /// `(a, b)` of every output's terms.
+    output_slots: Vec<[I; 2]>,
     /// Per output: where its terms end, whether it is a Jacobian entry, and its index.
     outputs: Vec<(u32, bool, u32)>,
 }
 
-impl FlatFunction {
-    fn new(table: &TabulatedFunction) -> FlatFunction {
-        let index = |i: usize| u32::try_from(i).expect("tables index below 2^32");
-        let mut flat = FlatFunction {
-            inputs: table.inputs.iter().map(|&i| index(i)).collect(),
+impl<I: SlotIndex> Flat<I> {
+    fn new(table: &TabulatedFunction) -> Flat<I> {
+        let end = |i: usize| u32::try_from(i).expect("tables index below 2^32");
+        let mut flat = Flat {
+            inputs: table.inputs.iter().map(|&i| I::from_usize(i)).collect(),
             products: table
                 .products
                 .iter()
-                .map(|&(a, b)| (index(a), index(b)))
+                .map(|&(a, b)| [I::from_usize(a), I::from_usize(b)])
                 .collect(),
-            ..FlatFunction::default()
+            ..Flat::default()
         };
         for sum in &table.sums {
-            flat.sum_terms
-                .extend(sum.iter().map(|&(c, k)| (c, index(k))));
-            flat.sum_ends.push(index(flat.sum_terms.len()));
+            for &(c, k) in sum {
+                flat.sum_coefficients.push(c);
+                flat.sum_slots.push(I::from_usize(k));
+            }
+            flat.sum_ends.push(end(flat.sum_slots.len()));
         }
         for output in &table.outputs {
-            flat.output_terms.extend(
-                output
-                    .terms
-                    .iter()
-                    .map(|&(c, a, b)| (c, index(a), index(b))),
-            );
+            for &(c, a, b) in &output.terms {
+                flat.output_coefficients.push(c);
+                flat.output_slots.push([I::from_usize(a), I::from_usize(b)]);
+            }
             flat.outputs.push((
-                index(flat.output_terms.len()),
+                end(flat.output_slots.len()),
                 output.jacobian,
-                index(output.index),
+                end(output.index),
             ));
         }
         flat
@@ -292,19 +323,20 @@ impl FlatFunction {
         slots[0] = 1.0;
         let mut next = 1;
         for &i in &self.inputs {
-            slots[next] = z[i as usize];
+            slots[next] = z[i.get()];
             next += 1;
         }
-        for &(a, b) in &self.products {
-            slots[next] = slots[a as usize] * slots[b as usize];
+        for &[a, b] in &self.products {
+            slots[next] = slots[a.get()] * slots[b.get()];
             next += 1;
         }
         let mut start = 0;
         for &end in &self.sum_ends {
             let end = end as usize;
-            slots[next] = self.sum_terms[start..end]
+            slots[next] = self.sum_coefficients[start..end]
                 .iter()
-                .map(|&(c, k)| c * slots[k as usize])
+                .zip(&self.sum_slots[start..end])
+                .map(|(&c, &k)| c * slots[k.get()])
                 .sum();
             start = end;
             next += 1;
@@ -312,9 +344,10 @@ impl FlatFunction {
         let mut start = 0;
         for &(end, is_jacobian, index) in &self.outputs {
             let end = end as usize;
-            let value: f64 = self.output_terms[start..end]
+            let value: f64 = self.output_coefficients[start..end]
                 .iter()
-                .map(|&(c, a, b)| c * slots[a as usize] * slots[b as usize])
+                .zip(&self.output_slots[start..end])
+                .map(|(&c, &[a, b])| c * slots[a.get()] * slots[b.get()])
                 .sum();
             start = end;
             if is_jacobian {
@@ -322,6 +355,30 @@ impl FlatFunction {
             } else {
                 values[index as usize] = value;
             }
+        }
+    }
+}
+
+/// A [`Flat`] function with the narrowest slot index its slots allow.
+#[derive(Debug)]
+enum FlatFunction {
+    Narrow(Flat<u16>),
+    Wide(Flat<u32>),
+}
+
+impl FlatFunction {
+    fn new(table: &TabulatedFunction) -> FlatFunction {
+        if table.slots <= usize::from(u16::MAX) + 1 {
+            FlatFunction::Narrow(Flat::new(table))
+        } else {
+            FlatFunction::Wide(Flat::new(table))
+        }
+    }
+
+    fn run(&self, z: &[f64], slots: &mut [f64], values: &mut [f64], jacobian: &mut [f64]) {
+        match self {
+            FlatFunction::Narrow(f) => f.run(z, slots, values, jacobian),
+            FlatFunction::Wide(f) => f.run(z, slots, values, jacobian),
         }
     }
 }
