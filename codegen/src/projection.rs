@@ -245,37 +245,40 @@ pub fn rounding_amplification<S: Scalar>(
     for (_, rows) in &projection.groups {
         for row in rows {
             // The coefficient polynomials: terms grouped by their monomial in y, each
-            // term as its coefficient and the (coordinate, exponent) pairs of its q part.
-            let mut parts: std::collections::BTreeMap<&[u8], Vec<SampledTerm>> =
-                std::collections::BTreeMap::new();
+            // term as its coefficient and, when its monomial in q has one coordinate, that
+            // coordinate and exponent (`None`: constant in q). Terms in two or more
+            // coordinates vanish at every sample (q = 0 or one coordinate moved).
+            let mut parts: rustc_hash::FxHashMap<&[u8], Vec<SampledTerm>> =
+                rustc_hash::FxHashMap::default();
             for (m, c) in &row.value {
                 let (q, y) = m.0.split_at(n);
-                let powers = q
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, e)| **e > 0)
-                    .map(|(i, &e)| (i, i32::from(e)))
-                    .collect();
-                parts.entry(y).or_default().push((c.to_f64(), powers));
+                let mut powers = q.iter().enumerate().filter(|(_, e)| **e > 0);
+                let power = match (powers.next(), powers.next()) {
+                    (None, _) => None,
+                    (Some((i, &e)), None) => Some((i, i32::from(e))),
+                    (Some(_), Some(_)) => continue,
+                };
+                parts.entry(y).or_default().push((c.to_f64(), power));
             }
             for terms in parts.values() {
                 sizes.fill((0.0, 0.0));
-                for (c, powers) in terms {
+                for &(c, power) in terms {
                     // Each sample but q = 0 moves one coordinate: a term in one
-                    // coordinate is nonzero on that coordinate's samples alone, a term in
-                    // two or more on none (skipping its zeros changes no sum).
-                    let range = match powers.as_slice() {
-                        [] => 0..samples.len(),
-                        [(i, _)] => {
+                    // coordinate is nonzero on that coordinate's samples alone.
+                    let range = match power {
+                        None => 0..samples.len(),
+                        Some((i, _)) => {
                             let per = 2 * FRACTIONS as usize;
                             1 + i * per..1 + (i + 1) * per
                         }
-                        _ => continue,
                     };
                     for (q, (value, absolute)) in
                         samples[range.clone()].iter().zip(&mut sizes[range])
                     {
-                        let term = powers.iter().fold(*c, |t, &(i, e)| t * q[i].powi(e));
+                        let term = match power {
+                            None => c,
+                            Some((i, e)) => c * q[i].powi(e),
+                        };
                         *value += term;
                         *absolute += term.abs();
                     }
@@ -292,8 +295,8 @@ pub fn rounding_amplification<S: Scalar>(
 }
 
 /// A term of a coefficient polynomial in [`rounding_amplification`]: its coefficient and
-/// the `(coordinate, exponent)` pairs of its monomial in `q`.
-type SampledTerm = (f64, Vec<(usize, i32)>);
+/// the coordinate and exponent of its monomial in `q` (`None`: constant in `q`).
+type SampledTerm = (f64, Option<(usize, i32)>);
 
 /// Sample amplitudes per sign and coordinate in [`rounding_amplification`].
 const FRACTIONS: i32 = 8;

@@ -76,18 +76,21 @@ pub(crate) struct Factored {
 fn chains(used: impl IntoIterator<Item = Monomial>) -> Vec<(Monomial, Monomial, usize)> {
     let mut needed: rustc_hash::FxHashSet<Monomial> = rustc_hash::FxHashSet::default();
     for mut m in used {
-        while m.degree() > 1 && !needed.contains(&m) {
+        let mut degree = m.degree();
+        while degree > 1 && !needed.contains(&m) {
             needed.insert(m.clone());
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             m.0[last] -= 1;
+            degree -= 1;
         }
     }
-    // Monomial order is by degree first: parents come before children.
-    let mut needed: Vec<Monomial> = needed.into_iter().collect();
-    needed.sort();
+    // Monomial order is by degree first: parents come before children (each degree
+    // computed once; the keys are distinct, so the unstable sort is the order itself).
+    let mut needed: Vec<(usize, Monomial)> = needed.into_iter().map(|m| (m.degree(), m)).collect();
+    needed.sort_unstable_by(|a, b| monomial_order((&a.1.0, a.0), (&b.1.0, b.0)));
     needed
         .into_iter()
-        .map(|m| {
+        .map(|(_, m)| {
             let last = m.0.iter().rposition(|&e| e > 0).expect("degree > 1");
             let mut parent = m.clone();
             parent.0[last] -= 1;
@@ -124,6 +127,16 @@ fn padded(offset: usize, e: &[u8], total: usize) -> Monomial {
 }
 
 pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
+    factor_outputs(outputs, n, true)
+}
+
+/// [`factor`], with the monomial chains only when `chains_too` (else empty: the caller
+/// makes its own).
+fn factor_outputs<S: Scalar>(
+    outputs: &[(Target, &Poly<S>)],
+    n: usize,
+    chains_too: bool,
+) -> Factored {
     let degree = |e: &[u8]| e.iter().map(|&x| usize::from(x)).sum::<usize>();
     let mut parts: Vec<QPart> = Vec::new();
     // The parts by fingerprint (indices into `parts`).
@@ -196,12 +209,17 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
         }
         factored.push((*target, terms));
     }
-    let q_monomials = chains(parts.iter().flatten().map(|(m, _)| m.clone()));
-    let y_monomials = chains(
-        factored
-            .iter()
-            .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
-    );
+    let (q_monomials, y_monomials) = match chains_too {
+        true => (
+            chains(parts.iter().flatten().map(|(m, _)| m.clone())),
+            chains(
+                factored
+                    .iter()
+                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
+            ),
+        ),
+        false => (Vec::new(), Vec::new()),
+    };
     Factored {
         variables: (0..read.len()).filter(|&i| read[i]).collect(),
         q_monomials,
@@ -209,6 +227,72 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
         parts,
         outputs: factored,
     }
+}
+
+/// [`factor`] of several functions' outputs at once, for the tables: a polynomial that
+/// several functions read (a force row's value: the tangent's and the residual's; the hub
+/// row's) is factored once, the parts are found across all of them, and each function then
+/// holds the parts (renumbered in the order it first uses them) and the monomials its own
+/// outputs read.
+fn factor_functions<S: Scalar>(lists: &[Vec<(Target, &Poly<S>)>], n: usize) -> Vec<Factored> {
+    let mut index: rustc_hash::FxHashMap<*const Poly<S>, usize> = rustc_hash::FxHashMap::default();
+    let mut distinct: Vec<(Target, &Poly<S>)> = Vec::new();
+    for &(target, poly) in lists.iter().flatten() {
+        index.entry(std::ptr::from_ref(poly)).or_insert_with(|| {
+            distinct.push((target, poly));
+            distinct.len() - 1
+        });
+    }
+    let all = factor_outputs(&distinct, n, false);
+    lists
+        .iter()
+        .map(|list| {
+            let mut local: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
+            let mut parts: Vec<QPart> = Vec::new();
+            let outputs: Vec<(Target, Vec<FactoredTerm>)> = list
+                .iter()
+                .map(|&(target, poly)| {
+                    let (_, terms) = &all.outputs[index[&std::ptr::from_ref(poly)]];
+                    let terms = terms
+                        .iter()
+                        .map(|(y, scale, k)| {
+                            let own = *local.entry(*k).or_insert_with(|| {
+                                parts.push(all.parts[*k].clone());
+                                parts.len() - 1
+                            });
+                            (y.clone(), *scale, own)
+                        })
+                        .collect();
+                    (target, terms)
+                })
+                .collect();
+            let mut variables = BTreeSet::new();
+            let monomials = parts.iter().flatten().map(|(m, _)| m).chain(
+                outputs
+                    .iter()
+                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y)),
+            );
+            for m in monomials {
+                variables.extend(
+                    m.0.iter()
+                        .enumerate()
+                        .filter(|(_, e)| **e > 0)
+                        .map(|(i, _)| i),
+                );
+            }
+            Factored {
+                variables,
+                q_monomials: chains(parts.iter().flatten().map(|(m, _)| m.clone())),
+                y_monomials: chains(
+                    outputs
+                        .iter()
+                        .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
+                ),
+                parts,
+                outputs,
+            }
+        })
+        .collect()
 }
 
 impl Factored {
@@ -481,7 +565,7 @@ pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProject
         });
         let lists = functions(rows, row, variables.n, d);
         row += rows.len();
-        let factored: Vec<Factored> = lists.iter().map(|l| factor(l, variables.n)).collect();
+        let factored = factor_functions(&lists, variables.n);
         operations_values += factored[4].operations();
         operations_tangent += factored[0].operations();
         let tangent = &factored[0];
