@@ -1340,3 +1340,82 @@ fn the_sampled_projection_matches_the_exact_one() {
         "{worst_amplitude_overall:e}"
     );
 }
+
+/// The uncompiled path's tables hold only what the scene uses (`projection::Uses`): for
+/// the spin-up at order 3 (one link, prescribed hub, no load) the residual and the
+/// iteration matrix of the tailored tables equal those of the full ones (measured: equal
+/// to the bit, 0 and 0); a link with a follower load on tables without the follower group
+/// falls back to the Gauss points instead of missing its load.
+#[test]
+fn tailored_uncompiled_tables_serve_their_scene() {
+    use ritz_codegen::projection::{Inertia, Uses};
+    let text = std::fs::read_to_string(scenes_dir().join("spin_up.toml")).expect("reads");
+    let scene = scene::parse(&text, std::path::Path::new("spin_up.toml")).expect("parses");
+    let fields = scene.model.field_specs();
+    let coordinates = ritz_codegen::series::runtime_coordinates(&fields);
+    let exact = ritz_codegen::series::coordinates(&fields);
+    let order = 3;
+    let translation = Inertia {
+        rotary: false,
+        payload: false,
+    };
+    let tailored = Uses {
+        root_sums: false,
+        dead_load: false,
+        follower_load: false,
+        base_tangent: false,
+    };
+    let link_on = |scene: &Scene, uses: Uses| {
+        let (equations, tip) = ritz_codegen::builder::uncompiled_tables(
+            &exact,
+            order,
+            ritz::BaseClass::Planar,
+            translation,
+            uses,
+            true,
+        )
+        .expect("admitted");
+        let kinematics = ritz::WithProjection {
+            kinematics: ritz::reference::generic::GenericKinematics::new(&coordinates, order)
+                .expect("order in range"),
+            equations,
+            tip: Some(tip),
+        };
+        FlexibleLink::new(&scene.link(), Box::new(kinematics), &coordinates).expect("builds")
+    };
+    let (mut full, mut own) = (link_on(&scene, Uses::ALL), link_on(&scene, tailored));
+    assert_eq!(own.assembly(), Assembly::Projected);
+    let mut rng = ritz_tests::rng(47);
+    let n = full.dimension();
+    let (mut worst_residual, mut worst_matrix) = (0.0f64, 0.0f64);
+    for _ in 0..20 {
+        let [q, v, a] = random_full_state(&mut rng, &full, &coordinates);
+        let t = rng.random_range(0.0..20.0);
+        let (mut r_full, mut r_own) = (DVector::zeros(n), DVector::zeros(n));
+        full.residual(t, &q, &v, &a, &mut r_full);
+        own.residual(t, &q, &v, &a, &mut r_own);
+        worst_residual = worst_residual
+            .max(norm_inf((&r_full - &r_own).as_slice()) / full.largest_residual_term());
+        let (mut s_full, mut s_own) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        full.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_full);
+        own.iteration_matrix(t, &q, &v, &a, 1e-4, 1e-2, &mut s_own);
+        worst_matrix = worst_matrix.max((&s_full - &s_own).amax() / s_full.amax());
+    }
+    eprintln!(
+        "tailored tables: residual {worst_residual:.1e}, iteration matrix {worst_matrix:.1e}"
+    );
+    assert!(worst_residual <= 1e-15, "{worst_residual:e}");
+    assert!(worst_matrix <= 1e-15, "{worst_matrix:e}");
+    // A follower load the tables do not hold: the Gauss points; tables that hold it serve.
+    let loaded_text = format!("{text}\n[load]\nforce = [0.0, 5.0, 0.0]\nfollower = true\n");
+    let loaded = scene::parse(&loaded_text, std::path::Path::new("loaded.toml")).expect("parses");
+    assert_eq!(link_on(&loaded, tailored).assembly(), Assembly::GaussPoints);
+    let with_follower = Uses {
+        follower_load: true,
+        ..tailored
+    };
+    assert_eq!(
+        link_on(&loaded, with_follower).assembly(),
+        Assembly::Projected
+    );
+}
