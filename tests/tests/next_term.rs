@@ -95,29 +95,31 @@ fn tip_tables(
     ]
 }
 
-/// The uncompiled path's tables of the next term (the series expanded to `m + 1` and its
-/// last term taken at the tip) against the same exact evaluation, for the fields of every
-/// catalogue model at orders 1 to 4.
-#[test]
-fn tabulated_next_term_is_the_first_omitted_series_term() {
+/// Checks the tip tables of every catalogue model's fields at orders 1 to 4, both kinds
+/// ([`tip_tables`]), at three amplitudes of a random direction (seeded by `seed` and the
+/// order): `error(tables, specs, q, m)` gives the error and the magnitude it is measured
+/// against. Returns the largest error seen of each kind, in ε of the magnitude.
+fn check_tip_tables(
+    next_term: bool,
+    seed: u64,
+    error: impl Fn(&ritz::TabulatedTip, &[series::CoordinateSpec], &[f64], usize) -> (f64, f64),
+) -> [f64; 2] {
     let mut checked = 0;
     let mut worst = [0.0f64; 2];
     for model in ritz_catalogue::catalogue() {
         let specs = series::coordinates(model.fields);
         for m in 1..=4 {
-            for (k, (kind, tip, units)) in tip_tables(&specs, m, true).into_iter().enumerate() {
-                let table = tip.next_term.expect("asked for");
-                let mut random = rng(m as u64 + 29);
+            for (k, (kind, tip, units)) in tip_tables(&specs, m, next_term).into_iter().enumerate()
+            {
+                assert_eq!(tip.next_term.is_some(), next_term);
+                let mut random = rng(m as u64 + seed);
                 for amplitude in [0.3, 1.0, 2.0] {
                     let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
-                    let computed = table.at(&q);
-                    let exact = exact_terms(&specs, &q, 1.0, m + 1);
-                    let magnitude = exact.magnitude(m + 1);
-                    let error = next_term_error(&computed, &exact, m);
+                    let (error, magnitude) = error(&tip, &specs, &q, m);
                     worst[k] = worst[k].max(error / (EPSILON * magnitude));
                     assert!(
                         error <= units * EPSILON * magnitude,
-                        "{} ({kind}) order {m} at ∫|K| = {amplitude}: |table − exact| = {error:e}",
+                        "{} ({kind}) order {m} at ∫|K| = {amplitude}: error {error:e}",
                         model.name
                     );
                     checked += 1;
@@ -125,14 +127,30 @@ fn tabulated_next_term_is_the_first_omitted_series_term() {
             }
         }
     }
-    eprintln!(
-        "next term: largest error {:.2} ε (exact), {:.2} ε (sampled)",
-        worst[0], worst[1]
-    );
     assert_eq!(
         checked,
         2 * 3 * 4 * 3,
         "kinds × models × orders × amplitudes checked"
+    );
+    worst
+}
+
+/// The uncompiled path's tables of the next term (the series expanded to `m + 1` and its
+/// last term taken at the tip) against the same exact evaluation, for the fields of every
+/// catalogue model at orders 1 to 4.
+#[test]
+fn tabulated_next_term_is_the_first_omitted_series_term() {
+    let worst = check_tip_tables(true, 29, |tip, specs, q, m| {
+        let table = tip.next_term.as_ref().expect("asked for");
+        let exact = exact_terms(specs, q, 1.0, m + 1);
+        (
+            next_term_error(&table.at(q), &exact, m),
+            exact.magnitude(m + 1),
+        )
+    });
+    eprintln!(
+        "next term: largest error {:.2} ε (exact), {:.2} ε (sampled)",
+        worst[0], worst[1]
     );
 }
 
@@ -140,37 +158,12 @@ fn tabulated_next_term_is_the_first_omitted_series_term() {
 /// the exact partial sum, for the fields of every catalogue model at orders 1 to 4.
 #[test]
 fn tabulated_tip_pose_is_the_truncated_series() {
-    let mut checked = 0;
-    let mut worst = [0.0f64; 2];
-    for model in ritz_catalogue::catalogue() {
-        let specs = series::coordinates(model.fields);
-        for m in 1..=4 {
-            for (k, (kind, tip, units)) in tip_tables(&specs, m, false).into_iter().enumerate() {
-                assert!(tip.next_term.is_none());
-                let mut random = rng(m as u64 + 31);
-                for amplitude in [0.3, 1.0, 2.0] {
-                    let q = scaled(&random_direction(&mut random, model.coordinates), amplitude);
-                    let exact = exact_terms(&specs, &q, 1.0, m);
-                    let error = exact.rounding_error(m, &tip.pose.at(&q));
-                    let magnitude = exact.magnitude(m);
-                    worst[k] = worst[k].max(error / (EPSILON * magnitude));
-                    assert!(
-                        error <= units * EPSILON * magnitude,
-                        "{} ({kind}) order {m} at ∫|K| = {amplitude}: |table − S_m| = {error:e}",
-                        model.name
-                    );
-                    checked += 1;
-                }
-            }
-        }
-    }
+    let worst = check_tip_tables(false, 31, |tip, specs, q, m| {
+        let exact = exact_terms(specs, q, 1.0, m);
+        (exact.rounding_error(m, &tip.pose.at(q)), exact.magnitude(m))
+    });
     eprintln!(
         "tip pose: largest error {:.2} ε (exact), {:.2} ε (sampled)",
         worst[0], worst[1]
-    );
-    assert_eq!(
-        checked,
-        2 * 3 * 4 * 3,
-        "kinds × models × orders × amplitudes checked"
     );
 }
