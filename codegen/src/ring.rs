@@ -560,3 +560,60 @@ pub fn nodes(g: usize) -> &'static Nodes {
     made.push(leaked);
     leaked
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sampled ring's integrals against the closed forms `∫₀^x ξ^k = x^{k+1}/(k+1)` and
+    /// `∫₀¹ ξ^k = 1/(k+1)`: exact (to a few ulps) up to the degrees the node count allows,
+    /// and each result within its own rounding bound.
+    #[test]
+    fn nodal_integrals_are_exact_up_to_their_degree() {
+        let g = 6;
+        let nodes = nodes(g);
+        let mut worst: f64 = 0.0;
+        for k in 0..g {
+            let p = Nodal::from_exact(nodes, &XiPoly::monomial(k)).antiderivative(nodes);
+            let (values, errors) = p.split();
+            for (i, &x) in nodes.points.iter().enumerate() {
+                let exact = x.powi(k as i32 + 1) / (k as f64 + 1.0);
+                let difference = (values[i] - exact).abs();
+                assert!(difference <= errors[i], "k = {k}, node {i}: {difference:e}");
+                worst = worst.max(difference);
+            }
+        }
+        for k in 0..2 * g {
+            let integral = Nodal::from_exact(nodes, &XiPoly::monomial(k)).over_beam(nodes);
+            let difference = (integral.value - 1.0 / (k as f64 + 1.0)).abs();
+            assert!(difference <= integral.error, "k = {k}: {difference:e}");
+            worst = worst.max(difference);
+        }
+        // Measured: 4.4e-16 (2 ulps of 1).
+        assert!(worst <= 2e-15, "{worst:e}");
+    }
+
+    /// An exact cancellation is zero in the sampled ring, a small true value is not.
+    #[test]
+    fn nodal_cancellations_are_recognised() {
+        let nodes = nodes(8);
+        let xi = Nodal::xi(nodes);
+        let square = xi.times(&xi);
+        // ξ² − ξ·ξ: zero; (1 + ξ)² − 1 − 2ξ − ξ²: zero after rounding at every node.
+        assert!(square.plus(&xi.times(&xi).negated()).is_zero());
+        let one = Nodal::constant(nodes, Approx::ratio(1, 1));
+        let shifted = one.plus(&xi);
+        let expanded = shifted
+            .times(&shifted)
+            .plus(&one.negated())
+            .plus(&xi.times_integer(2).negated())
+            .plus(&square.negated());
+        assert!(expanded.is_zero());
+        // 1e-6 ξ is far above its rounding bound.
+        let small = xi.scaled(&Approx {
+            value: 1e-6,
+            error: 0.0,
+        });
+        assert!(!small.plus(&Nodal::zero()).is_zero());
+    }
+}
