@@ -235,10 +235,12 @@ fn factor_outputs<S: Scalar>(
 /// holds the parts (renumbered in the order it first uses them) and the monomials its own
 /// outputs read.
 fn factor_functions<S: Scalar>(lists: &[Vec<(Target, &Poly<S>)>], n: usize) -> Vec<Factored> {
-    let mut index: rustc_hash::FxHashMap<*const Poly<S>, usize> = rustc_hash::FxHashMap::default();
+    // The polynomials by address (the lists borrow them from the rows).
+    let address = |poly: &Poly<S>| std::ptr::from_ref(poly) as usize;
+    let mut index: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
     let mut distinct: Vec<(Target, &Poly<S>)> = Vec::new();
     for &(target, poly) in lists.iter().flatten() {
-        index.entry(std::ptr::from_ref(poly)).or_insert_with(|| {
+        index.entry(address(poly)).or_insert_with(|| {
             distinct.push((target, poly));
             distinct.len() - 1
         });
@@ -252,7 +254,7 @@ fn factor_functions<S: Scalar>(lists: &[Vec<(Target, &Poly<S>)>], n: usize) -> V
             let outputs: Vec<(Target, Vec<FactoredTerm>)> = list
                 .iter()
                 .map(|&(target, poly)| {
-                    let (_, terms) = &all.outputs[index[&std::ptr::from_ref(poly)]];
+                    let (_, terms) = &all.outputs[index[&address(poly)]];
                     let terms = terms
                         .iter()
                         .map(|(y, scale, k)| {
@@ -663,12 +665,18 @@ pub fn uncompiled_tables(
             tabulate_tip(coordinates, order, next_term),
         ));
     }
-    let projection = cost.admit_sampled(coordinates, order, base, inertia, uses)?;
     let nodes = crate::projection::sampled_nodes(coordinates, order, inertia);
-    Some((
-        tabulate(&projection),
-        tabulate_tip_in::<crate::ring::Nodal>(nodes, coordinates, order, next_term),
-    ))
+    // The tip tables on a second thread while the projection's serial part (the series,
+    // the acceleration) runs.
+    std::thread::scope(|scope| {
+        let tip = scope
+            .spawn(|| tabulate_tip_in::<crate::ring::Nodal>(nodes, coordinates, order, next_term));
+        let tables = cost
+            .admit_sampled(coordinates, order, base, inertia, uses)
+            .map(|projection| tabulate(&projection));
+        let tip = tip.join().expect("the tip tables do not panic");
+        tables.map(|tables| (tables, tip))
+    })
 }
 
 fn group_tokens(kind: GroupKind, rt: &Runtime) -> TokenStream {
