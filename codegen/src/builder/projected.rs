@@ -673,7 +673,13 @@ pub fn uncompiled_tables(
             .spawn(|| tabulate_tip_in::<crate::ring::Nodal>(nodes, coordinates, order, next_term));
         let tables = cost
             .admit_sampled(coordinates, order, base, inertia, uses)
-            .map(|projection| tabulate(&projection));
+            .map(|projection| {
+                let tables = tabulate(&projection);
+                // Freeing the projection's many small allocations (0.3 ms of the order-3
+                // spin-up's set-up) is left to a thread of its own: nothing waits for it.
+                std::thread::spawn(move || drop(projection));
+                tables
+            });
         let tip = tip.join().expect("the tip tables do not panic");
         tables.map(|tables| (tables, tip))
     })
