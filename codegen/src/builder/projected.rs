@@ -231,70 +231,85 @@ fn factor_outputs<S: Scalar>(
 
 /// [`factor`] of several functions' outputs at once, for the tables: a polynomial that
 /// several functions read (a force row's value: the tangent's and the residual's; the hub
-/// row's) is factored once, the parts are found across all of them, and each function then
-/// holds the parts (renumbered in the order it first uses them) and the monomials its own
-/// outputs read.
-fn factor_functions<S: Scalar>(lists: &[Vec<(Target, &Poly<S>)>], n: usize) -> Vec<Factored> {
-    // The polynomials by address (the lists borrow them from the rows).
-    let address = |poly: &Poly<S>| std::ptr::from_ref(poly) as usize;
-    let mut index: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
-    let mut distinct: Vec<(Target, &Poly<S>)> = Vec::new();
-    for &(target, poly) in lists.iter().flatten() {
-        index.entry(address(poly)).or_insert_with(|| {
-            distinct.push((target, poly));
-            distinct.len() - 1
-        });
+/// row's) is factored once and the parts are found across all of them
+/// ([`Union::new`]); each function then holds the parts (renumbered in the order it first
+/// uses them) and the monomials its own outputs read ([`Union::share`]).
+struct Union {
+    /// The distinct polynomials' index, by address (the lists borrow them from the rows).
+    index: rustc_hash::FxHashMap<usize, usize>,
+    /// Their factored outputs and the parts (no monomial chains).
+    all: Factored,
+}
+
+impl Union {
+    fn new<S: Scalar>(lists: &[Vec<(Target, &Poly<S>)>], n: usize) -> Union {
+        let mut index: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
+        let mut distinct: Vec<(Target, &Poly<S>)> = Vec::new();
+        for &(target, poly) in lists.iter().flatten() {
+            index.entry(address(poly)).or_insert_with(|| {
+                distinct.push((target, poly));
+                distinct.len() - 1
+            });
+        }
+        Union {
+            index,
+            all: factor_outputs(&distinct, n, false),
+        }
     }
-    let all = factor_outputs(&distinct, n, false);
-    lists
-        .iter()
-        .map(|list| {
-            let mut local: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
-            let mut parts: Vec<QPart> = Vec::new();
-            let outputs: Vec<(Target, Vec<FactoredTerm>)> = list
+
+    /// The factored program of one function's `list`.
+    fn share<S: Scalar>(&self, list: &[(Target, &Poly<S>)]) -> Factored {
+        let all = &self.all;
+        let mut local: rustc_hash::FxHashMap<usize, usize> = rustc_hash::FxHashMap::default();
+        let mut parts: Vec<QPart> = Vec::new();
+        let outputs: Vec<(Target, Vec<FactoredTerm>)> = list
+            .iter()
+            .map(|&(target, poly)| {
+                let (_, terms) = &all.outputs[self.index[&address(poly)]];
+                let terms = terms
+                    .iter()
+                    .map(|(y, scale, k)| {
+                        let own = *local.entry(*k).or_insert_with(|| {
+                            parts.push(all.parts[*k].clone());
+                            parts.len() - 1
+                        });
+                        (y.clone(), *scale, own)
+                    })
+                    .collect();
+                (target, terms)
+            })
+            .collect();
+        let mut variables = BTreeSet::new();
+        let monomials = parts.iter().flatten().map(|(m, _)| m).chain(
+            outputs
                 .iter()
-                .map(|&(target, poly)| {
-                    let (_, terms) = &all.outputs[index[&address(poly)]];
-                    let terms = terms
-                        .iter()
-                        .map(|(y, scale, k)| {
-                            let own = *local.entry(*k).or_insert_with(|| {
-                                parts.push(all.parts[*k].clone());
-                                parts.len() - 1
-                            });
-                            (y.clone(), *scale, own)
-                        })
-                        .collect();
-                    (target, terms)
-                })
-                .collect();
-            let mut variables = BTreeSet::new();
-            let monomials = parts.iter().flatten().map(|(m, _)| m).chain(
+                .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y)),
+        );
+        for m in monomials {
+            variables.extend(
+                m.0.iter()
+                    .enumerate()
+                    .filter(|(_, e)| **e > 0)
+                    .map(|(i, _)| i),
+            );
+        }
+        Factored {
+            variables,
+            q_monomials: chains(parts.iter().flatten().map(|(m, _)| m.clone())),
+            y_monomials: chains(
                 outputs
                     .iter()
-                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y)),
-            );
-            for m in monomials {
-                variables.extend(
-                    m.0.iter()
-                        .enumerate()
-                        .filter(|(_, e)| **e > 0)
-                        .map(|(i, _)| i),
-                );
-            }
-            Factored {
-                variables,
-                q_monomials: chains(parts.iter().flatten().map(|(m, _)| m.clone())),
-                y_monomials: chains(
-                    outputs
-                        .iter()
-                        .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
-                ),
-                parts,
-                outputs,
-            }
-        })
-        .collect()
+                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
+            ),
+            parts,
+            outputs,
+        }
+    }
+}
+
+/// A polynomial's address: its identity in the lists, which borrow it from the rows.
+fn address<S>(poly: &Poly<S>) -> usize {
+    std::ptr::from_ref(poly) as usize
 }
 
 impl Factored {
@@ -557,24 +572,57 @@ pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProject
     let total = variables.total();
     let mut row = 0;
     let mut groups = Vec::new();
-    let mut programs = Vec::new();
-    let (mut operations_values, mut operations_tangent, mut monomials) = (0, 0, 0);
+    let mut lists = Vec::new();
     for (kind, rows) in &projection.groups {
         groups.push(ritz::Group {
             kind: *kind,
             first_row: row,
             zero: rows.iter().all(|r| r.value.is_empty()),
         });
-        let lists = functions(rows, row, variables.n, d);
+        lists.push(functions(rows, row, variables.n, d));
         row += rows.len();
-        let factored = factor_functions(&lists, variables.n);
-        operations_values += factored[4].operations();
-        operations_tangent += factored[0].operations();
-        let tangent = &factored[0];
-        monomials = monomials
-            .max(tangent.q_monomials.len() + tangent.y_monomials.len() + tangent.variables.len());
-        programs.push(std::array::from_fn(|k| factored[k].tabulate(total)));
     }
+    let unions: Vec<Union> = lists.iter().map(|l| Union::new(l, variables.n)).collect();
+    // Every function's share of its group's union, and its table, on the cores
+    // (`run_jobs`, one scope for all), the largest first; the results in order.
+    let mut jobs: Vec<(usize, usize)> = (0..lists.len())
+        .flat_map(|g| (0..FUNCTIONS).map(move |k| (g, k)))
+        .collect();
+    let size =
+        |&(g, k): &(usize, usize)| -> usize { lists[g][k].iter().map(|(_, p)| p.len()).sum() };
+    jobs.sort_by_key(|job| std::cmp::Reverse(size(job)));
+    let done = super::run_jobs(&jobs, |&(g, k)| {
+        let factored = unions[g].share(&lists[g][k]);
+        let table = factored.tabulate(total);
+        (factored, table)
+    });
+    let (mut operations_values, mut operations_tangent, mut monomials) = (0, 0, 0);
+    let mut tables: Vec<Vec<Option<ritz::TabulatedFunction>>> =
+        (0..lists.len()).map(|_| vec![None; FUNCTIONS]).collect();
+    let mut spent = Vec::new();
+    for (&(g, k), (factored, table)) in jobs.iter().zip(done) {
+        match k {
+            0 => {
+                operations_tangent += factored.operations();
+                monomials = monomials.max(
+                    factored.q_monomials.len()
+                        + factored.y_monomials.len()
+                        + factored.variables.len(),
+                );
+            }
+            4 => operations_values += factored.operations(),
+            _ => {}
+        }
+        tables[g][k] = Some(table);
+        spent.push(factored);
+    }
+    let programs: Vec<[ritz::TabulatedFunction; FUNCTIONS]> = tables
+        .into_iter()
+        .map(|group| {
+            let mut group = group.into_iter().map(|t| t.expect("every job ran"));
+            std::array::from_fn(|_| group.next().expect("six functions"))
+        })
+        .collect();
     let layout = ritz::ProjectedLayout {
         variables,
         groups: Box::leak(groups.into_boxed_slice()),
@@ -583,7 +631,11 @@ pub fn tabulate<S: Scalar>(projection: &Projection<S>) -> ritz::TabulatedProject
         operations_values,
         operations_tangent,
     };
-    ritz::TabulatedProjection::new(layout, programs)
+    let tables = ritz::TabulatedProjection::new(layout, &programs);
+    // Freeing the intermediate forms (0.3 ms of the order-3 spin-up's set-up) is left to
+    // a thread of its own: nothing waits for it.
+    std::thread::spawn(move || drop((spent, programs)));
+    tables
 }
 
 /// The tip pose `R_ek(1)`, `u_k(1)` of the model with `coordinates` at `order` and its

@@ -400,7 +400,7 @@ impl TabulatedProjection {
     /// functions per group.
     pub fn new(
         layout: ProjectedLayout,
-        functions: Vec<[TabulatedFunction; PROJECTED_FUNCTIONS]>,
+        functions: &[[TabulatedFunction; PROJECTED_FUNCTIONS]],
     ) -> Self {
         let slots = functions
             .iter()
