@@ -127,16 +127,11 @@ fn padded(offset: usize, e: &[u8], total: usize) -> Monomial {
 }
 
 pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
-    factor_outputs(outputs, n, true)
+    factor_outputs(outputs, n).with_chains()
 }
 
-/// [`factor`], with the monomial chains only when `chains_too` (else empty: the caller
-/// makes its own).
-fn factor_outputs<S: Scalar>(
-    outputs: &[(Target, &Poly<S>)],
-    n: usize,
-    chains_too: bool,
-) -> Factored {
+/// [`factor`] without the monomial chains (left empty: [`Factored::with_chains`]).
+fn factor_outputs<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
     let degree = |e: &[u8]| e.iter().map(|&x| usize::from(x)).sum::<usize>();
     let mut parts: Vec<QPart> = Vec::new();
     // The parts by fingerprint (indices into `parts`).
@@ -209,21 +204,10 @@ fn factor_outputs<S: Scalar>(
         }
         factored.push((*target, terms));
     }
-    let (q_monomials, y_monomials) = match chains_too {
-        true => (
-            chains(parts.iter().flatten().map(|(m, _)| m.clone())),
-            chains(
-                factored
-                    .iter()
-                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
-            ),
-        ),
-        false => (Vec::new(), Vec::new()),
-    };
     Factored {
         variables: (0..read.len()).filter(|&i| read[i]).collect(),
-        q_monomials,
-        y_monomials,
+        q_monomials: Vec::new(),
+        y_monomials: Vec::new(),
         parts,
         outputs: factored,
     }
@@ -253,7 +237,7 @@ impl Union {
         }
         Union {
             index,
-            all: factor_outputs(&distinct, n, false),
+            all: factor_outputs(&distinct, n),
         }
     }
 
@@ -295,15 +279,12 @@ impl Union {
         }
         Factored {
             variables,
-            q_monomials: chains(parts.iter().flatten().map(|(m, _)| m.clone())),
-            y_monomials: chains(
-                outputs
-                    .iter()
-                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
-            ),
+            q_monomials: Vec::new(),
+            y_monomials: Vec::new(),
             parts,
             outputs,
         }
+        .with_chains()
     }
 }
 
@@ -313,6 +294,19 @@ fn address<S>(poly: &Poly<S>) -> usize {
 }
 
 impl Factored {
+    /// With the monomial chains its parts and outputs need ([`chains`]).
+    fn with_chains(self) -> Factored {
+        Factored {
+            q_monomials: chains(self.parts.iter().flatten().map(|(m, _)| m.clone())),
+            y_monomials: chains(
+                self.outputs
+                    .iter()
+                    .flat_map(|(_, terms)| terms.iter().map(|(y, _, _)| y.clone())),
+            ),
+            ..self
+        }
+    }
+
     /// A part that is the constant 1 needs no name.
     fn constant_part(&self, k: usize) -> bool {
         self.parts[k].len() == 1 && self.parts[k][0].0.degree() == 0
