@@ -445,7 +445,9 @@ fn derivative3<C: Coefficient>(x: &Vec3<C>, i: usize) -> Vec3<C> {
 /// Where a row's `ξ`-dependence goes: integrated over the beam, or taken at the tip.
 #[derive(Clone, Copy)]
 pub enum Station {
+    /// `∫₀¹ … dξ`.
     Beam,
+    /// At `ξ = 1`.
     Tip,
 }
 
