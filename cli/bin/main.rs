@@ -16,3 +16,9 @@
 fn main() -> std::process::ExitCode {
     ritz_cli::main(&ritz_scenes::COMPILED)
 }
+
+/// mimalloc: the uncompiled set-up (projection and tables, tens of thousands of small
+/// polynomials, freed on other threads) spends a quarter of its instructions in the
+/// allocator; the run itself allocates nothing.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
