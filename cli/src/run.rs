@@ -61,13 +61,26 @@ pub fn run(
     check_out_dir(&out)?;
 
     let setup_start = std::time::Instant::now();
-    let chosen = choose(compiled, &scene)?;
-    let mut link = FlexibleLink::new(&scene.link(), chosen.kinematics, &chosen.coordinates)
-        .map_err(|e| Failure::Input(format!("{}: {e}", scene.file.display())))?;
-    let dimension = link.dimension();
     let duration = scene.simulation.duration;
     let steps = driver::step_count(duration, scene.simulation.step);
-    let recording = driver::Recording::reserve(steps, dimension);
+    // The sample buffers are reserved on a second thread while the model is chosen
+    // (the uncompiled set-up leaves a core idle in its serial parts).
+    let torque_driven = matches!(scene.hub.motion, ritz::scene::HubMotion::Torque { .. });
+    let dimension = scene.model.n_coordinates() + usize::from(torque_driven);
+    let (chosen, recording) = std::thread::scope(|scope| {
+        let recording = scope.spawn(|| driver::Recording::reserve(steps, dimension));
+        let chosen = choose(compiled, &scene);
+        let recording = recording.join().expect("reserving buffers does not panic");
+        (chosen, recording)
+    });
+    let chosen = chosen?;
+    let mut link = FlexibleLink::new(&scene.link(), chosen.kinematics, &chosen.coordinates)
+        .map_err(|e| Failure::Input(format!("{}: {e}", scene.file.display())))?;
+    assert_eq!(
+        link.dimension(),
+        dimension,
+        "the link's coordinates are the model's and a torque-driven hub's angle"
+    );
     let setup = setup_start.elapsed();
 
     let run = with_progress(&scene.file, steps, |tick| {

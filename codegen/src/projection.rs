@@ -395,13 +395,17 @@ fn scale3<C: Coefficient>(a: &Vec3<C>, c: &C::Scalar) -> Vec3<C> {
 }
 
 fn cross<C: Coefficient>(a: &Vec3<C>, b: &Vec3<C>) -> Vec3<C> {
-    let component = |i: usize, j: usize| {
-        let mut out = QPoly::zero(a[0].n());
-        out.add_product(&a[i], &b[j]);
-        out.add_product(&a[j].neg(), &b[i]);
-        out
-    };
-    [component(1, 2), component(2, 0), component(0, 1)]
+    let mut out = std::array::from_fn(|_| QPoly::zero(a[0].n()));
+    add_cross(&mut out, a, b);
+    out
+}
+
+/// `out += a × b`, in place: `out_i += a_j b_k − a_k b_j` for `(i, j, k)` cyclic.
+fn add_cross<C: Coefficient>(out: &mut Vec3<C>, a: &Vec3<C>, b: &Vec3<C>) {
+    for (i, j, k) in [(0, 1, 2), (1, 2, 0), (2, 0, 1)] {
+        out[i].add_product(&a[j], &b[k]);
+        out[i].sub_product(&a[k], &b[j]);
+    }
 }
 
 fn dot<C: Coefficient>(a: &Vec3<C>, b: &Vec3<C>) -> QPoly<C> {
@@ -924,19 +928,20 @@ pub fn project_in<C: Dots>(
     let columns: Vec<Vec3<C>> = (0..n)
         .map(|i| derivative3(&displacement, variables.q(i)))
         .collect();
-    // Â = b + α × p̂ + ω × (ω × p̂) + 2 ω × u̇ + ü.
-    let accel = add3(
-        &add3(&b, &cross(&alpha, &p_hat)),
-        &add3(
-            &cross(&omega, &cross(&omega, &p_hat)),
-            &add3(
-                &scale3(&cross(&omega, &u_dot), &C::Scalar::ratio(2, 1)),
-                &u_ddot,
-            ),
-        ),
-    );
+    // v̂ = ω × p̂ + u̇ and Â = b + α × p̂ + ω × (ω × p̂) + 2 ω × u̇ + ü, summed in place.
+    let omega_p = cross(&omega, &p_hat);
+    let mut accel = b;
+    for (sum, ddot) in accel.iter_mut().zip(&u_ddot) {
+        sum.add_assign(ddot);
+    }
+    add_cross(&mut accel, &alpha, &p_hat);
+    add_cross(&mut accel, &omega, &omega_p);
+    add_cross(&mut accel, &omega, &scale3(&u_dot, &C::Scalar::ratio(2, 1)));
     let arm = cross(&e3, &p_hat);
-    let velocity = add3(&cross(&omega, &p_hat), &u_dot);
+    let mut velocity = omega_p;
+    for (sum, rate) in velocity.iter_mut().zip(&u_dot) {
+        sum.add_assign(rate);
+    }
     let column_forms: Vec<C::Forms> = columns.iter().map(C::forms).collect();
     let (accel_forms, arm_forms, velocity_forms) =
         (C::forms(&accel), C::forms(&arm), C::forms(&velocity));

@@ -169,6 +169,15 @@ impl<C: Coefficient> QPoly<C> {
         }
     }
 
+    /// `self −= a · b`, in place (no intermediate product).
+    pub fn sub_product(&mut self, a: &QPoly<C>, b: &QPoly<C>) {
+        for (ma, ca) in &a.terms {
+            for (mb, cb) in &b.terms {
+                self.add_term(ma.times(mb), ca.times(cb).negated());
+            }
+        }
+    }
+
     /// `self − other`.
     pub fn sub(&self, other: &QPoly<C>) -> QPoly<C> {
         self.add(&other.neg())
