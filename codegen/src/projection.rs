@@ -240,58 +240,63 @@ pub fn rounding_amplification<S: Scalar>(
             }
         }
     }
-    let mut worst: f64 = 0.0;
-    let mut sizes = vec![(0.0, 0.0); samples.len()];
-    for (_, rows) in &projection.groups {
-        for row in rows {
-            // The coefficient polynomials: terms grouped by their monomial in y, each
-            // term as its coefficient and, when its monomial in q has one coordinate, that
-            // coordinate and exponent (`None`: constant in q). Terms in two or more
-            // coordinates vanish at every sample (q = 0 or one coordinate moved).
-            let mut parts: rustc_hash::FxHashMap<&[u8], Vec<SampledTerm>> =
-                rustc_hash::FxHashMap::default();
-            for (m, c) in &row.value {
-                let (q, y) = m.0.split_at(n);
-                let mut powers = q.iter().enumerate().filter(|(_, e)| **e > 0);
-                let power = match (powers.next(), powers.next()) {
-                    (None, _) => None,
-                    (Some((i, &e)), None) => Some((i, i32::from(e))),
-                    (Some(_), Some(_)) => continue,
-                };
-                parts.entry(y).or_default().push((c.to_f64(), power));
-            }
-            for terms in parts.values() {
-                sizes.fill((0.0, 0.0));
-                for &(c, power) in terms {
-                    // Each sample but q = 0 moves one coordinate: a term in one
-                    // coordinate is nonzero on that coordinate's samples alone.
-                    let range = match power {
-                        None => 0..samples.len(),
-                        Some((i, _)) => {
-                            let per = 2 * FRACTIONS as usize;
-                            1 + i * per..1 + (i + 1) * per
-                        }
-                    };
-                    for (q, (value, absolute)) in
-                        samples[range.clone()].iter().zip(&mut sizes[range])
-                    {
-                        let term = match power {
-                            None => c,
-                            Some((i, e)) => c * q[i].powi(e),
-                        };
-                        *value += term;
-                        *absolute += term.abs();
+    // Row by row on the cores (`run_jobs`); the largest ratio is the same in any order.
+    let rows: Vec<&Row<S>> = projection
+        .groups
+        .iter()
+        .flat_map(|(_, rows)| rows)
+        .collect();
+    let worst_of = |row: &&Row<S>| -> f64 {
+        let mut worst: f64 = 0.0;
+        let mut sizes = vec![(0.0, 0.0); samples.len()];
+        // The coefficient polynomials: terms grouped by their monomial in y, each
+        // term as its coefficient and, when its monomial in q has one coordinate, that
+        // coordinate and exponent (`None`: constant in q). Terms in two or more
+        // coordinates vanish at every sample (q = 0 or one coordinate moved).
+        let mut parts: rustc_hash::FxHashMap<&[u8], Vec<SampledTerm>> =
+            rustc_hash::FxHashMap::default();
+        for (m, c) in &row.value {
+            let (q, y) = m.0.split_at(n);
+            let mut powers = q.iter().enumerate().filter(|(_, e)| **e > 0);
+            let power = match (powers.next(), powers.next()) {
+                (None, _) => None,
+                (Some((i, &e)), None) => Some((i, i32::from(e))),
+                (Some(_), Some(_)) => continue,
+            };
+            parts.entry(y).or_default().push((c.to_f64(), power));
+        }
+        for terms in parts.values() {
+            sizes.fill((0.0, 0.0));
+            for &(c, power) in terms {
+                // Each sample but q = 0 moves one coordinate: a term in one
+                // coordinate is nonzero on that coordinate's samples alone.
+                let range = match power {
+                    None => 0..samples.len(),
+                    Some((i, _)) => {
+                        let per = 2 * FRACTIONS as usize;
+                        1 + i * per..1 + (i + 1) * per
                     }
+                };
+                for (q, (value, absolute)) in samples[range.clone()].iter().zip(&mut sizes[range]) {
+                    let term = match power {
+                        None => c,
+                        Some((i, e)) => c * q[i].powi(e),
+                    };
+                    *value += term;
+                    *absolute += term.abs();
                 }
-                let size = sizes.iter().fold(0.0_f64, |m, s| m.max(s.0.abs()));
-                let magnitude = sizes.iter().fold(0.0_f64, |m, s| m.max(s.1));
-                if size > 0.0 {
-                    worst = worst.max(magnitude / size);
-                }
+            }
+            let size = sizes.iter().fold(0.0_f64, |m, s| m.max(s.0.abs()));
+            let magnitude = sizes.iter().fold(0.0_f64, |m, s| m.max(s.1));
+            if size > 0.0 {
+                worst = worst.max(magnitude / size);
             }
         }
-    }
-    worst
+        worst
+    };
+    crate::builder::run_jobs(&rows, worst_of)
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
 /// A term of a coefficient polynomial in [`rounding_amplification`]: its coefficient and
@@ -447,7 +452,7 @@ fn derivative3<C: Coefficient>(x: &Vec3<C>, i: usize) -> Vec3<C> {
 }
 
 /// Where a row's `ξ`-dependence goes: integrated over the beam, or taken at the tip.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 pub enum Station {
     /// `∫₀¹ … dξ`.
     Beam,
@@ -637,12 +642,25 @@ fn nodal_dots<K: std::hash::Hash + Eq>(
     product: impl Fn(&K, &K) -> K,
 ) -> Vec<(K, Approx)> {
     let mut sums: rustc_hash::FxHashMap<K, Approx> = rustc_hash::FxHashMap::default();
+    let mut values = Vec::new();
     for c in 0..3 {
         let terms_b: Vec<(K, &Nodal)> = b[c].terms().map(|(m, x)| (key(m), x)).collect();
+        let beam = (station == Station::Beam)
+            .then(|| crate::ring::NodeMajor::new(terms_b.iter().map(|(_, x)| *x), nodes));
         for (ma, ca) in a[c].terms() {
             let ka = key(ma);
-            for (kb, cb) in &terms_b {
-                let value = Nodal::dot(ca, cb, station, nodes);
+            match &beam {
+                Some(beam) => Nodal::dots_into(ca, beam, nodes, &mut values),
+                None => {
+                    values.clear();
+                    values.extend(
+                        terms_b
+                            .iter()
+                            .map(|(_, cb)| Nodal::dot(ca, cb, station, nodes)),
+                    );
+                }
+            }
+            for ((kb, _), value) in terms_b.iter().zip(&values) {
                 let sum = sums.entry(product(&ka, kb)).or_insert_with(Approx::zero);
                 let total = sum.value + value.value;
                 *sum = Approx {
@@ -907,9 +925,8 @@ pub fn project_in<C: Dots>(
         false => (Some((d, 3 * n)), Some((d, 0))),
     };
     let series = C::series(context, coordinates, order);
-    let rotation: QMat3<C> = series
-        .total_rotation()
-        .map(|row| row.map(|p| algebra.embed(&p)));
+    // The rotation R(ξ) for the rotary and payload rows and the tip loads.
+    let needs_rotation = inertia.rotary || inertia.payload || uses.dead_load || uses.follower_load;
     let displacement: Vec3<C> = series.total_displacement().map(|p| algebra.embed(&p));
 
     let omega = g.vector(|j| variables.omega(j));
@@ -937,22 +954,39 @@ pub fn project_in<C: Dots>(
     add_cross(&mut accel, &alpha, &p_hat);
     add_cross(&mut accel, &omega, &omega_p);
     add_cross(&mut accel, &omega, &scale3(&u_dot, &C::Scalar::ratio(2, 1)));
-    let arm = cross(&e3, &p_hat);
     let mut velocity = omega_p;
     for (sum, rate) in velocity.iter_mut().zip(&u_dot) {
         sum.add_assign(rate);
     }
+    let rotation: Option<QMat3<C>> = needs_rotation.then(|| {
+        series
+            .total_rotation()
+            .map(|row| row.map(|p| algebra.embed(&p)))
+    });
     let column_forms: Vec<C::Forms> = columns.iter().map(C::forms).collect();
-    let (accel_forms, arm_forms, velocity_forms) =
-        (C::forms(&accel), C::forms(&arm), C::forms(&velocity));
+    let (accel_forms, arm_forms, velocity_forms) = (
+        C::forms(&accel),
+        C::forms(&cross(&e3, &p_hat)),
+        C::forms(&velocity),
+    );
     let dots =
         |a: &C::Forms, b: &C::Forms, station: Station| C::reduced_dot(a, b, station, context);
     let half = C::Scalar::ratio(1, 2);
     let translation = |station: Station| -> Vec<Row<C::Scalar>> {
         // The force rows, the hub row and the kinetic energy, one reduced dot product
         // each, on the cores (`run_jobs`; the same rows in the same order).
-        let jobs: Vec<usize> = (0..n + 2).collect();
-        let mut rows: Vec<Row<C::Scalar>> = crate::builder::run_jobs(&jobs, |&k| {
+        // The largest products first (pairs of terms), so that the last job is short.
+        let pairs =
+            |a: &Vec3<C>, b: &Vec3<C>| -> usize { (0..3).map(|c| a[c].len() * b[c].len()).sum() };
+        let mut jobs: Vec<usize> = (0..n + 2).collect();
+        jobs.sort_by_key(|&k| {
+            std::cmp::Reverse(match k {
+                k if k < n => pairs(&columns[k], &accel),
+                k if k == n => pairs(&p_hat, &accel),
+                _ => pairs(&velocity, &velocity),
+            })
+        });
+        let done = crate::builder::run_jobs(&jobs, |&k| {
             if k < n {
                 row(dots(&column_forms[k], &accel_forms, station), force_d)
             } else if k == n {
@@ -965,6 +999,14 @@ pub fn project_in<C: Dots>(
                 row(kinetic, None)
             }
         });
+        let mut rows: Vec<Option<Row<C::Scalar>>> = (0..n + 2).map(|_| None).collect();
+        for (&k, row) in jobs.iter().zip(done) {
+            rows[k] = Some(row);
+        }
+        let mut rows: Vec<Row<C::Scalar>> = rows
+            .into_iter()
+            .map(|r| r.expect("every row's job ran"))
+            .collect();
         for p in &p_hat {
             rows.push(row(reduce(p, station, context), None));
         }
@@ -994,9 +1036,12 @@ pub fn project_in<C: Dots>(
             .map(|i| axial(&mat_mul(&rt, &derivative_mat(rotation, variables.q(i)))))
             .collect()
     };
-    let rt = transpose(&rotation);
     if inertia.rotary || inertia.payload {
-        let w_columns = w_columns_of(&rotation);
+        let rotation = rotation
+            .as_ref()
+            .expect("the rotation is formed for rotary inertia");
+        let rt = transpose(rotation);
+        let w_columns = w_columns_of(rotation);
         let r_dot: QMat3<C> = rotation.clone().map(|row| row.map(|p| g.rate(&p)));
         // ω_s = Rᵀ ω + vect(skew(Rᵀ Ṙ)).
         let omega_s = add3(&mat_vec(&rt, &omega), &axial(&mat_mul(&rt, &r_dot)));
@@ -1042,16 +1087,25 @@ pub fn project_in<C: Dots>(
     // Tip loads: the tip values of u_{,i}, W_i and R.
     let tip = |p: &QPoly<C>| -> QPoly<C> { p.map(|c| C::constant(context, c.at_tip(context))) };
     let tip3 = |x: &Vec3<C>| -> Vec3<C> { std::array::from_fn(|j| tip(&x[j])) };
-    let r_tip: QMat3<C> = rotation.clone().map(|row| row.map(|p| tip(&p)));
     // Evaluating at the tip commutes with products and q-derivatives: W_i(1) from R(1).
-    let w_tip = w_columns_of(&r_tip);
+    let tip_rotation = rotation
+        .as_ref()
+        .filter(|_| uses.dead_load || uses.follower_load)
+        .map(|rotation| {
+            let r_tip: QMat3<C> = rotation.clone().map(|row| row.map(|p| tip(&p)));
+            let w_tip = w_columns_of(&r_tip);
+            (r_tip, w_tip)
+        });
     let force = g.vector(|j| Some(variables.force(j)));
     let moment = g.vector(|j| Some(variables.moment(j)));
     let load = |follower: bool| -> Vec<Row<C::Scalar>> {
+        let (r_tip, w_tip) = tip_rotation
+            .as_ref()
+            .expect("the tip rotation is formed for loads");
         let (f, m) = if follower {
-            (mat_vec(&r_tip, &force), moment.clone())
+            (mat_vec(r_tip, &force), moment.clone())
         } else {
-            (force.clone(), mat_vec(&transpose(&r_tip), &moment))
+            (force.clone(), mat_vec(&transpose(r_tip), &moment))
         };
         (0..n)
             .map(|i| {

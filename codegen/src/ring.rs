@@ -377,6 +377,84 @@ impl Nodal {
     }
 }
 
+/// The terms of one component, node-major, for [`Nodal::dots_into`]: `values[k · T + j]`
+/// and `errors[k · T + j]` are term `j`'s value and bound at Gauss node `k` (`T` terms; a
+/// zero term's are zeros), so one term of the other factor meets all `T` at once.
+pub struct NodeMajor {
+    terms: usize,
+    degree: usize,
+    values: Vec<f64>,
+    errors: Vec<f64>,
+}
+
+impl NodeMajor {
+    /// The Gauss-node values of `terms`, transposed.
+    pub fn new<'a>(terms: impl ExactSizeIterator<Item = &'a Nodal>, nodes: &Nodes) -> NodeMajor {
+        let (count, g) = (terms.len(), nodes.gauss());
+        let (mut values, mut errors) = (vec![0.0; g * count], vec![0.0; g * count]);
+        let mut degree = 0;
+        for (j, x) in terms.enumerate() {
+            if x.is_zero() {
+                continue;
+            }
+            degree = degree.max(x.degree);
+            let (v, e) = x.split();
+            for k in 0..g {
+                values[k * count + j] = v[k];
+                errors[k * count + j] = e[k];
+            }
+        }
+        NodeMajor {
+            terms: count,
+            degree,
+            values,
+            errors,
+        }
+    }
+}
+
+impl Nodal {
+    /// [`Nodal::dot`] on the beam of `a` with every term of `b`, into `out` (one per
+    /// term): each pair's sums over the nodes in node order, as `dot` forms them (the same
+    /// numbers to the bit), the pairs side by side in the inner loop.
+    pub fn dots_into(a: &Nodal, b: &NodeMajor, nodes: &Nodes, out: &mut Vec<Approx>) {
+        out.clear();
+        let t = b.terms;
+        if a.is_zero() {
+            out.resize(t, Approx::zero());
+            return;
+        }
+        let g = nodes.gauss();
+        assert!(
+            a.degree + b.degree < 2 * g,
+            "an integrand of degree {} needs more than {g} Gauss nodes",
+            a.degree + b.degree
+        );
+        let (va, ea) = a.split();
+        let (mut value, mut carried, mut size) = (vec![0.0; t], vec![0.0; t], vec![0.0; t]);
+        for k in 0..g {
+            let (w, a, ea) = (nodes.weights[k], va[k], ea[k]);
+            let (vb, eb) = (&b.values[k * t..][..t], &b.errors[k * t..][..t]);
+            for ((((value, carried), size), &b), &eb) in value
+                .iter_mut()
+                .zip(carried.iter_mut())
+                .zip(size.iter_mut())
+                .zip(vb)
+                .zip(eb)
+            {
+                let product = a * b;
+                *value += w * product;
+                *carried += w * (a.abs() * eb + b.abs() * ea + ea * eb);
+                *size += w * product.abs();
+            }
+        }
+        out.extend((0..t).map(|j| Approx {
+            value: value[j],
+            error: carried[j] + (g as f64 + 5.0) * UNIT * size[j],
+        }));
+    }
+}
+
 impl Coefficient for Nodal {
     type Scalar = Approx;
     type Context = &'static Nodes;

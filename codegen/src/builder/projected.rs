@@ -130,56 +130,96 @@ pub(crate) fn factor<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Fac
     factor_outputs(outputs, n).with_chains()
 }
 
-/// [`factor`] without the monomial chains (left empty: [`Factored::with_chains`]).
-fn factor_outputs<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
+/// One term group of an output prepared for [`factor_outputs`]: its exponents in `y`,
+/// its lead coefficient, its terms in `q` (sorted) with their coefficients normalised by
+/// the lead, and their fingerprint.
+struct Prepared<'a, S> {
+    y: &'a [u8],
+    lead: &'a S,
+    exact: Vec<QTerm<'a, S>>,
+    normalised: Vec<f64>,
+    fingerprint: u64,
+}
+
+/// A term's exponents in `q`, their degree and its coefficient (borrowed).
+type QTerm<'a, S> = (&'a [u8], usize, &'a S);
+/// A group's exponents in `y`, their degree and its terms.
+type YGroup<'a, S> = (&'a [u8], usize, Vec<QTerm<'a, S>>);
+
+/// The term groups of one output polynomial, by their monomial in `y` in a BTreeMap's
+/// order (the work of [`factor_outputs`] that needs no other output), the variables it
+/// reads and the number of variables.
+fn prepare<S: Scalar>(poly: &Poly<S>, n: usize) -> (Vec<Prepared<'_, S>>, Vec<bool>, usize) {
     let degree = |e: &[u8]| e.iter().map(|&x| usize::from(x)).sum::<usize>();
+    let mut read: Vec<bool> = Vec::new();
+    let mut by_y: rustc_hash::FxHashMap<&[u8], Vec<QTerm<'_, S>>> =
+        rustc_hash::FxHashMap::default();
+    let mut total = 0;
+    for (m, c) in poly.iter() {
+        total = m.0.len();
+        if read.len() < total {
+            read.resize(total, false);
+        }
+        for (r, &e) in read.iter_mut().zip(&m.0) {
+            *r |= e > 0;
+        }
+        let (q, y) = m.0.split_at(n);
+        by_y.entry(y).or_default().push((q, degree(q), c));
+    }
+    let mut by_y: Vec<YGroup<'_, S>> = by_y.into_iter().map(|(y, t)| (y, degree(y), t)).collect();
+    by_y.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
+    let groups = by_y
+        .into_iter()
+        .map(|(y, _, mut exact)| {
+            exact.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
+            let lead = exact[0].2;
+            let normalised: Vec<f64> = exact
+                .iter()
+                .enumerate()
+                .map(|(i, (_, _, c))| if i == 0 { 1.0 } else { c.quotient_to_f64(lead) })
+                .collect();
+            let fingerprint = fingerprint(exact.iter().map(|t| t.0).zip(&normalised));
+            Prepared {
+                y,
+                lead,
+                exact,
+                normalised,
+                fingerprint,
+            }
+        })
+        .collect();
+    (groups, read, total)
+}
+
+/// [`factor`] without the monomial chains (left empty: [`Factored::with_chains`]). Each
+/// output's term groups are prepared on the cores ([`prepare`]); the parts are then found,
+/// output by output in order, serially.
+fn factor_outputs<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factored {
+    let prepared = super::run_jobs(outputs, |(_, poly)| prepare(poly, n));
     let mut parts: Vec<QPart> = Vec::new();
     // The parts by fingerprint (indices into `parts`).
     let mut index: rustc_hash::FxHashMap<u64, Vec<usize>> = rustc_hash::FxHashMap::default();
     let mut factored = Vec::new();
     // Which variables the outputs read.
     let mut read: Vec<bool> = Vec::new();
-    let mut normalised: Vec<f64> = Vec::new();
-    for (target, poly) in outputs {
-        // The terms by their exponents in y, each as its exponents in q, their degree and
-        // its coefficient (borrowed: a part is copied only when it is new).
-        type Term<'a, S> = (&'a [u8], usize, &'a S);
-        type Group<'a, S> = (&'a [u8], usize, Vec<Term<'a, S>>);
-        let mut by_y: rustc_hash::FxHashMap<&[u8], Vec<Term<'_, S>>> =
-            rustc_hash::FxHashMap::default();
-        let mut total = 0;
-        for (m, c) in poly.iter() {
-            total = m.0.len();
-            if read.len() < total {
-                read.resize(total, false);
-            }
-            for (r, &e) in read.iter_mut().zip(&m.0) {
-                *r |= e > 0;
-            }
-            let (q, y) = m.0.split_at(n);
-            by_y.entry(y).or_default().push((q, degree(q), c));
+    for ((target, _), (groups, own_read, total)) in outputs.iter().zip(prepared) {
+        if read.len() < own_read.len() {
+            read.resize(own_read.len(), false);
         }
-        // In the order of the monomials in y, as a BTreeMap would give them.
-        let mut by_y: Vec<Group<'_, S>> =
-            by_y.into_iter().map(|(y, t)| (y, degree(y), t)).collect();
-        by_y.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
+        for (r, own) in read.iter_mut().zip(own_read) {
+            *r |= own;
+        }
         let mut terms = Vec::new();
-        for (y, _, mut exact) in by_y {
-            exact.sort_unstable_by(|a, b| monomial_order((a.0, a.1), (b.0, b.1)));
-            let lead = exact[0].2;
-            normalised.clear();
-            normalised.extend(exact.iter().enumerate().map(|(i, (_, _, c))| {
-                if i == 0 { 1.0 } else { c.quotient_to_f64(lead) }
-            }));
-            let fingerprint = fingerprint(exact.iter().map(|t| t.0).zip(&normalised));
-            let candidates = index.entry(fingerprint).or_default();
+        for group in groups {
+            let (exact, normalised) = (&group.exact, &group.normalised);
+            let candidates = index.entry(group.fingerprint).or_default();
             let same = |k: &usize| {
                 let part = &parts[*k];
                 part.len() == exact.len()
                     && part
                         .iter()
-                        .zip(&exact)
-                        .zip(&normalised)
+                        .zip(exact)
+                        .zip(normalised)
                         .all(|(((m, a), t), b)| {
                             m.0[..n] == *t.0
                                 && (a.to_bits() == b.to_bits()
@@ -193,14 +233,14 @@ fn factor_outputs<S: Scalar>(outputs: &[(Target, &Poly<S>)], n: usize) -> Factor
                     parts.push(
                         exact
                             .iter()
-                            .zip(&normalised)
+                            .zip(normalised)
                             .map(|(t, &c)| (padded(0, t.0, total), c))
                             .collect(),
                     );
                     parts.len() - 1
                 }
             };
-            terms.push((padded(n, y, total), lead.to_f64(), k));
+            terms.push((padded(n, group.y, total), group.lead.to_f64(), k));
         }
         factored.push((*target, terms));
     }
