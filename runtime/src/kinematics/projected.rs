@@ -202,6 +202,13 @@ pub trait ProjectedEquations: Sync {
     /// momentum and angular momentum rows, the rotary groups' angular momentum row —
     /// which `all_rows` leaves out (a one-link residual does not need them).
     fn root_sums(&self, group: usize, z: &[f64], values: &mut [f64]);
+    /// What Newton weighs a fresh tangent at, in residual evaluations, against the extra
+    /// corrections of the last step's (Broyden-updated) matrix
+    /// (`SecondOrderSystem::iteration_matrix_cost`). `1`, a fresh tangent every step, for
+    /// generated code: there a kept matrix gained nothing (docs/BENCHMARKS.md).
+    fn tangent_cost(&self) -> f64 {
+        1.0
+    }
 }
 
 /// The functions a group has, in the order of [`TabulatedProjection::new`]'s tables:
@@ -430,6 +437,12 @@ impl TabulatedProjection {
 impl ProjectedEquations for TabulatedProjection {
     fn layout(&self) -> &'static ProjectedLayout {
         self.layout
+    }
+    /// The tables' operations of a tangent (`forces_tangent`, values included) over a
+    /// residual's (`all_rows`): 2.1 at order 3 on spin-up, whose uncompiled run then takes
+    /// 1.49 corrections a step on kept matrices and 14 % less time.
+    fn tangent_cost(&self) -> f64 {
+        self.layout.operations_tangent as f64 / self.layout.operations_values.max(1) as f64
     }
     fn forces_tangent(&self, group: usize, z: &[f64], values: &mut [f64], jacobian: &mut [f64]) {
         self.run(group, 0, z, values, jacobian);
