@@ -1419,3 +1419,56 @@ fn tailored_uncompiled_tables_serve_their_scene() {
         Assembly::Projected
     );
 }
+
+/// The uncompiled path's interpreted tables weigh a fresh tangent at their operations'
+/// ratio (`ProjectedEquations::tangent_cost`, 2.1 at order 3), so Newton keeps the last
+/// step's matrix where the cost rule finds that cheaper: the order-3 spin-up then takes
+/// more corrections than the one a step of a fresh exact tangent, and its coordinates stay
+/// within 2e-8 of their largest values of the run with a fresh tangent every step
+/// (measured 2.0e-9 over the 20 s `ritz run`). 4 s: the ramp's first part.
+#[test]
+fn the_tables_keep_matrices_as_accurate_as_fresh_tangents() {
+    use ritz::simulator::integrator::{GeneralizedAlpha, Newton, State};
+    let text = std::fs::read_to_string(scenes_dir().join("spin_up.toml")).expect("reads");
+    let scene = scene::parse(&text, std::path::Path::new("spin_up.toml")).expect("parses");
+    let trajectory = |keep: bool| {
+        let (mut link, _) = tabulated_link(&scene, 3, true);
+        assert_eq!(link.assembly(), Assembly::Projected);
+        link.keep_matrices(keep);
+        let method = GeneralizedAlpha::new(scene.simulation.rho_inf).expect("valid");
+        let (q0, v0) = link.initial_state();
+        let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
+        let (mut samples, mut corrections) = (Vec::new(), 0);
+        for _ in 0..800 {
+            let report = method
+                .step(
+                    &mut link,
+                    &mut state,
+                    scene.simulation.step,
+                    &Newton::default(),
+                )
+                .expect("step converges");
+            corrections += report.iterations;
+            samples.push(state.q.clone());
+        }
+        (samples, corrections as f64 / 800.0)
+    };
+    let ((kept, kept_corrections), (fresh, fresh_corrections)) =
+        (trajectory(true), trajectory(false));
+    let mut worst: f64 = 0.0;
+    for i in 0..fresh[0].len() {
+        let largest = fresh.iter().fold(0.0_f64, |m, q| m.max(q[i].abs()));
+        let difference = kept
+            .iter()
+            .zip(&fresh)
+            .fold(0.0_f64, |m, (a, b)| m.max((a[i] - b[i]).abs()));
+        worst = worst.max(difference / largest);
+    }
+    eprintln!(
+        "order-3 spin-up tables, 4 s: corrections a step {kept_corrections:.2} (kept \
+         matrices), {fresh_corrections:.2} (fresh); largest difference {worst:.1e} of a \
+         coordinate's largest value"
+    );
+    assert!(kept_corrections > fresh_corrections, "matrices were kept");
+    assert!(worst <= 2e-8, "{worst:.2e}");
+}
