@@ -1472,3 +1472,97 @@ fn the_tables_keep_matrices_as_accurate_as_fresh_tangents() {
     assert!(kept_corrections > fresh_corrections, "matrices were kept");
     assert!(worst <= 2e-8, "{worst:.2e}");
 }
+
+/// Kinematics without their generated fused table (`Kinematics::fused_stations`): the
+/// fused assembly then forms it at set-up from the Jacobian and the polarised directional
+/// stage, the reference of `the_generated_fused_table_matches_the_polarised_one`.
+struct WithoutFusedTable(&'static (dyn Kinematics + Sync));
+
+impl Kinematics for WithoutFusedTable {
+    fn order(&self) -> usize {
+        self.0.order()
+    }
+    fn path(&self) -> ritz::Path {
+        self.0.path()
+    }
+    fn n_coordinates(&self) -> usize {
+        self.0.n_coordinates()
+    }
+    fn tip(&self, q: &[f64]) -> ritz::Pose {
+        self.0.tip(q)
+    }
+    fn at(&self, xi: f64, q: &[f64]) -> ritz::Pose {
+        self.0.at(xi, q)
+    }
+    fn tip_jacobian(
+        &self,
+        q: &[f64],
+        d_rotation: &mut [ritz::nalgebra::Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> ritz::Pose {
+        self.0.tip_jacobian(q, d_rotation, d_displacement)
+    }
+    fn jacobian_at(
+        &self,
+        xi: f64,
+        q: &[f64],
+        d_rotation: &mut [ritz::nalgebra::Matrix3<f64>],
+        d_displacement: &mut [Vector3<f64>],
+    ) -> ritz::Pose {
+        self.0.jacobian_at(xi, q, d_rotation, d_displacement)
+    }
+    fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[ritz::Pose; 3]> {
+        self.0.directional_at(xi, q, v)
+    }
+    fn next_term(&self, q: &[f64]) -> Option<ritz::Pose> {
+        self.0.next_term(q)
+    }
+}
+
+/// The generated fused table (the exact series' Taylor coefficients at each station,
+/// rounded once) against the one the fused assembly forms from the generated Jacobian and
+/// the polarised directional stage, on every shipped scene on the fused assembly: the
+/// residual and the exact iteration matrix at random states agree to round-off of their
+/// scales.
+#[test]
+fn the_generated_fused_table_matches_the_polarised_one() {
+    let mut rng = ritz_tests::rng(47);
+    let (mut cases, mut worst_residual, mut worst_matrix) = (0, 0.0f64, 0.0f64);
+    for (name, scene, kinematics, coordinates) in shipped() {
+        if kinematics.fused_stations().is_none() {
+            continue;
+        }
+        let mut generated =
+            FlexibleLink::new(&scene.link(), Box::new(kinematics), coordinates).expect("builds");
+        let mut polarised = FlexibleLink::new(
+            &scene.link(),
+            Box::new(WithoutFusedTable(kinematics)),
+            coordinates,
+        )
+        .expect("builds");
+        assert_eq!(generated.assembly(), Assembly::Fused, "{name}");
+        assert_eq!(polarised.assembly(), Assembly::Fused, "{name}");
+        cases += 1;
+        let n = generated.dimension();
+        for _ in 0..10 {
+            let [q, v, a] = random_full_state(&mut rng, &generated, coordinates);
+            let t = rng.random_range(0.0..2.0);
+            let (mut r_g, mut r_p) = (DVector::zeros(n), DVector::zeros(n));
+            generated.residual(t, &q, &v, &a, &mut r_g);
+            polarised.residual(t, &q, &v, &a, &mut r_p);
+            let scale = polarised.largest_residual_term();
+            worst_residual = worst_residual.max((&r_g - &r_p).amax() / scale);
+            let (mut s_g, mut s_p) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            generated.iteration_matrix(t, &q, &v, &a, 1e4, 1e2, &mut s_g);
+            polarised.iteration_matrix(t, &q, &v, &a, 1e4, 1e2, &mut s_p);
+            worst_matrix = worst_matrix.max((&s_g - &s_p).amax() / s_p.amax());
+        }
+    }
+    eprintln!(
+        "{cases} scenes on the generated fused table: residual within {worst_residual:.2e} of \
+         its largest term, iteration matrix within {worst_matrix:.2e} of its largest entry"
+    );
+    assert!(cases >= 1, "the arm runs on the fused assembly");
+    assert!(worst_residual <= 1e-13, "{worst_residual:e}");
+    assert!(worst_matrix <= 1e-13, "{worst_matrix:e}");
+}

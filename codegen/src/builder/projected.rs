@@ -930,3 +930,111 @@ pub(super) fn emit_projection(
         monomials,
     }
 }
+
+/// The fused table of a model whose projected equations the cost model rejected, at
+/// order ≤ 2 (`ritz::FusedStations`): at each station — the Gauss points of the link's
+/// assembly (`ritz::simulator::dynamics::gauss_points`, with `rotary` for rotary inertia
+/// or a payload), then the tip — the exact series' Taylor coefficients about `q = 0`
+/// (the pose is quadratic in `q`), evaluated at the exact value of the `f64` node and
+/// rounded once; only the nonzero numbers are listed. Returns the item (the
+/// `FUSED_STATIONS` constant) and the `Kinematics` method.
+pub(super) fn emit_fused_stations(
+    coordinates: &[CoordinateSpec],
+    order: usize,
+    rotary: bool,
+    runtime: &Runtime,
+) -> (TokenStream, TokenStream) {
+    assert!(order <= 2, "the pose is quadratic in q only at order ≤ 2");
+    let rt = runtime;
+    let n = coordinates.len();
+    let degree = coordinates
+        .iter()
+        .map(|c| c.trial.degree())
+        .max()
+        .unwrap_or(0);
+    let points = ritz::simulator::dynamics::gauss_points(order, degree, rotary);
+    let xis: Vec<f64> = ritz::simulator::dynamics::gauss_legendre(points)
+        .into_iter()
+        .map(|(xi, _)| xi)
+        .chain([1.0])
+        .collect();
+    let series = crate::series::expand(coordinates, order);
+    let rotation = series.total_rotation();
+    let displacement = series.total_displacement();
+    // The 12 numbers of an entry: R column-major, then u.
+    let components: Vec<&crate::qpoly::QPoly> = (0..3)
+        .flat_map(|c| (0..3).map(move |r| (r, c)))
+        .map(|(r, c)| &rotation[r][c])
+        .chain(displacement.iter())
+        .collect();
+    let (mut pose, mut first, mut second) = (Vec::new(), Vec::new(), Vec::new());
+    // The nonzero numbers of `entries` (12 each, the first being entry `offset`) as
+    // (12 · entry + component, value), rounded once.
+    let sparse =
+        |list: &mut Vec<TokenStream>, offset: usize, entries: &[Vec<rational::Rational>]| {
+            for (e, x) in entries.iter().enumerate() {
+                for (k, v) in x.iter().enumerate() {
+                    let value = rational::to_f64(v);
+                    if value != 0.0 {
+                        let index = u32::try_from(12 * (offset + e) + k).expect("a small table");
+                        let (index, value) = (Literal::u32_unsuffixed(index), emit::literal(value));
+                        list.push(quote!((#index, #value)));
+                    }
+                }
+            }
+        };
+    for (s, &xi) in xis.iter().enumerate() {
+        let at = rational::Rational::from_float(xi).expect("a finite node");
+        let mut p = vec![rational::int(0); 12];
+        let mut d = vec![vec![rational::int(0); 12]; n];
+        let mut dd = vec![vec![rational::int(0); 12]; n * n];
+        for (k, component) in components.iter().enumerate() {
+            for (monomial, c) in component.terms() {
+                let value = c.eval(&at);
+                let powers: Vec<(usize, u8)> = monomial
+                    .0
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, e)| **e > 0)
+                    .map(|(i, &e)| (i, e))
+                    .collect();
+                match powers[..] {
+                    [] => p[k] += value,
+                    [(i, 1)] => d[i][k] += value,
+                    // ∂²(c q_i²)/∂q_i² = 2c.
+                    [(i, 2)] => dd[i * n + i][k] += &value + &value,
+                    [(i, 1), (j, 1)] => {
+                        dd[i * n + j][k] += &value;
+                        dd[j * n + i][k] += value;
+                    }
+                    _ => panic!("a term of degree above 2 at order {order}"),
+                }
+            }
+        }
+        sparse(&mut pose, s, std::slice::from_ref(&p));
+        sparse(&mut first, n * s, &d);
+        sparse(&mut second, n * n * s, &dd);
+    }
+    let stations = xis.len();
+    let xis = xis.iter().map(|&x| emit::literal(x));
+    let doc = format!(
+        " The fused table: {stations} stations ({points} Gauss points and the tip), {n} \
+         coordinates, {} nonzero second derivatives (`ritz::FusedStations`).",
+        second.len()
+    );
+    let items = quote! {
+        #[doc = #doc]
+        pub const FUSED_STATIONS: #rt::FusedStations = #rt::FusedStations {
+            xis: &[#(#xis),*],
+            pose: &[#(#pose),*],
+            first: &[#(#first),*],
+            second: &[#(#second),*],
+        };
+    };
+    let method = quote! {
+        fn fused_stations(&self) -> Option<&'static #rt::FusedStations> {
+            Some(&Self::FUSED_STATIONS)
+        }
+    };
+    (items, method)
+}

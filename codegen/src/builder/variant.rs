@@ -252,6 +252,19 @@ impl Plan {
                 let type_ident = format_ident!("{}", type_name(path, order, segments));
                 super::projected::emit_projection(&projection, &type_ident, &self.runtime)
             });
+        // Above the projection limit at order ≤ 2, the fused assembly's table as
+        // constants (the runtime's loops read it; generated bodies measured slower).
+        let fused =
+            (self.dynamics && path == Path::Recursive && projection.is_none() && order <= 2).then(
+                || {
+                    super::projected::emit_fused_stations(
+                        coordinates,
+                        order,
+                        self.inertia.rotary || self.inertia.payload,
+                        &self.runtime,
+                    )
+                },
+            );
         let next_term = path != Path::Magnus && order < MAX_ORDER;
         if next_term {
             let mut program = Program::new();
@@ -310,6 +323,13 @@ impl Plan {
             }
             None => (TokenStream::new(), TokenStream::new()),
         };
+        let fused_fn = match fused {
+            Some((fused_items, method)) => {
+                items.extend(fused_items);
+                method
+            }
+            None => TokenStream::new(),
+        };
         let next_term_impl = next_term.then(|| {
             quote! {
                 fn next_term(&self, q: &[f64]) -> Option<#rt::Pose> {
@@ -347,6 +367,7 @@ impl Plan {
                 #directional
                 #next_term_impl
                 #projected_fn
+                #fused_fn
             }
 
             #projected_impl

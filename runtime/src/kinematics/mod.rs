@@ -25,7 +25,8 @@ pub mod support;
 
 pub use compiled::{CompiledKinematics, CompiledScene};
 pub use model::{
-    Basis, Coordinate, Field, FieldSpec, Kinematics, ModelInfo, Operations, Path, Pose, Variant,
+    Basis, Coordinate, Field, FieldSpec, FusedStations, Kinematics, ModelInfo, Operations, Path,
+    Pose, Variant,
 };
 pub use projected::{
     BaseClass, Group, GroupKind, PROJECTED_FUNCTIONS, ProjectedEquations, ProjectedLayout,

@@ -275,6 +275,13 @@ pub trait Kinematics {
     fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
         None
     }
+    /// The generated fused table (order ≤ 2, models whose projected equations the cost
+    /// model rejected): every station's pose as its exact Taylor polynomial about `q = 0`,
+    /// the coefficients rounded once. `None` elsewhere: the fused assembly then forms the
+    /// table at set-up from the Jacobian and the polarised directional stage.
+    fn fused_stations(&self) -> Option<&'static FusedStations> {
+        None
+    }
     /// At every `ξ` of `xis`, what [`Kinematics::directional_at`] (into `poses`) and
     /// [`Kinematics::jacobian_at`] (into `d_rotation`, `d_displacement`, `n` columns a
     /// station) give, where the implementation shares the work between stations (the
@@ -292,6 +299,43 @@ pub trait Kinematics {
     ) -> bool {
         let _ = (xis, q, v, poses, d_rotation, d_displacement);
         false
+    }
+}
+
+/// The pose of every station of the fused assembly as its Taylor polynomial about
+/// `q = 0`, exact at order `m ≤ 2` (where the pose is quadratic in `q`):
+///
+/// ```text
+/// X(q) = X(0) + Σ_i X_{,i}(0) q_i + ½ Σ_ij X_{,ij} q_i q_j,    X = R, u,
+/// ```
+///
+/// generated from the exact series at each station's `ξ` (the exact value of the `f64`
+/// node), each coefficient rounded once. Each entry of `X` holds 12 numbers (`R`
+/// column-major, then `u`); the tables list only the nonzero numbers, as
+/// `(index, value)` with `index = 12 · entry + component` (most of `X_{,ij}` vanishes
+/// identically: within a pair of fields only 2–3 of the 12 numbers are nonzero).
+#[derive(Debug)]
+pub struct FusedStations {
+    /// The stations: the Gauss–Legendre nodes of
+    /// `simulator::dynamics::gauss_legendre(points)`, then the tip, `1`.
+    pub xis: &'static [f64],
+    /// `X(0)`: entry `s` for station `s`.
+    pub pose: &'static [(u32, f64)],
+    /// `X_{,i}(0)`: entry `n s + i`.
+    pub first: &'static [(u32, f64)],
+    /// `X_{,ij}`: entry `n² s + n i + j`.
+    pub second: &'static [(u32, f64)],
+}
+
+impl FusedStations {
+    /// The `entries` (of 12 numbers) that `table` lists sparsely, dense.
+    pub fn dense(table: &[(u32, f64)], entries: usize) -> Vec<[f64; 12]> {
+        let mut dense = vec![[0.0; 12]; entries];
+        for &(index, value) in table {
+            let index = index as usize;
+            dense[index / 12][index % 12] = value;
+        }
+        dense
     }
 }
 
@@ -338,6 +382,9 @@ impl<T: Kinematics + ?Sized> Kinematics for &T {
     }
     fn projected(&self) -> Option<&dyn crate::ProjectedEquations> {
         (**self).projected()
+    }
+    fn fused_stations(&self) -> Option<&'static FusedStations> {
+        (**self).fused_stations()
     }
     fn stations_at(
         &self,

@@ -576,6 +576,9 @@ impl<K: crate::Kinematics> crate::Kinematics for WithProjection<K> {
     fn projected(&self) -> Option<&dyn ProjectedEquations> {
         Some(&self.equations)
     }
+    fn fused_stations(&self) -> Option<&'static crate::FusedStations> {
+        self.kinematics.fused_stations()
+    }
     fn stations_at(
         &self,
         xis: &[f64],

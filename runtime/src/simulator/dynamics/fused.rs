@@ -45,6 +45,27 @@ impl FlexibleLink {
             return None;
         }
         let n = self.n;
+        if let Some(table) = self.kinematics.fused_stations() {
+            // The generated table, where it holds this link's stations (its Gauss rule
+            // follows from the model's effects, as the generator assumed).
+            let fits = |sparse: &[(u32, f64)], per_station: usize| {
+                sparse
+                    .iter()
+                    .all(|&(index, _)| (index as usize) < 12 * per_station * table.xis.len())
+            };
+            let same = table.xis.len() == self.gauss.len() + 1
+                && table
+                    .xis
+                    .iter()
+                    .zip(self.tangent_stations())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+                && fits(table.pose, 1)
+                && fits(table.first, n)
+                && fits(table.second, n * n);
+            if same {
+                return Some(generated_table(table, n));
+            }
+        }
         let zero = vec![0.0; n];
         Some(
             self.tangent_stations()
@@ -79,6 +100,32 @@ impl FlexibleLink {
                 .collect(),
         )
     }
+}
+
+/// The Taylor table of [`crate::FusedStations`], the generated coefficients.
+fn generated_table(table: &crate::FusedStations, n: usize) -> Vec<TaylorStation> {
+    let rotation = |x: &[f64; 12]| Matrix3::from_column_slice(&x[..9]);
+    let displacement = |x: &[f64; 12]| Vector3::from_column_slice(&x[9..]);
+    let stations = table.xis.len();
+    let pose = crate::FusedStations::dense(table.pose, stations);
+    let first = crate::FusedStations::dense(table.first, n * stations);
+    let second = crate::FusedStations::dense(table.second, n * n * stations);
+    (0..stations)
+        .map(|s| {
+            let first = &first[s * n..][..n];
+            let square = second[s * n * n..][..n * n].to_vec();
+            TaylorStation {
+                pose: Pose {
+                    rotation: rotation(&pose[s]),
+                    displacement: displacement(&pose[s]),
+                },
+                d_rotation: first.iter().map(rotation).collect(),
+                d_displacement: first.iter().map(displacement).collect(),
+                second: SecondDerivatives::of_quadratic(n, &square),
+                square,
+            }
+        })
+        .collect()
 }
 
 with_avx2_build! {

@@ -88,6 +88,20 @@ pub(crate) use tangent::central_weights;
 pub use gauss::gauss_legendre;
 pub use joint::TipMotion;
 
+/// The Gauss points of a link's assembly at order `m` with trial functions of degree up
+/// to `p = degree`: `m (p + 1) + 2` for the translational terms, `2m (p + 1) + 1` with rotary
+/// inertia or a payload (`rotary`), and at least `p + 1` (the stiffness). The generator
+/// tabulates the fused stations at the same points (`ritz::FusedStations`).
+pub fn gauss_points(order: usize, degree: usize, rotary: bool) -> usize {
+    let translational = order * (degree + 1) + 2;
+    let rotary = if rotary {
+        2 * order * (degree + 1) + 1
+    } else {
+        0
+    };
+    translational.max(rotary).max(degree + 1)
+}
+
 /// Kinetic, strain and gravitational potential energy, in J.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energies {
@@ -322,13 +336,8 @@ impl FlexibleLink {
             .max()
             .unwrap_or(0);
         let m = kinematics.order();
-        let translational_points = m * (degree + 1) + 2;
-        let rotary_points = if link.rotary_inertia.is_some() || link.payload.is_some() {
-            2 * m * (degree + 1) + 1
-        } else {
-            0
-        };
-        let gauss = gauss_legendre(translational_points.max(rotary_points).max(degree + 1));
+        let rotary = link.rotary_inertia.is_some() || link.payload.is_some();
+        let gauss = gauss_legendre(gauss_points(m, degree, rotary));
         let length = link.length;
         let modulus = link.stiffness;
         let mut stiffness = DMatrix::zeros(n, n);

@@ -67,6 +67,21 @@ impl SecondDerivatives {
     pub(super) fn displacement(&self, i: usize, j: usize) -> &Vector3<f64> {
         &self.displacement[self.index(i, j)]
     }
+
+    /// The constant second derivatives of a pose quadratic in `q` (order ≤ 2: no third
+    /// derivatives), from `square`: `(R_{,ij}, u_{,ij})` as 12 numbers, row-major `n × n`.
+    pub(super) fn of_quadratic(n: usize, square: &[[f64; 12]]) -> SecondDerivatives {
+        let mut second = SecondDerivatives::zeros(n);
+        for i in 0..n {
+            for j in i..n {
+                let entry = &square[i * n + j];
+                let k = second.index(i, j);
+                second.rotation[k] = Matrix3::from_column_slice(&entry[..9]);
+                second.displacement[k] = Vector3::from_column_slice(&entry[9..]);
+            }
+        }
+        second
+    }
 }
 
 /// The weights of the central difference `f'(0) ≈ Σ_{k=1}^{K} w_k (f(k s) − f(−k s)) / s`,
