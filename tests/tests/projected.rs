@@ -1542,6 +1542,8 @@ fn the_generated_fused_table_matches_the_polarised_one() {
         .expect("builds");
         assert_eq!(generated.assembly(), Assembly::Fused, "{name}");
         assert_eq!(polarised.assembly(), Assembly::Fused, "{name}");
+        assert!(generated.runs_on_generated_fused_table(), "{name}");
+        assert!(!polarised.runs_on_generated_fused_table(), "{name}");
         cases += 1;
         let n = generated.dimension();
         for _ in 0..10 {

@@ -329,6 +329,9 @@ pub struct FusedStations {
 
 impl FusedStations {
     /// The `entries` (of 12 numbers) that `table` lists sparsely, dense.
+    ///
+    /// # Panics
+    /// If an index of `table` is `12 · entries` or more.
     pub fn dense(table: &[(u32, f64)], entries: usize) -> Vec<[f64; 12]> {
         let mut dense = vec![[0.0; 12]; entries];
         for &(index, value) in table {

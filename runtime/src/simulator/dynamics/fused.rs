@@ -10,10 +10,13 @@
 //! D[q̇] X = Σ_i X_{,i}(q) q̇_i,                 D²X[q̇, q̇] = Σ_ij X_{,ij} q̇_i q̇_j,
 //! ```
 //!
-//! for `X = R, u`, with `X(0)`, `X_{,i}(0)` from the generated Jacobian and the constant
-//! `X_{,ij}` by polarising its directional stage (`tangent.rs`), each once at set-up: the
-//! trial functions' values at the stations enter only through this table. The exact
-//! tangent uses the same table ([`FlexibleLink::exact_gauss_iteration_matrix`]).
+//! for `X = R, u`. A compiled model above the projection limit carries the table as
+//! generated constants ([`crate::FusedStations`]: the exact series at each node, rounded
+//! once); otherwise (the generic evaluator, or a table for other stations) it is made once
+//! at set-up, `X(0)`, `X_{,i}(0)` from the Jacobian and the constant `X_{,ij}` by
+//! polarising the directional stage (`tangent.rs`). The trial functions' values at the
+//! stations enter only through this table. The exact tangent uses the same table
+//! ([`FlexibleLink::exact_gauss_iteration_matrix`]).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -45,26 +48,8 @@ impl FlexibleLink {
             return None;
         }
         let n = self.n;
-        if let Some(table) = self.kinematics.fused_stations() {
-            // The generated table, where it holds this link's stations (its Gauss rule
-            // follows from the model's effects, as the generator assumed).
-            let fits = |sparse: &[(u32, f64)], per_station: usize| {
-                sparse
-                    .iter()
-                    .all(|&(index, _)| (index as usize) < 12 * per_station * table.xis.len())
-            };
-            let same = table.xis.len() == self.gauss.len() + 1
-                && table
-                    .xis
-                    .iter()
-                    .zip(self.tangent_stations())
-                    .all(|(a, b)| a.to_bits() == b.to_bits())
-                && fits(table.pose, 1)
-                && fits(table.first, n)
-                && fits(table.second, n * n);
-            if same {
-                return Some(generated_table(table, n));
-            }
+        if let Some(table) = self.generated_fused_table() {
+            return Some(generated_table(table, n));
         }
         let zero = vec![0.0; n];
         Some(
@@ -99,6 +84,37 @@ impl FlexibleLink {
                 })
                 .collect(),
         )
+    }
+}
+
+impl FlexibleLink {
+    /// The kinematics' generated fused table ([`crate::Kinematics::fused_stations`]),
+    /// where it holds this link's stations: its Gauss rule follows from the model's
+    /// effects, as the generator assumed, and its indices are in range.
+    fn generated_fused_table(&self) -> Option<&'static crate::FusedStations> {
+        let table = self.kinematics.fused_stations()?;
+        let n = self.n;
+        let fits = |sparse: &[(u32, f64)], per_station: usize| {
+            sparse
+                .iter()
+                .all(|&(index, _)| (index as usize) < 12 * per_station * table.xis.len())
+        };
+        let same = table.xis.len() == self.gauss.len() + 1
+            && table
+                .xis
+                .iter()
+                .zip(self.tangent_stations())
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+            && fits(table.pose, 1)
+            && fits(table.first, n)
+            && fits(table.second, n * n);
+        same.then_some(table)
+    }
+
+    /// Whether the fused assembly runs on the generated table (`true`) rather than on one
+    /// made at set-up by polarisation (`false`, also off the fused assembly).
+    pub fn runs_on_generated_fused_table(&self) -> bool {
+        self.taylor.is_some() && self.generated_fused_table().is_some()
     }
 }
 

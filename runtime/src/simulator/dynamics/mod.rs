@@ -720,8 +720,8 @@ impl SecondOrderSystem for FlexibleLink {
     /// On the fused assembly, the exact tangent's station work over the residual's
     /// (`FlexibleLink::fused_tangent_cost`), on the projected path the equations' own
     /// (`ProjectedEquations::tangent_cost`: the interpreted tables' operation ratio; `1`
-    /// for generated code, where the tangent costs less than the extra corrections a kept
-    /// matrix needs, docs/BENCHMARKS.md), so that Newton may start a step on the last
+    /// for generated code, where the tangent costs no more than the extra corrections a
+    /// kept matrix needs: the same time, measured, docs/BENCHMARKS.md), so that Newton may start a step on the last
     /// step's matrix where that is cheaper; else `1` (a fresh matrix every step).
     fn iteration_matrix_cost(&self) -> f64 {
         match self.assembly() {

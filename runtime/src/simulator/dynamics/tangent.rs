@@ -20,7 +20,8 @@
 //! `X_{,ij} = ½ (D²X[e_i + e_j] − D²X[e_i] − D²X[e_j])` (exact for the truncated series,
 //! which is a polynomial in `q`), and `C_j` by a central difference of `D²X[q̇, q̇]` along
 //! `e_j` exact for its degree `m − 2` in `q`. At order `m ≤ 2` the second derivatives are
-//! constant and `C_j = 0`: they are tabulated once at set-up (`fused.rs`).
+//! constant and `C_j = 0`: they are tabulated once (`fused.rs`: generated with a compiled
+//! model above the projection limit, else polarised at set-up).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
