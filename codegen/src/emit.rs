@@ -187,6 +187,10 @@ pub struct Inputs {
     pub call: Option<TokenStream>,
     /// What the pose functions' doc comments call the pose (`R_ek^(m)` and `u_k^(m)`).
     pub pose: &'static str,
+    /// `Some(len)`: the function is `<kind>_from` (`jacobian_from` for `jacobian_at`) and takes the first stage's array
+    /// `array` (`len` numbers) instead of the coordinates (and `call` is `None`), so that
+    /// one stage serves several stations (`stations_at`).
+    pub from_stage: Option<usize>,
 }
 
 impl Inputs {
@@ -196,6 +200,7 @@ impl Inputs {
             array: "q",
             call: None,
             pose: "`R_ek^(m)` and `u_k^(m)`",
+            from_stage: None,
         }
     }
 }
@@ -227,7 +232,11 @@ pub fn function(
     let mut bodies = Vec::with_capacity(parts.len());
     let mut se3_calls = 0;
     let mut calls = TokenStream::new();
-    let name = format_ident!("{}", kind.name());
+    let name = match inputs.from_stage {
+        // `jacobian_at` → `jacobian_from`.
+        Some(_) => format_ident!("{}_from", kind.name().trim_end_matches("_at")),
+        None => format_ident!("{}", kind.name()),
+    };
     let general = kind.station() == Station::General;
     let n_lit = Literal::usize_unsuffixed(n);
     let matrices = quote!(&mut [#runtime::nalgebra::Matrix3<f64>; #n_lit]);
@@ -291,10 +300,20 @@ pub fn function(
     largest_part = largest_part.max(body.operations);
     se3_calls += body.calls;
     let uses_q_elsewhere = parts.len() > 1 || inputs.call.is_some();
-    let q_param = if uses_q_elsewhere {
-        quote!(q: &[f64; #n_lit])
-    } else {
-        body.q_param(n)
+    let q_param = match inputs.from_stage {
+        Some(len) => {
+            assert!(
+                parts.len() == 1 && inputs.call.is_none(),
+                "a function from a stage's array is one part, with no call"
+            );
+            let (array, len) = (
+                format_ident!("{}", inputs.array),
+                Literal::usize_unsuffixed(len),
+            );
+            quote!(#array: &[f64; #len])
+        }
+        None if uses_q_elsewhere => quote!(q: &[f64; #n_lit]),
+        None => body.q_param(n),
     };
     let xi_param = if parts.len() > 1 && general {
         Some(quote!(xi: f64,))
@@ -320,13 +339,20 @@ pub fn function(
             " The first omitted terms `R_ek(m+1)` and `u_k(m+1)` at the tip: the a-posteriori truncation estimate.".to_string()
         }
     };
+    let doc = match inputs.from_stage {
+        Some(_) => format!("{doc} From its first stage's array `{}`.", inputs.array),
+        None => doc,
+    };
     let ops_doc = format!(" {operations} operations here.");
     let jacobian_params = kind
         .jacobian()
         .then(|| quote!(, d_rotation: #matrices, d_displacement: #vectors));
     let (extra_params, returns) = if kind == FunctionKind::DirectionalAt {
         (
-            Some(quote!(, v: &[f64; #n_lit])),
+            inputs
+                .from_stage
+                .is_none()
+                .then(|| quote!(, v: &[f64; #n_lit])),
             quote!([#runtime::Pose; 3]),
         )
     } else {

@@ -1568,3 +1568,62 @@ fn the_generated_fused_table_matches_the_polarised_one() {
     assert!(worst_residual <= 1e-13, "{worst_residual:e}");
     assert!(worst_matrix <= 1e-13, "{worst_matrix:e}");
 }
+
+/// The generated `stations_at` (each first stage run once for all stations) gives, at the
+/// Gauss points and the tip, what `directional_at` and `jacobian_at` give station by
+/// station, to the bit, for every shipped scene's model (the poses alone when no Jacobian
+/// is asked for).
+#[test]
+fn generated_stations_at_once_equal_each_station() {
+    let mut rng = ritz_tests::rng(53);
+    let mut models = 0;
+    for (name, scene, kinematics, coordinates) in shipped() {
+        let n = coordinates.len();
+        let xis: Vec<f64> = ritz::simulator::dynamics::gauss_legendre(14)
+            .into_iter()
+            .map(|(xi, _)| xi)
+            .chain([1.0])
+            .collect();
+        let count = xis.len();
+        let [q, v, _] = random_state(&mut rng, coordinates);
+        let mut poses = vec![[ritz::Pose::identity(); 3]; count];
+        let mut d_rotation = vec![ritz::nalgebra::Matrix3::zeros(); n * count];
+        let mut d_displacement = vec![Vector3::zeros(); n * count];
+        assert!(
+            kinematics.stations_at(
+                &xis,
+                &q,
+                &v,
+                &mut poses,
+                &mut d_rotation,
+                &mut d_displacement
+            ),
+            "{name}: a compiled model with dynamics shares its stages"
+        );
+        let mut poses_alone = vec![[ritz::Pose::identity(); 3]; count];
+        assert!(kinematics.stations_at(&xis, &q, &v, &mut poses_alone, &mut [], &mut []));
+        for (k, &xi) in xis.iter().enumerate() {
+            let directional = kinematics.directional_at(xi, &q, &v).expect("dynamics");
+            let (mut r, mut u) = (
+                vec![ritz::nalgebra::Matrix3::zeros(); n],
+                vec![Vector3::zeros(); n],
+            );
+            kinematics.jacobian_at(xi, &q, &mut r, &mut u);
+            assert_eq!(poses[k], directional, "{name} at ξ = {xi}");
+            assert_eq!(poses_alone[k], directional, "{name} at ξ = {xi}");
+            assert_eq!(
+                &d_rotation[k * n..(k + 1) * n],
+                &r[..],
+                "{name} at ξ = {xi}"
+            );
+            assert_eq!(
+                &d_displacement[k * n..(k + 1) * n],
+                &u[..],
+                "{name} at ξ = {xi}"
+            );
+        }
+        models += 1;
+        let _ = scene;
+    }
+    assert!(models >= 5, "{models}");
+}

@@ -119,6 +119,8 @@ impl Plan {
         let mut tally = Tally::default();
         // Recursive on linear trial functions: the power form, one program per station.
         let power_form = path == Path::Recursive && crate::power::applies(coordinates, order);
+        // Whether `jacobian_at` runs a first stage that `jacobian_from` evaluates.
+        let mut jacobian_stage = false;
         match path {
             _ if path != Path::Recursive || power_form => {
                 // One program per station: the pose is built first, so the pose
@@ -204,7 +206,7 @@ impl Plan {
                     let mut first = Program::new();
                     let sets = strategy::recursive(&mut first, coordinates, order, jacobian);
                     let (slots, units) = stage_slots(&first, &sets);
-                    let (stage, _, _) = emit::coefficients_function(
+                    let (stage, _, stage_len) = emit::coefficients_function(
                         &first,
                         stage_name,
                         &units,
@@ -213,6 +215,10 @@ impl Plan {
                         &self.runtime,
                     );
                     let stage_ident = format_ident!("{}", stage_name);
+                    // With dynamics, `jacobian_at` is the stage and `jacobian_from`, so
+                    // that `stations_at` runs the stage once for all stations.
+                    let from_stage = self.dynamics && jacobian;
+                    jacobian_stage |= from_stage;
                     let inputs = emit::Inputs {
                         array: "c",
                         call: Some(quote!(let c = Self::#stage_ident(q);)),
@@ -228,22 +234,39 @@ impl Plan {
                             &slots,
                             kind.station(),
                         );
+                        let general_from = from_stage && kind == FunctionKind::JacobianAt;
+                        let from_inputs = emit::Inputs {
+                            array: "c",
+                            call: None,
+                            from_stage: Some(stage_len),
+                            ..emit::Inputs::coordinates()
+                        };
                         let f = emit::function(
                             &second,
                             kind,
                             &outputs,
                             n,
                             usize::MAX,
-                            &inputs,
+                            if general_from { &from_inputs } else { &inputs },
                             &self.runtime,
                         );
                         tally.record(kind, f, shared);
+                        if general_from {
+                            tally.items.extend(jacobian_at_from_stage(
+                                n,
+                                &stage_ident,
+                                &self.runtime,
+                            ));
+                        }
                     }
                 }
             }
         }
         if self.dynamics && path == Path::Recursive {
             self.directional_stage(coordinates, order, &mut tally);
+            tally
+                .items
+                .extend(stations_at(n, jacobian_stage, &self.runtime));
         }
         let projection = (self.dynamics && path == Path::Recursive)
             .then(|| self.cost.admit(coordinates, order, self.base, self.inertia))
@@ -304,6 +327,18 @@ impl Plan {
             quote! {
                 fn directional_at(&self, xi: f64, q: &[f64], v: &[f64]) -> Option<[#rt::Pose; 3]> {
                     Some(Self::directional_at(xi, #rt::support::fixed(q), #rt::support::fixed(v)))
+                }
+                fn stations_at(
+                    &self,
+                    xis: &[f64],
+                    q: &[f64],
+                    v: &[f64],
+                    poses: &mut [[#rt::Pose; 3]],
+                    d_rotation: &mut [#rt::nalgebra::Matrix3<f64>],
+                    d_displacement: &mut [#rt::nalgebra::Vector3<f64>],
+                ) -> bool {
+                    Self::stations_at(xis, #rt::support::fixed(q), #rt::support::fixed(v), poses, d_rotation, d_displacement);
+                    true
                 }
             }
         });
@@ -416,7 +451,7 @@ impl Plan {
         let mut first = Program::new();
         let sets = strategy::recursive_directional(&mut first, coordinates, order);
         let (slots, units) = stage_slots(&first, &sets);
-        let (stage, _, _) = emit::coefficients_function(
+        let (stage, _, stage_len) = emit::coefficients_function(
             &first,
             "coefficients_directional",
             &units,
@@ -425,15 +460,22 @@ impl Plan {
             &self.runtime,
         );
         let (n_lit, two_n) = (lit(n), lit(2 * n));
-        let call = quote! {
-            let mut qv = [0.0; #two_n];
-            qv[..#n_lit].copy_from_slice(q);
-            qv[#n_lit..].copy_from_slice(v);
-            let c = Self::coefficients_directional(&qv);
-        };
+        let rt = &self.runtime;
+        // `directional_at` is the stage and `directional_from`, so that `stations_at`
+        // runs the stage once for all stations.
+        tally.items.extend(quote! {
+            /// At `ξ`: the pose, its derivative along `v` (`D[v]`) and its second derivative along `v` (`D²[v, v]`): the stage, then [`Self::directional_from`].
+            pub fn directional_at(xi: f64, q: &[f64; #n_lit], v: &[f64; #n_lit]) -> [#rt::Pose; 3] {
+                let mut qv = [0.0; #two_n];
+                qv[..#n_lit].copy_from_slice(q);
+                qv[#n_lit..].copy_from_slice(v);
+                Self::directional_from(xi, &Self::coefficients_directional(&qv))
+            }
+        });
         let inputs = emit::Inputs {
             array: "c",
-            call: Some(call),
+            call: None,
+            from_stage: Some(stage_len),
             ..emit::Inputs::coordinates()
         };
         tally.record_stage(stage);
@@ -455,5 +497,73 @@ impl Plan {
             &self.runtime,
         );
         tally.record(FunctionKind::DirectionalAt, f, (0, 0));
+    }
+}
+
+/// `jacobian_at` of a model with dynamics: its first stage, then `jacobian_from`.
+fn jacobian_at_from_stage(n: usize, stage: &proc_macro2::Ident, rt: &emit::Runtime) -> TokenStream {
+    let n = lit(n);
+    quote! {
+        /// The pose at `ξ` and its Jacobian columns `∂R_ek/∂q_i`, `∂u_k/∂q_i`: the stage, then [`Self::jacobian_from`].
+        pub fn jacobian_at(
+            xi: f64,
+            q: &[f64; #n],
+            d_rotation: &mut [#rt::nalgebra::Matrix3<f64>; #n],
+            d_displacement: &mut [#rt::nalgebra::Vector3<f64>; #n],
+        ) -> #rt::Pose {
+            Self::jacobian_from(xi, &Self::#stage(q), d_rotation, d_displacement)
+        }
+    }
+}
+
+/// `stations_at` of a model with dynamics (`ritz::Kinematics::stations_at`): the
+/// directional stage once for all stations, and the Jacobian's (`jacobian_stage`) or
+/// `jacobian_at` at each station — the same numbers as the per-station functions.
+fn stations_at(n: usize, jacobian_stage: bool, rt: &emit::Runtime) -> TokenStream {
+    let (n_lit, two_n) = (lit(n), lit(2 * n));
+    let jacobians = if jacobian_stage {
+        quote! {
+            let c = Self::coefficients_with_jacobian(q);
+            for ((&xi, d_rotation), d_displacement) in xis
+                .iter()
+                .zip(d_rotation.chunks_exact_mut(#n_lit))
+                .zip(d_displacement.chunks_exact_mut(#n_lit))
+            {
+                Self::jacobian_from(xi, &c, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement));
+            }
+        }
+    } else {
+        quote! {
+            for ((&xi, d_rotation), d_displacement) in xis
+                .iter()
+                .zip(d_rotation.chunks_exact_mut(#n_lit))
+                .zip(d_displacement.chunks_exact_mut(#n_lit))
+            {
+                Self::jacobian_at(xi, q, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement));
+            }
+        }
+    };
+    quote! {
+        /// At every `ξ` of `xis`: `directional_at` into `poses` and, unless `d_rotation` is empty, `jacobian_at` into `d_rotation`, `d_displacement` (`N` columns a station), each first stage run once for all stations.
+        pub fn stations_at(
+            xis: &[f64],
+            q: &[f64; #n_lit],
+            v: &[f64; #n_lit],
+            poses: &mut [[#rt::Pose; 3]],
+            d_rotation: &mut [#rt::nalgebra::Matrix3<f64>],
+            d_displacement: &mut [#rt::nalgebra::Vector3<f64>],
+        ) {
+            let mut qv = [0.0; #two_n];
+            qv[..#n_lit].copy_from_slice(q);
+            qv[#n_lit..].copy_from_slice(v);
+            let directional = Self::coefficients_directional(&qv);
+            for (&xi, pose) in xis.iter().zip(poses.iter_mut()) {
+                *pose = Self::directional_from(xi, &directional);
+            }
+            if d_rotation.is_empty() {
+                return;
+            }
+            #jacobians
+        }
     }
 }
