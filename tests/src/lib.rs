@@ -12,7 +12,7 @@ pub mod built {
 
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use ritz::nalgebra::Matrix3;
+use ritz::nalgebra::{DVector, Matrix3};
 use ritz::reference::exact::{self, RitzField};
 use ritz::{Coordinate, Pose};
 
@@ -305,4 +305,20 @@ impl AbsSubFree for Rational {
     fn abs_sub_free(self) -> Rational {
         if self < int(0) { -self } else { self }
     }
+}
+
+/// The largest difference between two trajectories of the same coordinates, each
+/// coordinate's relative to its largest magnitude in `reference`:
+/// `max_i max_t |a_t,i − b_t,i| / max_t |b_t,i|` (`b` = `reference`).
+pub fn largest_relative_difference(a: &[DVector<f64>], reference: &[DVector<f64>]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 0..reference.first().map_or(0, |q| q.len()) {
+        let largest = reference.iter().fold(0.0_f64, |m, q| m.max(q[i].abs()));
+        let difference = a
+            .iter()
+            .zip(reference)
+            .fold(0.0_f64, |m, (x, y)| m.max((x[i] - y[i]).abs()));
+        worst = worst.max(difference / largest);
+    }
+    worst
 }

@@ -1455,15 +1455,7 @@ fn the_tables_keep_matrices_as_accurate_as_fresh_tangents() {
     };
     let ((kept, kept_corrections), (fresh, fresh_corrections)) =
         (trajectory(true), trajectory(false));
-    let mut worst: f64 = 0.0;
-    for i in 0..fresh[0].len() {
-        let largest = fresh.iter().fold(0.0_f64, |m, q| m.max(q[i].abs()));
-        let difference = kept
-            .iter()
-            .zip(&fresh)
-            .fold(0.0_f64, |m, (a, b)| m.max((a[i] - b[i]).abs()));
-        worst = worst.max(difference / largest);
-    }
+    let worst = ritz_tests::largest_relative_difference(&kept, &fresh);
     eprintln!(
         "order-3 spin-up tables, 4 s: corrections a step {kept_corrections:.2} (kept \
          matrices), {fresh_corrections:.2} (fresh); largest difference {worst:.1e} of a \
