@@ -631,7 +631,8 @@ fn byte_sum(w: u64) -> u64 {
     w.wrapping_mul(0x0101_0101_0101_0101) >> 56
 }
 
-/// The sums of [`Nodal::dot`] over every pair of terms of `a_c` and `b_c`, by the key of
+/// The sums of the dot products ([`Nodal::dots_into`] on the beam, [`Nodal::tip_dot`] at
+/// the tip) over every pair of terms of `a_c` and `b_c`, by the key of
 /// the pair's monomial (`key` of each term, `product` of two keys).
 fn nodal_dots<K: std::hash::Hash + Eq>(
     a: &QVec3<Nodal>,
@@ -653,11 +654,7 @@ fn nodal_dots<K: std::hash::Hash + Eq>(
                 Some(beam) => Nodal::dots_into(ca, beam, nodes, &mut values),
                 None => {
                     values.clear();
-                    values.extend(
-                        terms_b
-                            .iter()
-                            .map(|(_, cb)| Nodal::dot(ca, cb, station, nodes)),
-                    );
+                    values.extend(terms_b.iter().map(|(_, cb)| Nodal::tip_dot(ca, cb)));
                 }
             }
             for ((kb, _), value) in terms_b.iter().zip(&values) {

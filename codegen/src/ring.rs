@@ -330,49 +330,19 @@ impl Nodal {
 }
 
 impl Nodal {
-    /// `∫₀¹ a b dξ` (beam: the Gauss rule) or `a(1) b(1)` (tip), with its bound, without
-    /// forming the product.
-    pub fn dot(a: &Nodal, b: &Nodal, station: crate::projection::Station, nodes: &Nodes) -> Approx {
+    /// `a(1) b(1)`, with its bound, without forming the product (on the beam,
+    /// [`Nodal::dots_into`]).
+    pub fn tip_dot(a: &Nodal, b: &Nodal) -> Approx {
         if a.is_zero() || b.is_zero() {
             return Approx::zero();
         }
         let (va, ea) = a.split();
         let (vb, eb) = b.split();
-        let term = |k: usize, w: f64| -> (f64, f64, f64) {
-            let product = va[k] * vb[k];
-            (
-                w * product,
-                w * (va[k].abs() * eb[k] + vb[k].abs() * ea[k] + ea[k] * eb[k]),
-                w * product.abs(),
-            )
-        };
-        match station {
-            crate::projection::Station::Tip => {
-                let (value, carried, size) = term(va.len() - 1, 1.0);
-                Approx {
-                    value,
-                    error: carried + UNIT * size,
-                }
-            }
-            crate::projection::Station::Beam => {
-                let g = nodes.gauss();
-                assert!(
-                    a.degree + b.degree < 2 * g,
-                    "an integrand of degree {} needs more than {g} Gauss nodes",
-                    a.degree + b.degree
-                );
-                let (mut value, mut carried, mut size) = (0.0, 0.0, 0.0);
-                for (k, &w) in nodes.weights.iter().enumerate() {
-                    let (v, c, m) = term(k, w);
-                    value += v;
-                    carried += c;
-                    size += m;
-                }
-                Approx {
-                    value,
-                    error: carried + (g as f64 + 5.0) * UNIT * size,
-                }
-            }
+        let k = va.len() - 1;
+        let product = va[k] * vb[k];
+        Approx {
+            value: product,
+            error: va[k].abs() * eb[k] + vb[k].abs() * ea[k] + ea[k] * eb[k] + UNIT * product.abs(),
         }
     }
 }
@@ -414,9 +384,9 @@ impl NodeMajor {
 }
 
 impl Nodal {
-    /// [`Nodal::dot`] on the beam of `a` with every term of `b`, into `out` (one per
-    /// term): each pair's sums over the nodes in node order, as `dot` forms them (the same
-    /// numbers to the bit), the pairs side by side in the inner loop.
+    /// `∫₀¹ a b dξ` by the Gauss rule, with its bound, of `a` with every term of `b`, into
+    /// `out` (one per term), without forming the products: each pair's sums over the nodes
+    /// in node order, the pairs side by side in the inner loop.
     pub fn dots_into(a: &Nodal, b: &NodeMajor, nodes: &Nodes, out: &mut Vec<Approx>) {
         out.clear();
         let t = b.terms;

@@ -521,26 +521,26 @@ fn jacobian_at_from_stage(n: usize, stage: &proc_macro2::Ident, rt: &emit::Runti
 /// `jacobian_at` at each station — the same numbers as the per-station functions.
 fn stations_at(n: usize, jacobian_stage: bool, rt: &emit::Runtime) -> TokenStream {
     let (n_lit, two_n) = (lit(n), lit(2 * n));
-    let jacobians = if jacobian_stage {
-        quote! {
-            let c = Self::coefficients_with_jacobian(q);
-            for ((&xi, d_rotation), d_displacement) in xis
-                .iter()
-                .zip(d_rotation.chunks_exact_mut(#n_lit))
-                .zip(d_displacement.chunks_exact_mut(#n_lit))
-            {
-                Self::jacobian_from(xi, &c, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement));
-            }
-        }
+    // The Jacobian at one station: from the shared stage where there is one.
+    let (stage, jacobian) = if jacobian_stage {
+        (
+            Some(quote!(let c = Self::coefficients_with_jacobian(q);)),
+            quote!(Self::jacobian_from(xi, &c, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement))),
+        )
     } else {
-        quote! {
-            for ((&xi, d_rotation), d_displacement) in xis
-                .iter()
-                .zip(d_rotation.chunks_exact_mut(#n_lit))
-                .zip(d_displacement.chunks_exact_mut(#n_lit))
-            {
-                Self::jacobian_at(xi, q, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement));
-            }
+        (
+            None,
+            quote!(Self::jacobian_at(xi, q, #rt::support::fixed_mut(d_rotation), #rt::support::fixed_mut(d_displacement))),
+        )
+    };
+    let jacobians = quote! {
+        #stage
+        for ((&xi, d_rotation), d_displacement) in xis
+            .iter()
+            .zip(d_rotation.chunks_exact_mut(#n_lit))
+            .zip(d_displacement.chunks_exact_mut(#n_lit))
+        {
+            #jacobian;
         }
     };
     quote! {
