@@ -154,3 +154,62 @@ fn a_projected_or_fused_step_allocates_nothing() {
     }
     assert!(checked >= 9, "{checked} scene links checked");
 }
+
+/// On the Gauss-point path at order 3 with the cubic table (the exact tangent), a step,
+/// its observation and its energies allocate nothing after set-up either: on the generic
+/// evaluator and on a compiled model's `stations_at`, with a prescribed and a
+/// torque-driven hub.
+#[test]
+fn a_gauss_point_step_with_the_cubic_table_allocates_nothing() {
+    use ritz::simulator::dynamics::{Assembly, FlexibleLink};
+    use ritz::simulator::integrator::{GeneralizedAlpha, State};
+    let model = &ritz_tests::built::demo_arm::MODEL;
+    let compiled = model
+        .variant(ritz::Path::Recursive, 3)
+        .expect("demo_arm has order 3")
+        .kinematics;
+    let motions = [
+        r#"{ kind = "spin_up", rate = 4.0, ramp = 3.0 }"#,
+        r#"{ kind = "torque", inertia = 0.4, profile = { kind = "constant", amplitude = 1.5 } }"#,
+    ];
+    for motion in motions {
+        let text = format!(
+            "[beam]\nlength = 2.0\nrho_a = 1.5\nrho_i = [2e-3, 1e-3, 1e-3]\nei = [30.0, 40.0]\n\
+             kga = [5e3, 5e3]\n[model]\norder = 3\nmodes = 3\n\
+             effects = [\"bending_z\", \"shear\", \"rotary_inertia\", \"payload\", \"gravity\"]\n\
+             [payload]\nmass = 0.7\n[gravity]\ng = [1.0, -9.81, 2.0]\n\
+             [simulation]\nduration = 1.0\nstep = 0.001\n[hub]\nmotion = {motion}\n"
+        );
+        let scene = ritz::scene::parse(&text, std::path::Path::new("demo.toml")).expect("parses");
+        let generic = ritz::reference::generic::GenericKinematics::new(model.coordinates, 3)
+            .expect("order in range");
+        let on_generic =
+            FlexibleLink::new(&scene.link(), Box::new(generic), model.coordinates).expect("builds");
+        let mut on_compiled =
+            FlexibleLink::new(&scene.link(), Box::new(compiled), model.coordinates)
+                .expect("builds");
+        assert!(on_compiled.use_cubic_table());
+        for (name, mut link) in [("generic", on_generic), ("compiled", on_compiled)] {
+            assert_eq!(link.assembly(), Assembly::GaussPoints);
+            assert!(link.has_cubic_table(), "{name}");
+            let integration = scene.integration();
+            let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
+            let (q0, v0) = link.initial_state();
+            let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
+            let (count, _) = allocations_in(|| {
+                for _ in 0..50 {
+                    method
+                        .step(&mut link, &mut state, integration.step, &integration.newton)
+                        .expect("step");
+                    let o = link.observe(state.t, &state.q, &state.v, &state.a);
+                    let e = link.energies(state.t, &state.q, &state.v);
+                    assert!(o.hub_torque.is_finite() && e.total().is_finite());
+                }
+            });
+            assert_eq!(
+                count, 0,
+                "{name}, {motion}: {count} allocations in 50 steps"
+            );
+        }
+    }
+}

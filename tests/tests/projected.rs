@@ -733,6 +733,48 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
     let exact = newton_sequences(&mut projected, 3);
     let gauss_exact = newton_sequences(&mut gauss, 3);
     let approximate = newton_sequences(&mut approximate_link, 3);
+    // At order 3 on the generic evaluator (no projected equations): the Gauss-point path
+    // with the cubic table's exact tangent, and without it.
+    let fields = [ritz::FieldSpec {
+        field: ritz::Field::K3,
+        basis: ritz::Basis::Legendre,
+        modes: scene.model.modes,
+    }];
+    let coordinates3 = ritz_codegen::series::runtime_coordinates(&fields);
+    let generic = || {
+        Box::new(
+            ritz::reference::generic::GenericKinematics::new(&coordinates3, 3)
+                .expect("order in range"),
+        )
+    };
+    let mut cubic = FlexibleLink::new(&scene.link(), generic(), &coordinates3).expect("builds");
+    assert!(cubic.has_cubic_table() && cubic.exact_tangent());
+    let mut cubic_approximate =
+        FlexibleLink::new(&scene.link(), generic(), &coordinates3).expect("builds");
+    cubic_approximate.use_gauss_points();
+    let cubic_exact = newton_sequences(&mut cubic, 3);
+    let cubic_linear = newton_sequences(&mut cubic_approximate, 3);
+    for (c, l) in cubic_exact.iter().zip(&cubic_linear) {
+        let show = |s: &[f64]| {
+            s.iter()
+                .map(|r| format!("{r:.1e}"))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        };
+        eprintln!(
+            "{name} at order 3, h = 0.05: cubic table, exact tangent {}",
+            show(c)
+        );
+        eprintln!(
+            "{name} at order 3, h = 0.05: approximate tangent {}",
+            show(l)
+        );
+        for pair in c.windows(2) {
+            assert!(pair[1] <= (10.0 * pair[0]).powi(2).max(1e-13), "{c:?}");
+        }
+        assert!(c.iter().take(4).any(|&r| r < 1e-13), "{c:?}");
+        assert!(l[2] > 1e-12, "{l:?}");
+    }
     for ((e, ge), g) in exact.iter().zip(&gauss_exact).zip(&approximate) {
         let show = |s: &[f64]| {
             s.iter()
@@ -1618,4 +1660,90 @@ fn generated_stations_at_once_equal_each_station() {
         let _ = scene;
     }
     assert!(models >= 5, "{models}");
+}
+
+/// The Gauss-point path's exact tangent at order 3 from the cubic table (`cubic.rs`),
+/// against the same tangent polarised at each state (≤ 1e-12 of its largest entry) and
+/// against central differences of the residual (≤ 1e-6), on demo_arm (shear, rotary
+/// inertia, payload, gravity, damping; both hubs; no, dead and follower loads): on the
+/// generic evaluator, and on the compiled model's `stations_at`.
+#[test]
+fn the_cubic_table_gives_the_polarised_tangent() {
+    let model = &ritz_tests::built::demo_arm::MODEL;
+    let compiled = model
+        .variant(ritz::Path::Recursive, 3)
+        .expect("demo_arm has order 3")
+        .kinematics;
+    let generic = || {
+        Box::new(
+            ritz::reference::generic::GenericKinematics::new(model.coordinates, 3)
+                .expect("order in range"),
+        )
+    };
+    let (mut worst_polarised, mut worst_numeric) = (0.0f64, 0.0f64);
+    let mut rng = ritz_tests::rng(21);
+    for motion in MOTIONS {
+        for load in LOADS {
+            let link = demo_link(motion, load);
+            let mut links = Vec::new();
+            // The generic evaluator has no projected equations: the table comes with it.
+            let table = FlexibleLink::new(&link, generic(), model.coordinates).expect("builds");
+            assert!(table.has_cubic_table() && table.exact_tangent());
+            let mut polarised =
+                FlexibleLink::new(&link, generic(), model.coordinates).expect("builds");
+            polarised.use_gauss_points();
+            assert!(!polarised.has_cubic_table() && !polarised.exact_tangent());
+            links.push((table, polarised));
+            let mut table =
+                FlexibleLink::new(&link, Box::new(compiled), model.coordinates).expect("builds");
+            assert!(table.use_cubic_table(), "order 3");
+            assert_eq!(table.assembly(), Assembly::GaussPoints);
+            let mut polarised =
+                FlexibleLink::new(&link, Box::new(compiled), model.coordinates).expect("builds");
+            polarised.use_gauss_points();
+            links.push((table, polarised));
+            for (mut table, polarised) in links {
+                let dimension = table.dimension();
+                for _ in 0..3 {
+                    let [q, v, a] = random_full_state(&mut rng, &table, model.coordinates);
+                    let t = rng.random_range(0.1..3.0);
+                    for (cq, cv) in [(0.3e-4, 0.6e-2), (1.0, 1.0)] {
+                        let mut from_table = DMatrix::zeros(dimension, dimension);
+                        table.exact_gauss_iteration_matrix(t, &q, &v, &a, cq, cv, &mut from_table);
+                        let mut reference = DMatrix::zeros(dimension, dimension);
+                        polarised.exact_gauss_iteration_matrix(
+                            t,
+                            &q,
+                            &v,
+                            &a,
+                            cq,
+                            cv,
+                            &mut reference,
+                        );
+                        let mut numeric = DMatrix::zeros(dimension, dimension);
+                        finite_difference_iteration_matrix(
+                            &mut table,
+                            t,
+                            &q,
+                            &v,
+                            &a,
+                            cq,
+                            cv,
+                            &mut numeric,
+                        );
+                        let scale = reference.amax();
+                        worst_polarised =
+                            worst_polarised.max((&from_table - &reference).amax() / scale);
+                        worst_numeric = worst_numeric.max((&from_table - &numeric).amax() / scale);
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "demo_arm order 3, cubic table: against the polarised tangent {worst_polarised:.2e}, \
+         against central differences {worst_numeric:.2e}"
+    );
+    assert!(worst_polarised <= 1e-12, "{worst_polarised:e}");
+    assert!(worst_numeric <= 1e-6, "{worst_numeric:e}");
 }

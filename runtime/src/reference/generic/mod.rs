@@ -131,11 +131,32 @@ pub struct GenericEvaluator {
     jacobian_pass: bool,
     /// Station mode's Jacobian columns of the one pass (their values are not used).
     station_columns: (Vec<Matrix3<f64>>, Vec<Vector3<f64>>),
+    /// Station mode's products: the values and directional outputs at the stations
+    /// (outputs × stations), column-major.
+    station_products: [Vec<f64>; 2],
 }
 
 /// The outputs of a jet in [`GenericEvaluator::stations`]: 9 rotation entries and 3
 /// displacement entries.
 const OUTPUTS: usize = 12;
+
+/// `Σ a_k b_k`, in four running sums (which the compiler keeps in one register).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut sums = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            sums[l] += x[l] * y[l];
+        }
+    }
+    (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
+}
 
 /// Adds the coefficients `c` of output `entry` of jet `jet` into the sums (station mode).
 pub(super) fn accumulate(sums: &mut [f64], len: usize, jet: usize, entry: usize, c: &[f64]) {
@@ -227,6 +248,7 @@ impl GenericEvaluator {
             accumulating: false,
             jacobian_pass: false,
             station_columns: (Vec::new(), Vec::new()),
+            station_products: Default::default(),
         })
     }
 
@@ -338,19 +360,26 @@ impl GenericEvaluator {
         self.directional(0.0, q, v);
         self.accumulating = false;
         // Every needed output at every station as one product: the sums (a row of `len`
-        // Chebyshev coefficients an output) times the basis table (a column a station).
-        let rows = |jets: std::ops::Range<usize>| {
-            nalgebra::DMatrixView::from_slice(
-                &self.sums[jets.start * OUTPUTS * len..jets.end * OUTPUTS * len],
-                len,
-                jets.len() * OUTPUTS,
-            )
-            .transpose()
+        // Chebyshev coefficients an output) times the basis table (a column a station),
+        // as dot products of the two columns into the evaluator's buffers (matrixmultiply
+        // would allocate its packing buffers at every call).
+        let [values, directional, ..] = &mut self.station_products;
+        let product = |jets: std::ops::Range<usize>, out: &mut Vec<f64>| {
+            let outputs = jets.len() * OUTPUTS;
+            let sums = &self.sums[jets.start * OUTPUTS * len..jets.end * OUTPUTS * len];
+            out.resize(outputs * count, 0.0);
+            for (column, station) in out.chunks_exact_mut(outputs).zip(basis.chunks_exact(len)) {
+                for (value, row) in column.iter_mut().zip(sums.chunks_exact(len)) {
+                    *value = dot(row, station);
+                }
+            }
         };
-        let table = nalgebra::DMatrixView::from_slice(basis, len, count);
         // The pose and the Jacobian columns (jets 0..=n), the rate and D² (n + 1, n + 2).
-        let values = rows(0..if jacobian { n + 1 } else { 1 }) * table;
-        let directional = rows(n + 1..n + 3) * table;
+        product(0..if jacobian { n + 1 } else { 1 }, values);
+        product(n + 1..n + 3, directional);
+        let values = nalgebra::DMatrixView::from_slice(values, values.len() / count.max(1), count);
+        let directional =
+            nalgebra::DMatrixView::from_slice(directional, directional.len() / count.max(1), count);
         let pose_of = |column: &[f64]| Pose {
             rotation: Matrix3::from_fn(|a, b| column[3 * a + b]),
             displacement: Vector3::from_fn(|a, _| column[9 + a]),

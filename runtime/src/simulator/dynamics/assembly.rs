@@ -40,18 +40,24 @@ impl FlexibleLink {
                     });
                     super::fused::stations_into(table, q, v, &mut cache.2, self.wide());
                 }
+                // The Gauss-point path: the stations into the cached buffers.
                 None => {
-                    let xis: Vec<f64> = self
-                        .gauss
-                        .iter()
-                        .map(|&(xi, _)| xi)
-                        .chain([1.0])
-                        .take(count)
-                        .collect();
-                    cache.2 = match self.shares_stations {
-                        true => self.stations_at_once(&xis, q, v),
-                        false => xis.iter().map(|&xi| self.station(xi, q, v)).collect(),
-                    };
+                    let n = self.n;
+                    cache.2.resize_with(count, || Station {
+                        pose: Pose::identity(),
+                        d_rotation: vec![Matrix3::zeros(); n],
+                        d_displacement: vec![Vector3::zeros(); n],
+                        rate: Pose::identity(),
+                        convective: Pose::identity(),
+                        second_rate: Vec::new(),
+                    });
+                    if self.shares_stations {
+                        self.stations_at_once_into(q, v, &mut cache.2);
+                    } else {
+                        for (s, xi) in cache.2.iter_mut().zip(self.tangent_stations()) {
+                            self.station_into(xi, q, v, s);
+                        }
+                    }
                 }
             }
             cache.0.clear();
@@ -62,54 +68,53 @@ impl FlexibleLink {
         std::cell::Ref::map(self.station_cache.borrow(), |c| &c.2)
     }
 
-    /// Every station of `xis` from one call of the kinematics' `stations_at` (kinematics
-    /// that share the work between stations: the generic evaluator).
-    fn stations_at_once(&self, xis: &[f64], q: &[f64], v: &[f64]) -> Vec<Station> {
-        let (n, count) = (self.n, xis.len());
-        let mut poses = vec![[Pose::identity(); 3]; count];
-        let mut d_rotation = vec![Matrix3::zeros(); count * n];
-        let mut d_displacement = vec![Vector3::zeros(); count * n];
+    /// The first `out.len()` stations of the exact tangent (the Gauss points, then the
+    /// tip) from one call of the kinematics' `stations_at` (kinematics that share the work
+    /// between stations), through the link's buffers.
+    fn stations_at_once_into(&self, q: &[f64], v: &[f64], out: &mut [Station]) {
+        let (n, count) = (self.n, out.len());
+        let mut work = self.stations_work.borrow_mut();
+        let (xis, poses, d_rotation, d_displacement) = &mut *work;
+        xis.clear();
+        xis.extend(self.tangent_stations().take(count));
+        poses.resize(count, [Pose::identity(); 3]);
+        d_rotation.resize(count * n, Matrix3::zeros());
+        d_displacement.resize(count * n, Vector3::zeros());
         let shared = self.kinematics.stations_at(
             xis,
             q,
             v,
-            &mut poses,
-            &mut d_rotation,
-            &mut d_displacement,
+            &mut poses[..count],
+            &mut d_rotation[..count * n],
+            &mut d_displacement[..count * n],
         );
         debug_assert!(shared, "checked in FlexibleLink::new");
-        poses
-            .iter()
-            .enumerate()
-            .map(|(g, &[pose, rate, convective])| Station {
-                pose,
-                d_rotation: d_rotation[g * n..(g + 1) * n].to_vec(),
-                d_displacement: d_displacement[g * n..(g + 1) * n].to_vec(),
-                rate,
-                convective,
-                second_rate: Vec::new(),
-            })
-            .collect()
+        for (g, (station, &[pose, rate, convective])) in
+            out.iter_mut().zip(poses.iter()).enumerate()
+        {
+            station.pose = pose;
+            station.rate = rate;
+            station.convective = convective;
+            station
+                .d_rotation
+                .copy_from_slice(&d_rotation[g * n..(g + 1) * n]);
+            station
+                .d_displacement
+                .copy_from_slice(&d_displacement[g * n..(g + 1) * n]);
+        }
     }
 
-    pub(super) fn station(&self, xi: f64, q: &[f64], v: &[f64]) -> Station {
-        let mut d_rotation = vec![Matrix3::zeros(); self.n];
-        let mut d_displacement = vec![Vector3::zeros(); self.n];
-        let pose = self
+    /// The station at `ξ = xi` into `out` (whose columns have `n` entries).
+    fn station_into(&self, xi: f64, q: &[f64], v: &[f64], out: &mut Station) {
+        out.pose = self
             .kinematics
-            .jacobian_at(xi, q, &mut d_rotation, &mut d_displacement);
+            .jacobian_at(xi, q, &mut out.d_rotation, &mut out.d_displacement);
         let [_, rate, convective] = self
             .kinematics
             .directional_at(xi, q, v)
             .expect("checked in new");
-        Station {
-            pose,
-            d_rotation,
-            d_displacement,
-            rate,
-            convective,
-            second_rate: Vec::new(),
-        }
+        out.rate = rate;
+        out.convective = convective;
     }
 
     /// The neutral-axis point at a station: position `p = r e1 + L (ξ e1 + u)`, inertial

@@ -72,6 +72,7 @@ macro_rules! with_avx2_build {
 }
 
 mod assembly;
+mod cubic;
 mod fused;
 mod gauss;
 mod iteration;
@@ -166,8 +167,15 @@ pub struct FlexibleLink {
     station_cache: RefCell<StationCache>,
     /// The stations' Taylor table of the fused assembly (order ≤ 2, [`Assembly::Fused`]).
     taylor: Option<Vec<fused::TaylorStation>>,
+    /// The stations' cubic table of the Gauss-point path's exact tangent (order 3,
+    /// `cubic.rs`).
+    cubic: Option<Vec<cubic::CubicStation>>,
+    /// The second derivatives the cubic table gives at a state, and its scratch.
+    cubic_work: RefCell<(Vec<tangent::SecondDerivatives>, Vec<[f64; 12]>)>,
     /// Whether the kinematics evaluate all stations in one call (`Kinematics::stations_at`).
     shares_stations: bool,
+    /// `stations_at`'s arguments: the stations, poses and Jacobian columns.
+    stations_work: RefCell<StationsWork>,
     /// The tip Jacobian's columns, for the tip load.
     tip_buffers: RefCell<JacobianColumns>,
     /// The exact tangent's buffers (`tangent.rs`).
@@ -267,6 +275,15 @@ impl Assembly {
         }
     }
 }
+
+/// The buffers of `Kinematics::stations_at` on the Gauss-point path: `ξ`, `[X, D[q̇]X,
+/// D²X[q̇, q̇]]` and the Jacobian columns of `R` and `u`, station-major.
+type StationsWork = (
+    Vec<f64>,
+    Vec<[Pose; 3]>,
+    Vec<Matrix3<f64>>,
+    Vec<Vector3<f64>>,
+);
 
 /// Kinematics at one station: pose, Jacobian columns, `D[q̇]`, `D²[q̇, q̇]`.
 struct Station {
@@ -406,7 +423,10 @@ impl FlexibleLink {
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
             taylor: None,
+            cubic: None,
+            cubic_work: RefCell::new((Vec::new(), Vec::new())),
             shares_stations: false,
+            stations_work: RefCell::new(Default::default()),
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
             tangent_work: RefCell::new(tangent::Scratch::new(n)),
             gauss_work: RefCell::new((vec![0.0; n], vec![0.0; n])),
@@ -435,6 +455,10 @@ impl FlexibleLink {
             &mut vec![Matrix3::zeros(); n],
             &mut vec![Vector3::zeros(); n],
         );
+        // At order 3 off the projected path, the exact tangent's table.
+        if flexible.projected.is_none() && flexible.taylor.is_none() {
+            flexible.use_cubic_table();
+        }
         if tip_rotation != 0.0 {
             flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
         }
@@ -455,12 +479,42 @@ impl FlexibleLink {
     }
 
     /// Assembles at the Gauss points, sampling the generated kinematics at each state,
-    /// from now on (the reference assembly; Newton on the approximate tangent).
+    /// from now on (the reference assembly; Newton on the approximate tangent, the exact
+    /// one polarised at each state).
     pub fn use_gauss_points(&mut self) {
         self.last_evaluation.get_mut().valid = false;
         self.projected = None;
         self.taylor = None;
+        self.cubic = None;
         self.station_cache.borrow_mut().2.clear();
+    }
+
+    /// Assembles at the Gauss points with the exact tangent from the cubic table
+    /// (`cubic.rs`) from now on, if the order is 3 and the table within its limit; `false`
+    /// otherwise (and the assembly is then unchanged).
+    pub fn use_cubic_table(&mut self) -> bool {
+        if self.cubic.is_none() {
+            self.cubic = self.cubic_table();
+        }
+        let Some(table) = &self.cubic else {
+            return false;
+        };
+        let n = self.n;
+        *self.cubic_work.get_mut() = (
+            vec![tangent::SecondDerivatives::zeros(n); table.len()],
+            vec![[0.0; 12]; n * (n + 1) / 2],
+        );
+        self.last_evaluation.get_mut().valid = false;
+        self.projected = None;
+        self.taylor = None;
+        self.station_cache.borrow_mut().2.clear();
+        true
+    }
+
+    /// Whether Newton on the Gauss-point path iterates on the exact tangent from the
+    /// cubic table ([`FlexibleLink::use_cubic_table`]).
+    pub fn has_cubic_table(&self) -> bool {
+        self.cubic.is_some()
     }
 
     /// Assembles by the fused assembly from now on ([`Assembly::Fused`]), if the order
@@ -508,9 +562,9 @@ impl FlexibleLink {
     }
 
     /// `true` when Newton iterates on an exact tangent: the projected and fused
-    /// assemblies.
+    /// assemblies, and the Gauss-point path with its cubic table (order 3).
     pub fn exact_tangent(&self) -> bool {
-        self.assembly() != Assembly::GaussPoints
+        self.assembly() != Assembly::GaussPoints || self.cubic.is_some()
     }
 
     /// The inertia forces of the elastic coordinates and the hub row under the base
@@ -718,7 +772,8 @@ impl SecondOrderSystem for FlexibleLink {
     }
 
     /// On the fused assembly, the exact tangent's station work over the residual's
-    /// (`FlexibleLink::fused_tangent_cost`), on the projected path the equations' own
+    /// (`FlexibleLink::fused_tangent_cost`), on the Gauss-point path with the cubic table
+    /// its measured cost ([`cubic::CUBIC_TANGENT_COST`]), on the projected path the equations' own
     /// (`ProjectedEquations::tangent_cost`: the interpreted tables' operation ratio; `1`
     /// for generated code, where the tangent costs no more than the extra corrections a
     /// kept matrix needs: the same time, measured, docs/BENCHMARKS.md), so that Newton may start a step on the last
@@ -730,6 +785,9 @@ impl SecondOrderSystem for FlexibleLink {
                 .kinematics
                 .projected()
                 .map_or(1.0, |equations| equations.tangent_cost()),
+            Assembly::GaussPoints if self.keep_matrices && self.cubic.is_some() => {
+                cubic::CUBIC_TANGENT_COST
+            }
             _ => 1.0,
         }
     }
@@ -805,7 +863,7 @@ impl SecondOrderSystem for FlexibleLink {
     ) {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
-        } else if self.taylor.is_some() {
+        } else if self.taylor.is_some() || self.cubic.is_some() {
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);

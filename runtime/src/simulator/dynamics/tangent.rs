@@ -45,7 +45,7 @@ pub(super) struct SecondDerivatives {
 }
 
 impl SecondDerivatives {
-    fn zeros(n: usize) -> SecondDerivatives {
+    pub(super) fn zeros(n: usize) -> SecondDerivatives {
         let pairs = n * (n + 1) / 2;
         SecondDerivatives {
             n,
@@ -56,7 +56,25 @@ impl SecondDerivatives {
         }
     }
 
-    fn index(&self, i: usize, j: usize) -> usize {
+    /// `(R_{,ij}, u_{,ij})` at the pair index `pair` ([`SecondDerivatives::index`]).
+    pub(super) fn packed(&self, pair: usize) -> (&Matrix3<f64>, &Vector3<f64>) {
+        (&self.rotation[pair], &self.displacement[pair])
+    }
+
+    /// Sets `(R_{,ij}, u_{,ij})` at the pair index `pair`.
+    pub(super) fn set_packed(&mut self, pair: usize, r: Matrix3<f64>, u: Vector3<f64>) {
+        self.rotation[pair] = r;
+        self.displacement[pair] = u;
+    }
+
+    /// Sets `D³R[e_j, q̇, q̇]`, `D³u[e_j, q̇, q̇]`.
+    pub(super) fn set_third(&mut self, j: usize, r: Matrix3<f64>, u: Vector3<f64>) {
+        self.rotation3[j] = r;
+        self.displacement3[j] = u;
+    }
+
+    /// The index of the pair `(i, j)` (either order) among the pairs `i ≤ j`, row by row.
+    pub(super) fn index(&self, i: usize, j: usize) -> usize {
         let (i, j) = if i <= j { (i, j) } else { (j, i) };
         i * self.n - i * (i + 1) / 2 + j
     }
@@ -142,6 +160,37 @@ impl FlexibleLink {
         self.polarised(count, q, v, second)
     }
 
+    /// [`FlexibleLink::second_derivatives_at`] at every station of the exact tangent (the
+    /// Gauss points, then the tip), shared between them where the kinematics allow.
+    pub(super) fn second_derivatives_everywhere(
+        &self,
+        q: &[f64],
+        v: &[f64],
+    ) -> Vec<SecondDerivatives> {
+        if self.shares_stations {
+            let xis: Vec<f64> = self.tangent_stations().collect();
+            self.second_derivatives_shared(&xis, q, v)
+        } else {
+            self.tangent_stations()
+                .map(|xi| self.second_derivatives_at(xi, q, v))
+                .collect()
+        }
+    }
+
+    /// The second derivatives at every station of the exact tangent at `(q, q̇)` from the
+    /// cubic table (`cubic.rs`), into the link's buffers.
+    fn cubic_second_derivatives(
+        &self,
+        table: &[super::cubic::CubicStation],
+        q: &[f64],
+        v: &[f64],
+    ) -> std::cell::RefMut<'_, Vec<SecondDerivatives>> {
+        let mut work = self.cubic_work.borrow_mut();
+        let (out, rate) = &mut *work;
+        super::cubic::second_derivatives_into(table, q, v, rate, out, self.wide());
+        std::cell::RefMut::map(work, |(out, _)| out)
+    }
+
     /// The second derivatives at `count` stations and `(q, q̇)` from `second(at, d)`, which
     /// gives `D²X[d, d]` at `q = at` at every station: `X_{,ij}` by polarisation,
     /// `X_{,ij} = ½ (D²X[e_i + e_j] − D²X[e_i] − D²X[e_j])`, and (above order 2, away from
@@ -209,6 +258,33 @@ impl FlexibleLink {
         out
     }
 
+    /// The exact tangent's second derivatives by polarisation at `(q, q̇)`, zero at the
+    /// stations `needed` leaves out (the reference: this allocates).
+    fn polarised_where_needed(
+        &self,
+        qe: &[f64],
+        ve: &[f64],
+        stations_need: bool,
+        needed: impl Fn(usize) -> bool,
+    ) -> Vec<SecondDerivatives> {
+        let n = self.n;
+        match () {
+            // Every station is needed then (the tip whenever the others are).
+            () if self.shares_stations && stations_need => {
+                let xis: Vec<f64> = self.tangent_stations().collect();
+                self.second_derivatives_shared(&xis, qe, ve)
+            }
+            () => self
+                .tangent_stations()
+                .enumerate()
+                .map(|(g, xi)| match needed(g) {
+                    true => self.second_derivatives_at(xi, qe, ve),
+                    false => SecondDerivatives::zeros(n),
+                })
+                .collect(),
+        }
+    }
+
     /// The second derivatives at station `g`: the fused table's, else `computed[g]`.
     fn second_at<'a>(
         &'a self,
@@ -255,23 +331,19 @@ impl FlexibleLink {
         let stations_need = !(at_rest && (cq == 0.0 || still));
         let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
         let needed = |g: usize| (g < tip && stations_need) || (g == tip && tip_needs);
-        let computed: Vec<SecondDerivatives> = match &self.taylor {
-            Some(_) => Vec::new(),
-            // Every station is needed then (the tip whenever the others are).
-            None if self.shares_stations && stations_need => {
-                let xis: Vec<f64> = self.tangent_stations().collect();
-                self.second_derivatives_shared(&xis, qe, ve)
+        let (owned, cubic);
+        let computed: &[SecondDerivatives] = match (&self.taylor, &self.cubic) {
+            (Some(_), _) => &[],
+            (None, Some(table)) => {
+                cubic = self.cubic_second_derivatives(table, qe, ve);
+                &cubic
             }
-            None => self
-                .tangent_stations()
-                .enumerate()
-                .map(|(g, xi)| match needed(g) {
-                    true => self.second_derivatives_at(xi, qe, ve),
-                    false => SecondDerivatives::zeros(n),
-                })
-                .collect(),
+            (None, None) => {
+                owned = self.polarised_where_needed(qe, ve, stations_need, needed);
+                &owned
+            }
         };
-        let second = |g: usize| self.second_at(&computed, g);
+        let second = |g: usize| self.second_at(computed, g);
         let stations = self.stations(qe, ve);
         let mut scratch = self.tangent_work.borrow_mut();
         let inputs = StationInputs {
@@ -284,7 +356,7 @@ impl FlexibleLink {
             hub_column,
             root: false,
         };
-        station_terms(self, &inputs, &computed, &mut scratch, out);
+        station_terms(self, &inputs, computed, &mut scratch, out);
         drop(stations);
         self.tip_load_stiffness(t, qe, second(tip), cq, out);
         let elastic = cq + cv * self.damping;
@@ -334,16 +406,17 @@ impl FlexibleLink {
     ) {
         let n = self.n;
         out.fill(0.0);
-        let computed: Vec<SecondDerivatives> = match &self.taylor {
-            Some(_) => Vec::new(),
-            None if self.shares_stations => {
-                let xis: Vec<f64> = self.tangent_stations().collect();
-                self.second_derivatives_shared(&xis, qe, ve)
+        let (owned, cubic);
+        let computed: &[SecondDerivatives] = match (&self.taylor, &self.cubic) {
+            (Some(_), _) => &[],
+            (None, Some(table)) => {
+                cubic = self.cubic_second_derivatives(table, qe, ve);
+                &cubic
             }
-            None => self
-                .tangent_stations()
-                .map(|xi| self.second_derivatives_at(xi, qe, ve))
-                .collect(),
+            (None, None) => {
+                owned = self.second_derivatives_everywhere(qe, ve);
+                &owned
+            }
         };
         let stations = self.stations(qe, ve);
         let mut scratch = self.tangent_work.borrow_mut();
@@ -358,13 +431,13 @@ impl FlexibleLink {
             hub_column: None,
             root: true,
         };
-        station_terms(self, &inputs, &computed, &mut scratch, out);
+        station_terms(self, &inputs, computed, &mut scratch, out);
         drop(stations);
         root.clear();
         root.extend_from_slice(&scratch.root);
         drop(scratch);
         let tip = self.gauss.len();
-        self.tip_load_stiffness(t, qe, self.second_at(&computed, tip), cq, out);
+        self.tip_load_stiffness(t, qe, self.second_at(computed, tip), cq, out);
         let elastic = cq + cv * self.damping;
         for i in 0..n {
             for k in 0..n {
