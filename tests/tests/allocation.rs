@@ -155,7 +155,7 @@ fn a_projected_or_fused_step_allocates_nothing() {
     assert!(checked >= 9, "{checked} scene links checked");
 }
 
-/// On the Gauss-point path at order 3 with the cubic table (the exact tangent), a step,
+/// On the Gauss-point path at order 3 with the Hessian table (the exact tangent), a step,
 /// its observation and its energies allocate nothing after set-up either: on the generic
 /// evaluator and on a compiled model's `stations_at`, with a prescribed and a
 /// torque-driven hub.
@@ -188,10 +188,10 @@ fn a_gauss_point_step_with_the_cubic_table_allocates_nothing() {
         let mut on_compiled =
             FlexibleLink::new(&scene.link(), Box::new(compiled), model.coordinates)
                 .expect("builds");
-        assert!(on_compiled.use_cubic_table());
+        assert!(on_compiled.use_hessian_table());
         for (name, mut link) in [("generic", on_generic), ("compiled", on_compiled)] {
             assert_eq!(link.assembly(), Assembly::GaussPoints);
-            assert!(link.has_cubic_table(), "{name}");
+            assert!(link.has_hessian_table(), "{name}");
             let integration = scene.integration();
             let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
             let (q0, v0) = link.initial_state();

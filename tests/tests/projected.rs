@@ -734,7 +734,7 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
     let gauss_exact = newton_sequences(&mut gauss, 3);
     let approximate = newton_sequences(&mut approximate_link, 3);
     // At order 3 on the generic evaluator (no projected equations): the Gauss-point path
-    // with the cubic table's exact tangent, and without it.
+    // with the Hessian table's exact tangent, and without it.
     let fields = [ritz::FieldSpec {
         field: ritz::Field::K3,
         basis: ritz::Basis::Legendre,
@@ -748,7 +748,7 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
         )
     };
     let mut cubic = FlexibleLink::new(&scene.link(), generic(), &coordinates3).expect("builds");
-    assert!(cubic.has_cubic_table() && cubic.exact_tangent());
+    assert!(cubic.has_hessian_table() && cubic.exact_tangent());
     let mut cubic_approximate =
         FlexibleLink::new(&scene.link(), generic(), &coordinates3).expect("builds");
     cubic_approximate.use_gauss_points();
@@ -762,7 +762,7 @@ fn newton_converges_quadratically_on_the_exact_tangent() {
                 .join(" → ")
         };
         eprintln!(
-            "{name} at order 3, h = 0.05: cubic table, exact tangent {}",
+            "{name} at order 3, h = 0.05: Hessian table, exact tangent {}",
             show(c)
         );
         eprintln!(
@@ -1662,88 +1662,106 @@ fn generated_stations_at_once_equal_each_station() {
     assert!(models >= 5, "{models}");
 }
 
-/// The Gauss-point path's exact tangent at order 3 from the cubic table (`cubic.rs`),
-/// against the same tangent polarised at each state (≤ 1e-12 of its largest entry) and
-/// against central differences of the residual (≤ 1e-6), on demo_arm (shear, rotary
-/// inertia, payload, gravity, damping; both hubs; no, dead and follower loads): on the
-/// generic evaluator, and on the compiled model's `stations_at`.
+/// The Gauss-point path's exact tangent at orders 3 to 5 from the Hessian table
+/// (`hessian.rs`), against the same tangent polarised at each state (≤ 1e-12 of its
+/// largest entry) and against central differences of the residual (≤ 1e-6), on demo_arm
+/// (shear, rotary inertia, payload, gravity, damping; both hubs; no, dead and follower
+/// loads): on the generic evaluator, and at order 3 on the compiled model's `stations_at`.
 #[test]
-fn the_cubic_table_gives_the_polarised_tangent() {
+fn the_hessian_table_gives_the_polarised_tangent() {
     let model = &ritz_tests::built::demo_arm::MODEL;
     let compiled = model
         .variant(ritz::Path::Recursive, 3)
         .expect("demo_arm has order 3")
         .kinematics;
-    let generic = || {
+    let generic = |order: usize| {
         Box::new(
-            ritz::reference::generic::GenericKinematics::new(model.coordinates, 3)
+            ritz::reference::generic::GenericKinematics::new(model.coordinates, order)
                 .expect("order in range"),
         )
     };
-    let (mut worst_polarised, mut worst_numeric) = (0.0f64, 0.0f64);
     let mut rng = ritz_tests::rng(21);
-    for motion in MOTIONS {
-        for load in LOADS {
-            let link = demo_link(motion, load);
-            let mut links = Vec::new();
-            // The generic evaluator has no projected equations: the table comes with it.
-            let table = FlexibleLink::new(&link, generic(), model.coordinates).expect("builds");
-            assert!(table.has_cubic_table() && table.exact_tangent());
-            let mut polarised =
-                FlexibleLink::new(&link, generic(), model.coordinates).expect("builds");
-            polarised.use_gauss_points();
-            assert!(!polarised.has_cubic_table() && !polarised.exact_tangent());
-            links.push((table, polarised));
-            let mut table =
-                FlexibleLink::new(&link, Box::new(compiled), model.coordinates).expect("builds");
-            assert!(table.use_cubic_table(), "order 3");
-            assert_eq!(table.assembly(), Assembly::GaussPoints);
-            let mut polarised =
-                FlexibleLink::new(&link, Box::new(compiled), model.coordinates).expect("builds");
-            polarised.use_gauss_points();
-            links.push((table, polarised));
-            for (mut table, polarised) in links {
-                let dimension = table.dimension();
-                for _ in 0..3 {
-                    let [q, v, a] = random_full_state(&mut rng, &table, model.coordinates);
-                    let t = rng.random_range(0.1..3.0);
-                    for (cq, cv) in [(0.3e-4, 0.6e-2), (1.0, 1.0)] {
-                        let mut from_table = DMatrix::zeros(dimension, dimension);
-                        table.exact_gauss_iteration_matrix(t, &q, &v, &a, cq, cv, &mut from_table);
-                        let mut reference = DMatrix::zeros(dimension, dimension);
-                        polarised.exact_gauss_iteration_matrix(
-                            t,
-                            &q,
-                            &v,
-                            &a,
-                            cq,
-                            cv,
-                            &mut reference,
-                        );
-                        let mut numeric = DMatrix::zeros(dimension, dimension);
-                        finite_difference_iteration_matrix(
-                            &mut table,
-                            t,
-                            &q,
-                            &v,
-                            &a,
-                            cq,
-                            cv,
-                            &mut numeric,
-                        );
-                        let scale = reference.amax();
-                        worst_polarised =
-                            worst_polarised.max((&from_table - &reference).amax() / scale);
-                        worst_numeric = worst_numeric.max((&from_table - &numeric).amax() / scale);
+    for order in [3, 4, 5] {
+        let (mut worst_polarised, mut worst_numeric) = (0.0f64, 0.0f64);
+        for motion in MOTIONS {
+            for load in LOADS {
+                let link = demo_link(motion, load);
+                let mut links = Vec::new();
+                // The generic evaluator has no projected equations: the table comes with it.
+                let table =
+                    FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");
+                assert!(table.has_hessian_table() && table.exact_tangent());
+                let mut polarised =
+                    FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");
+                polarised.use_gauss_points();
+                assert!(!polarised.has_hessian_table() && !polarised.exact_tangent());
+                links.push((table, polarised));
+                if order == 3 {
+                    let mut table = FlexibleLink::new(&link, Box::new(compiled), model.coordinates)
+                        .expect("builds");
+                    assert!(table.use_hessian_table(), "order 3");
+                    assert_eq!(table.assembly(), Assembly::GaussPoints);
+                    let mut polarised =
+                        FlexibleLink::new(&link, Box::new(compiled), model.coordinates)
+                            .expect("builds");
+                    polarised.use_gauss_points();
+                    links.push((table, polarised));
+                }
+                for (mut table, polarised) in links {
+                    let dimension = table.dimension();
+                    for _ in 0..3 {
+                        let [q, v, a] = random_full_state(&mut rng, &table, model.coordinates);
+                        let t = rng.random_range(0.1..3.0);
+                        for (cq, cv) in [(0.3e-4, 0.6e-2), (1.0, 1.0)] {
+                            let mut from_table = DMatrix::zeros(dimension, dimension);
+                            table.exact_gauss_iteration_matrix(
+                                t,
+                                &q,
+                                &v,
+                                &a,
+                                cq,
+                                cv,
+                                &mut from_table,
+                            );
+                            let mut reference = DMatrix::zeros(dimension, dimension);
+                            polarised.exact_gauss_iteration_matrix(
+                                t,
+                                &q,
+                                &v,
+                                &a,
+                                cq,
+                                cv,
+                                &mut reference,
+                            );
+                            let mut numeric = DMatrix::zeros(dimension, dimension);
+                            finite_difference_iteration_matrix(
+                                &mut table,
+                                t,
+                                &q,
+                                &v,
+                                &a,
+                                cq,
+                                cv,
+                                &mut numeric,
+                            );
+                            let scale = reference.amax();
+                            worst_polarised =
+                                worst_polarised.max((&from_table - &reference).amax() / scale);
+                            worst_numeric =
+                                worst_numeric.max((&from_table - &numeric).amax() / scale);
+                        }
                     }
                 }
             }
         }
+        eprintln!(
+            "demo_arm order {order}, Hessian table: against the polarised tangent \
+             {worst_polarised:.2e}, against central differences {worst_numeric:.2e}"
+        );
+        assert!(
+            worst_polarised <= 1e-12,
+            "order {order}: {worst_polarised:e}"
+        );
+        assert!(worst_numeric <= 1e-6, "order {order}: {worst_numeric:e}");
     }
-    eprintln!(
-        "demo_arm order 3, cubic table: against the polarised tangent {worst_polarised:.2e}, \
-         against central differences {worst_numeric:.2e}"
-    );
-    assert!(worst_polarised <= 1e-12, "{worst_polarised:e}");
-    assert!(worst_numeric <= 1e-6, "{worst_numeric:e}");
 }

@@ -312,12 +312,12 @@ impl Chain {
         let last = members.len() - 1;
         // After a link that bends out of plane or twists, the base motion is general and
         // every component of a link's moment counts: the Gauss-point pass (fused, or with
-        // the cubic table, where the order allows).
+        // the Hessian table, where the order allows).
         let mut out_of_plane = false;
         for (k, member) in members.iter_mut().enumerate() {
             if let Body::Flexible(link) = &mut member.body {
                 link.set_tip_load(if k == last { load } else { None });
-                if out_of_plane && !link.use_fused() && !link.use_cubic_table() {
+                if out_of_plane && !link.use_fused() && !link.use_hessian_table() {
                     link.use_gauss_points();
                 }
                 out_of_plane |= !link.bends_in_plane();

@@ -72,9 +72,9 @@ macro_rules! with_avx2_build {
 }
 
 mod assembly;
-mod cubic;
 mod fused;
 mod gauss;
+mod hessian;
 mod iteration;
 mod joint;
 mod joint_tangent;
@@ -167,11 +167,11 @@ pub struct FlexibleLink {
     station_cache: RefCell<StationCache>,
     /// The stations' Taylor table of the fused assembly (order ≤ 2, [`Assembly::Fused`]).
     taylor: Option<Vec<fused::TaylorStation>>,
-    /// The stations' cubic table of the Gauss-point path's exact tangent (order 3,
-    /// `cubic.rs`).
-    cubic: Option<Vec<cubic::CubicStation>>,
-    /// The second derivatives the cubic table gives at a state, and its scratch.
-    cubic_work: RefCell<(Vec<tangent::SecondDerivatives>, Vec<[f64; 12]>)>,
+    /// The stations' Hessian table of the Gauss-point path's exact tangent (order ≥ 3,
+    /// `hessian.rs`).
+    hessian: Option<hessian::HessianTable>,
+    /// The second derivatives the Hessian table gives at a state, and its scratch.
+    hessian_work: RefCell<hessian::HessianWork>,
     /// Whether the kinematics evaluate all stations in one call (`Kinematics::stations_at`).
     shares_stations: bool,
     /// `stations_at`'s arguments: the stations, poses and Jacobian columns.
@@ -423,8 +423,8 @@ impl FlexibleLink {
             hub_cache: std::cell::Cell::new(None),
             station_cache: RefCell::new((Vec::new(), Vec::new(), Vec::new())),
             taylor: None,
-            cubic: None,
-            cubic_work: RefCell::new((Vec::new(), Vec::new())),
+            hessian: None,
+            hessian_work: RefCell::new(Default::default()),
             shares_stations: false,
             stations_work: RefCell::new(Default::default()),
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
@@ -455,9 +455,9 @@ impl FlexibleLink {
             &mut vec![Matrix3::zeros(); n],
             &mut vec![Vector3::zeros(); n],
         );
-        // At order 3 off the projected path, the exact tangent's table.
+        // Above order 2 off the projected path, the exact tangent's table.
         if flexible.projected.is_none() && flexible.taylor.is_none() {
-            flexible.use_cubic_table();
+            flexible.use_hessian_table();
         }
         if tip_rotation != 0.0 {
             flexible.initial_q = flexible.lowest_mode_with_tip_rotation(tip_rotation)?;
@@ -485,25 +485,21 @@ impl FlexibleLink {
         self.last_evaluation.get_mut().valid = false;
         self.projected = None;
         self.taylor = None;
-        self.cubic = None;
+        self.hessian = None;
         self.station_cache.borrow_mut().2.clear();
     }
 
-    /// Assembles at the Gauss points with the exact tangent from the cubic table
-    /// (`cubic.rs`) from now on, if the order is 3 and the table within its limit; `false`
-    /// otherwise (and the assembly is then unchanged).
-    pub fn use_cubic_table(&mut self) -> bool {
-        if self.cubic.is_none() {
-            self.cubic = self.cubic_table();
+    /// Assembles at the Gauss points with the exact tangent from the Hessian table
+    /// (`hessian.rs`) from now on, if the order is at least 3 and the table within its
+    /// limit; `false` otherwise (and the assembly is then unchanged).
+    pub fn use_hessian_table(&mut self) -> bool {
+        if self.hessian.is_none() {
+            self.hessian = self.hessian_table();
         }
-        let Some(table) = &self.cubic else {
+        let Some(table) = &self.hessian else {
             return false;
         };
-        let n = self.n;
-        *self.cubic_work.get_mut() = (
-            vec![tangent::SecondDerivatives::zeros(n); table.len()],
-            vec![[0.0; 12]; n * (n + 1) / 2],
-        );
+        *self.hessian_work.get_mut() = table.work();
         self.last_evaluation.get_mut().valid = false;
         self.projected = None;
         self.taylor = None;
@@ -512,9 +508,9 @@ impl FlexibleLink {
     }
 
     /// Whether Newton on the Gauss-point path iterates on the exact tangent from the
-    /// cubic table ([`FlexibleLink::use_cubic_table`]).
-    pub fn has_cubic_table(&self) -> bool {
-        self.cubic.is_some()
+    /// Hessian table ([`FlexibleLink::use_hessian_table`]).
+    pub fn has_hessian_table(&self) -> bool {
+        self.hessian.is_some()
     }
 
     /// Assembles by the fused assembly from now on ([`Assembly::Fused`]), if the order
@@ -562,9 +558,9 @@ impl FlexibleLink {
     }
 
     /// `true` when Newton iterates on an exact tangent: the projected and fused
-    /// assemblies, and the Gauss-point path with its cubic table (order 3).
+    /// assemblies, and the Gauss-point path with its Hessian table (order ≥ 3).
     pub fn exact_tangent(&self) -> bool {
-        self.assembly() != Assembly::GaussPoints || self.cubic.is_some()
+        self.assembly() != Assembly::GaussPoints || self.hessian.is_some()
     }
 
     /// The inertia forces of the elastic coordinates and the hub row under the base
@@ -772,8 +768,8 @@ impl SecondOrderSystem for FlexibleLink {
     }
 
     /// On the fused assembly, the exact tangent's station work over the residual's
-    /// (`FlexibleLink::fused_tangent_cost`), on the Gauss-point path with the cubic table
-    /// its measured cost ([`cubic::CUBIC_TANGENT_COST`]), on the projected path the equations' own
+    /// (`FlexibleLink::fused_tangent_cost`), on the Gauss-point path with the Hessian
+    /// table its estimate (`HessianTable::tangent_cost`), on the projected path the equations' own
     /// (`ProjectedEquations::tangent_cost`: the interpreted tables' operation ratio; `1`
     /// for generated code, where the tangent costs no more than the extra corrections a
     /// kept matrix needs: the same time, measured, docs/BENCHMARKS.md), so that Newton may start a step on the last
@@ -785,9 +781,10 @@ impl SecondOrderSystem for FlexibleLink {
                 .kinematics
                 .projected()
                 .map_or(1.0, |equations| equations.tangent_cost()),
-            Assembly::GaussPoints if self.keep_matrices && self.cubic.is_some() => {
-                cubic::CUBIC_TANGENT_COST
-            }
+            Assembly::GaussPoints if self.keep_matrices => self
+                .hessian
+                .as_ref()
+                .map_or(1.0, hessian::HessianTable::tangent_cost),
             _ => 1.0,
         }
     }
@@ -863,7 +860,7 @@ impl SecondOrderSystem for FlexibleLink {
     ) {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
-        } else if self.taylor.is_some() || self.cubic.is_some() {
+        } else if self.taylor.is_some() || self.hessian.is_some() {
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);

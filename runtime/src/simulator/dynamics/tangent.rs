@@ -178,17 +178,16 @@ impl FlexibleLink {
     }
 
     /// The second derivatives at every station of the exact tangent at `(q, q̇)` from the
-    /// cubic table (`cubic.rs`), into the link's buffers.
-    fn cubic_second_derivatives(
+    /// Hessian table (`hessian.rs`), into the link's buffers.
+    fn tabulated_second_derivatives(
         &self,
-        table: &[super::cubic::CubicStation],
+        table: &super::hessian::HessianTable,
         q: &[f64],
         v: &[f64],
     ) -> std::cell::RefMut<'_, Vec<SecondDerivatives>> {
-        let mut work = self.cubic_work.borrow_mut();
-        let (out, rate) = &mut *work;
-        super::cubic::second_derivatives_into(table, q, v, rate, out, self.wide());
-        std::cell::RefMut::map(work, |(out, _)| out)
+        let mut work = self.hessian_work.borrow_mut();
+        super::hessian::second_derivatives_into(table, q, v, &mut work, self.wide());
+        std::cell::RefMut::map(work, |work| &mut work.out)
     }
 
     /// The second derivatives at `count` stations and `(q, q̇)` from `second(at, d)`, which
@@ -331,12 +330,12 @@ impl FlexibleLink {
         let stations_need = !(at_rest && (cq == 0.0 || still));
         let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
         let needed = |g: usize| (g < tip && stations_need) || (g == tip && tip_needs);
-        let (owned, cubic);
-        let computed: &[SecondDerivatives] = match (&self.taylor, &self.cubic) {
+        let (owned, tabulated);
+        let computed: &[SecondDerivatives] = match (&self.taylor, &self.hessian) {
             (Some(_), _) => &[],
             (None, Some(table)) => {
-                cubic = self.cubic_second_derivatives(table, qe, ve);
-                &cubic
+                tabulated = self.tabulated_second_derivatives(table, qe, ve);
+                &tabulated
             }
             (None, None) => {
                 owned = self.polarised_where_needed(qe, ve, stations_need, needed);
@@ -406,12 +405,12 @@ impl FlexibleLink {
     ) {
         let n = self.n;
         out.fill(0.0);
-        let (owned, cubic);
-        let computed: &[SecondDerivatives] = match (&self.taylor, &self.cubic) {
+        let (owned, tabulated);
+        let computed: &[SecondDerivatives] = match (&self.taylor, &self.hessian) {
             (Some(_), _) => &[],
             (None, Some(table)) => {
-                cubic = self.cubic_second_derivatives(table, qe, ve);
-                &cubic
+                tabulated = self.tabulated_second_derivatives(table, qe, ve);
+                &tabulated
             }
             (None, None) => {
                 owned = self.second_derivatives_everywhere(qe, ve);
