@@ -155,12 +155,13 @@ fn a_projected_or_fused_step_allocates_nothing() {
     assert!(checked >= 9, "{checked} scene links checked");
 }
 
-/// On the Gauss-point path at order 3 with the Hessian table (the exact tangent), a step,
-/// its observation and its energies allocate nothing after set-up either: on the generic
-/// evaluator and on a compiled model's `stations_at`, with a prescribed and a
+/// On the Gauss-point path with the Hessian table, a step, its observation and its
+/// energies allocate nothing after set-up either: at order 3 (Newton on the exact
+/// tangent) on the generic evaluator and on a compiled model's `stations_at`, at order 4
+/// (on the approximate matrix) on the generic evaluator; with a prescribed and a
 /// torque-driven hub.
 #[test]
-fn a_gauss_point_step_with_the_cubic_table_allocates_nothing() {
+fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
     use ritz::simulator::integrator::{GeneralizedAlpha, State};
     let model = &ritz_tests::built::demo_arm::MODEL;
@@ -181,15 +182,22 @@ fn a_gauss_point_step_with_the_cubic_table_allocates_nothing() {
              [simulation]\nduration = 1.0\nstep = 0.001\n[hub]\nmotion = {motion}\n"
         );
         let scene = ritz::scene::parse(&text, std::path::Path::new("demo.toml")).expect("parses");
-        let generic = ritz::reference::generic::GenericKinematics::new(model.coordinates, 3)
-            .expect("order in range");
-        let on_generic =
-            FlexibleLink::new(&scene.link(), Box::new(generic), model.coordinates).expect("builds");
+        let generic = |order| {
+            let kinematics =
+                ritz::reference::generic::GenericKinematics::new(model.coordinates, order)
+                    .expect("order in range");
+            FlexibleLink::new(&scene.link(), Box::new(kinematics), model.coordinates)
+                .expect("builds")
+        };
         let mut on_compiled =
             FlexibleLink::new(&scene.link(), Box::new(compiled), model.coordinates)
                 .expect("builds");
         assert!(on_compiled.use_hessian_table());
-        for (name, mut link) in [("generic", on_generic), ("compiled", on_compiled)] {
+        for (name, mut link) in [
+            ("generic, order 3", generic(3)),
+            ("compiled, order 3", on_compiled),
+            ("generic, order 4", generic(4)),
+        ] {
             assert_eq!(link.assembly(), Assembly::GaussPoints);
             assert!(link.has_hessian_table(), "{name}");
             let integration = scene.integration();

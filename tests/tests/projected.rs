@@ -1690,7 +1690,9 @@ fn the_hessian_table_gives_the_polarised_tangent() {
                 // The generic evaluator has no projected equations: the table comes with it.
                 let table =
                     FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");
-                assert!(table.has_hessian_table() && table.exact_tangent());
+                // Newton iterates on it at order 3 (`HessianTable::serves_newton`).
+                assert!(table.has_hessian_table());
+                assert_eq!(table.exact_tangent(), order == 3);
                 let mut polarised =
                     FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");
                 polarised.use_gauss_points();

@@ -132,30 +132,53 @@ pub struct GenericEvaluator {
     /// Station mode's Jacobian columns of the one pass (their values are not used).
     station_columns: (Vec<Matrix3<f64>>, Vec<Vector3<f64>>),
     /// Station mode's products: the values and directional outputs at the stations
-    /// (outputs × stations), column-major.
-    station_products: [Vec<f64>; 2],
+    /// (outputs × stations), column-major, and the sums transposed (`len` × outputs).
+    station_products: [Vec<f64>; 3],
 }
 
 /// The outputs of a jet in [`GenericEvaluator::stations`]: 9 rotation entries and 3
 /// displacement entries.
 const OUTPUTS: usize = 12;
 
-/// `Σ a_k b_k`, in four running sums (which the compiler keeps in one register).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut sums = [0.0; 4];
-    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4
-        .remainder()
-        .iter()
-        .zip(b4.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in a4.zip(b4) {
-        for l in 0..4 {
-            sums[l] += x[l] * y[l];
+/// `out[:, g] = Σ_k basis[g][k] transposed[k, :]` for every station `g` (`out` outputs ×
+/// stations, `transposed` `len` × outputs, both column-major), a jet's 12 outputs at a
+/// time in registers; in an AVX2 build (without FMA: the same operations, the same bits)
+/// where the CPU has it.
+fn station_product(transposed: &[f64], basis: &[f64], len: usize, outputs: usize, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn avx2(transposed: &[f64], basis: &[f64], len: usize, outputs: usize, out: &mut [f64]) {
+            station_product_baseline(transposed, basis, len, outputs, out);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above).
+            return unsafe { avx2(transposed, basis, len, outputs, out) };
         }
     }
-    (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
+    station_product_baseline(transposed, basis, len, outputs, out);
+}
+
+#[inline(always)]
+fn station_product_baseline(
+    transposed: &[f64],
+    basis: &[f64],
+    len: usize,
+    outputs: usize,
+    out: &mut [f64],
+) {
+    for (column, station) in out.chunks_exact_mut(outputs).zip(basis.chunks_exact(len)) {
+        for (block, jet) in column.chunks_exact_mut(OUTPUTS).enumerate() {
+            let mut sums = [0.0; OUTPUTS];
+            for (k, &b) in station.iter().enumerate() {
+                let row = &transposed[k * outputs + block * OUTPUTS..][..OUTPUTS];
+                for l in 0..OUTPUTS {
+                    sums[l] += row[l] * b;
+                }
+            }
+            jet.copy_from_slice(&sums);
+        }
+    }
 }
 
 /// Adds the coefficients `c` of output `entry` of jet `jet` into the sums (station mode).
@@ -361,18 +384,21 @@ impl GenericEvaluator {
         self.accumulating = false;
         // Every needed output at every station as one product: the sums (a row of `len`
         // Chebyshev coefficients an output) times the basis table (a column a station),
-        // as dot products of the two columns into the evaluator's buffers (matrixmultiply
-        // would allocate its packing buffers at every call).
-        let [values, directional, ..] = &mut self.station_products;
-        let product = |jets: std::ops::Range<usize>, out: &mut Vec<f64>| {
+        // into the evaluator's buffers (matrixmultiply would allocate its packing buffers
+        // at every call): the sums transposed once, then each station's column as `len`
+        // contiguous multiply-adds over the outputs.
+        let [values, directional, transposed] = &mut self.station_products;
+        let mut product = |jets: std::ops::Range<usize>, out: &mut Vec<f64>| {
             let outputs = jets.len() * OUTPUTS;
             let sums = &self.sums[jets.start * OUTPUTS * len..jets.end * OUTPUTS * len];
-            out.resize(outputs * count, 0.0);
-            for (column, station) in out.chunks_exact_mut(outputs).zip(basis.chunks_exact(len)) {
-                for (value, row) in column.iter_mut().zip(sums.chunks_exact(len)) {
-                    *value = dot(row, station);
+            transposed.resize(outputs * len, 0.0);
+            for (o, row) in sums.chunks_exact(len).enumerate() {
+                for (k, &x) in row.iter().enumerate() {
+                    transposed[k * outputs + o] = x;
                 }
             }
+            out.resize(outputs * count, 0.0);
+            station_product(transposed, basis, len, outputs, out);
         };
         // The pose and the Jacobian columns (jets 0..=n), the rate and D² (n + 1, n + 2).
         product(0..if jacobian { n + 1 } else { 1 }, values);

@@ -210,6 +210,16 @@ impl HessianTable {
         }
     }
 
+    /// Whether Newton iterates on the table's exact tangent (else on the approximate
+    /// matrix, with the table's tangent where that does not contract): at order 3, where
+    /// it measured about as fast as the approximate one (`arm_payload_gravity` 0.92 →
+    /// 0.99–1.03 s, `shear_stiff` 0.077 → 0.067 s); not at order 4, where it measured
+    /// slower (the arm 1.40 → 1.94 s, 2.998 → 3.646 corrections a step on kept
+    /// matrices; `shear_stiff` 0.104 → 0.126 s; docs/BENCHMARKS.md).
+    pub(super) fn serves_newton(&self) -> bool {
+        self.monomials.len() == self.n + 1
+    }
+
     /// What the exact tangent from the table costs with the residual, in residual
     /// evaluations: [`ORDER_3_TANGENT_COST`] with the contractions' part scaled by the
     /// monomials, `M / (n + 1)` (`1` at order 3).

@@ -43,19 +43,28 @@ impl FlexibleLink {
         let l = self.length;
         let e3 = Vector3::z();
         out.fill(0.0);
-        // Translational terms of a point of mass `mass` at a station.
-        let translational = |s: &Station, xi: f64, mass: f64, out: &mut DMatrix<f64>| {
-            let columns: Vec<Vector3<f64>> = s.d_displacement.iter().map(|j| l * j).collect();
-            // ∂A/∂q_k (base-motion part) and ∂A/∂v_k.
-            let d_q: Vec<Vector3<f64>> = columns
-                .iter()
-                .map(|g| base.alpha.cross(g) + base.omega.cross(&base.omega.cross(g)))
-                .collect();
-            let d_v: Vec<Vector3<f64>> =
-                columns.iter().map(|g| 2.0 * base.omega.cross(g)).collect();
+        // Translational terms of a point of mass `mass` at a station, with the tangent's
+        // buffers for `L J_k` and `L J_k + c_v ∂A/∂v_k + c_q ∂A/∂q_k` (no allocation).
+        let translational = |s: &Station,
+                             xi: f64,
+                             mass: f64,
+                             (columns, directions): (&mut [Vector3<f64>], &mut [Vector3<f64>]),
+                             out: &mut DMatrix<f64>| {
+            for ((column, direction), j) in columns
+                .iter_mut()
+                .zip(directions.iter_mut())
+                .zip(&s.d_displacement)
+            {
+                *column = l * j;
+                let g = &*column;
+                // ∂A/∂q_k (base-motion part) and ∂A/∂v_k.
+                let d_q = base.alpha.cross(g) + base.omega.cross(&base.omega.cross(g));
+                let d_v = 2.0 * base.omega.cross(g);
+                *direction = g + cv * d_v + cq * d_q;
+            }
             for i in 0..n {
                 for k in 0..n {
-                    out[(i, k)] += mass * columns[i].dot(&(columns[k] + cv * d_v[k] + cq * d_q[k]));
+                    out[(i, k)] += mass * columns[i].dot(&directions[k]);
                 }
             }
             let Some(h) = hub_column else { return };
@@ -69,21 +78,23 @@ impl FlexibleLink {
             let hub_direction = arm + cv * d_rate + cq * e3.cross(&base.gravity);
             for i in 0..n {
                 out[(i, h)] += mass * columns[i].dot(&hub_direction);
-                out[(h, i)] += mass
-                    * (arm.dot(&(columns[i] + cv * d_v[i] + cq * d_q[i]))
-                        + cq * e3.cross(&columns[i]).dot(&accel));
+                out[(h, i)] +=
+                    mass * (arm.dot(&directions[i]) + cq * e3.cross(&columns[i]).dot(&accel));
             }
             out[(h, h)] += mass * arm.dot(&hub_direction);
         };
-        // Rotary terms (∂/∂a only) of inertia `inertia` with weight `weight`.
-        let rotary = |s: &Station, inertia: &Matrix3<f64>, weight: f64, out: &mut DMatrix<f64>| {
+        // Rotary terms (∂/∂a only) of inertia `inertia` with weight `weight`, with the
+        // buffers for `W_k` and `J W_k`.
+        let rotary = |s: &Station,
+                      inertia: &Matrix3<f64>,
+                      weight: f64,
+                      (w, jw): (&mut [Vector3<f64>], &mut [Vector3<f64>]),
+                      out: &mut DMatrix<f64>| {
             let r = &s.pose.rotation;
-            let w: Vec<Vector3<f64>> = s
-                .d_rotation
-                .iter()
-                .map(|r_i| axial(&(r.transpose() * r_i)))
-                .collect();
-            let jw: Vec<Vector3<f64>> = w.iter().map(|w| inertia * w).collect();
+            for ((w, jw), r_i) in w.iter_mut().zip(jw.iter_mut()).zip(&s.d_rotation) {
+                *w = axial(&(r.transpose() * r_i));
+                *jw = inertia * *w;
+            }
             for i in 0..n {
                 for k in 0..n {
                     out[(i, k)] += weight * w[i].dot(&jw[k]);
@@ -99,18 +110,26 @@ impl FlexibleLink {
                 out[(h, h)] += weight * axis.dot(&j_axis);
             }
         };
+        let mut scratch = self.tangent_work.borrow_mut();
         let stations = self.stations(qe, ve);
         for (s, &(xi, w)) in stations.iter().zip(&self.gauss) {
-            translational(s, xi, self.rho_a * l * w, out);
+            translational(
+                s,
+                xi,
+                self.rho_a * l * w,
+                scratch.translation_buffers(),
+                out,
+            );
             if let Some(inertia) = &self.rotary {
-                rotary(s, inertia, l * w, out);
+                rotary(s, inertia, l * w, scratch.rotary_buffers(), out);
             }
         }
         if let Some((mass, inertia)) = &self.payload {
             let s = &stations[self.gauss.len()];
-            translational(s, 1.0, *mass, out);
-            rotary(s, inertia, 1.0, out);
+            translational(s, 1.0, *mass, scratch.translation_buffers(), out);
+            rotary(s, inertia, 1.0, scratch.rotary_buffers(), out);
         }
+        drop(scratch);
         let elastic = cq + cv * self.damping;
         for i in 0..n {
             for k in 0..n {

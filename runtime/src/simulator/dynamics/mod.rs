@@ -507,10 +507,20 @@ impl FlexibleLink {
         true
     }
 
-    /// Whether Newton on the Gauss-point path iterates on the exact tangent from the
-    /// Hessian table ([`FlexibleLink::use_hessian_table`]).
+    /// Whether the Gauss-point path has the Hessian table
+    /// ([`FlexibleLink::use_hessian_table`]): its exact tangent from the table, for Newton
+    /// at order 3 and where the approximate matrix does not contract, and for every
+    /// other use of the exact tangent (statics, modes, linear models, chains).
     pub fn has_hessian_table(&self) -> bool {
         self.hessian.is_some()
+    }
+
+    /// Whether Newton iterates on the Hessian table's exact tangent
+    /// (`HessianTable::serves_newton`).
+    fn hessian_serves_newton(&self) -> bool {
+        self.hessian
+            .as_ref()
+            .is_some_and(hessian::HessianTable::serves_newton)
     }
 
     /// Assembles by the fused assembly from now on ([`Assembly::Fused`]), if the order
@@ -558,9 +568,10 @@ impl FlexibleLink {
     }
 
     /// `true` when Newton iterates on an exact tangent: the projected and fused
-    /// assemblies, and the Gauss-point path with its Hessian table (order ≥ 3).
+    /// assemblies, and the Gauss-point path with its Hessian table at order 3
+    /// (`HessianTable::serves_newton`).
     pub fn exact_tangent(&self) -> bool {
-        self.assembly() != Assembly::GaussPoints || self.hessian.is_some()
+        self.assembly() != Assembly::GaussPoints || self.hessian_serves_newton()
     }
 
     /// The inertia forces of the elastic coordinates and the hub row under the base
@@ -781,7 +792,7 @@ impl SecondOrderSystem for FlexibleLink {
                 .kinematics
                 .projected()
                 .map_or(1.0, |equations| equations.tangent_cost()),
-            Assembly::GaussPoints if self.keep_matrices => self
+            Assembly::GaussPoints if self.keep_matrices && self.hessian_serves_newton() => self
                 .hessian
                 .as_ref()
                 .map_or(1.0, hessian::HessianTable::tangent_cost),
@@ -860,10 +871,38 @@ impl SecondOrderSystem for FlexibleLink {
     ) {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
-        } else if self.taylor.is_some() || self.hessian.is_some() {
+        } else if self.taylor.is_some() || self.hessian_serves_newton() {
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             self.generated_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        }
+    }
+
+    /// Where the approximate matrix does not contract: the exact tangent from the Hessian
+    /// table where the link has one, else central differences of the residual.
+    fn refined_iteration_matrix(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        coefficient_q: f64,
+        coefficient_v: f64,
+        out: &mut DMatrix<f64>,
+    ) {
+        if self.hessian.is_some() {
+            self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
+        } else {
+            crate::simulator::integrator::finite_difference_iteration_matrix(
+                self,
+                t,
+                q,
+                v,
+                a,
+                coefficient_q,
+                coefficient_v,
+                out,
+            );
         }
     }
 

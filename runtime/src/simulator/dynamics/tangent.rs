@@ -610,6 +610,18 @@ impl Scratch {
     }
 }
 
+impl Scratch {
+    /// Two buffers of `n` vectors for the approximate matrix's translational terms.
+    pub(super) fn translation_buffers(&mut self) -> (&mut [Vector3<f64>], &mut [Vector3<f64>]) {
+        (&mut self.columns, &mut self.directions)
+    }
+
+    /// Two buffers of `n` vectors for the approximate matrix's rotary terms.
+    pub(super) fn rotary_buffers(&mut self) -> (&mut [Vector3<f64>], &mut [Vector3<f64>]) {
+        (&mut self.w, &mut self.c)
+    }
+}
+
 /// One station's contribution to the exact tangent.
 struct Terms<'a> {
     link: &'a FlexibleLink,
