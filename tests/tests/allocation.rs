@@ -155,11 +155,11 @@ fn a_projected_or_fused_step_allocates_nothing() {
     assert!(checked >= 9, "{checked} scene links checked");
 }
 
-/// On the Gauss-point path with the Hessian table, a step, its observation and its
-/// energies allocate nothing after set-up either: at order 3 (Newton on the exact
-/// tangent) on the generic evaluator and on a compiled model's `stations_at`, at order 4
-/// (on the approximate matrix) on the generic evaluator; with a prescribed and a
-/// torque-driven hub.
+/// On the Gauss-point path, a step, its observation and its energies allocate nothing
+/// after set-up either: at order 3 (Newton on the Hessian table's exact tangent) on the
+/// generic evaluator and on a compiled model's `stations_at`, at order 4 (on the
+/// approximate matrix) on the generic evaluator; with a prescribed and a torque-driven
+/// hub.
 #[test]
 fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
@@ -199,7 +199,13 @@ fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
             ("generic, order 4", generic(4)),
         ] {
             assert_eq!(link.assembly(), Assembly::GaussPoints);
-            assert!(link.has_hessian_table(), "{name}");
+            // At order 4 the table is made on first use (none here: the approximate
+            // matrix contracts).
+            assert_eq!(
+                link.has_hessian_table(),
+                !name.ends_with("order 4"),
+                "{name}"
+            );
             let integration = scene.integration();
             let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
             let (q0, v0) = link.initial_state();

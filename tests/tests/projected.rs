@@ -1687,11 +1687,13 @@ fn the_hessian_table_gives_the_polarised_tangent() {
             for load in LOADS {
                 let link = demo_link(motion, load);
                 let mut links = Vec::new();
-                // The generic evaluator has no projected equations: the table comes with it.
-                let table =
+                // The generic evaluator has no projected equations: at order 3 the table
+                // comes with it, for Newton (`HessianTable::serves_newton`); above, on
+                // first use.
+                let mut table =
                     FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");
-                // Newton iterates on it at order 3 (`HessianTable::serves_newton`).
-                assert!(table.has_hessian_table());
+                assert_eq!(table.has_hessian_table(), order == 3);
+                assert!(table.use_hessian_table());
                 assert_eq!(table.exact_tangent(), order == 3);
                 let mut polarised =
                     FlexibleLink::new(&link, generic(order), model.coordinates).expect("builds");

@@ -66,19 +66,15 @@ fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
 }
 
-/// The first one-link scene file that uses `compiled`'s model.
-fn scene_of(compiled: &CompiledScene) -> Scene {
-    compiled
-        .scenes
-        .iter()
-        .find_map(|file| {
-            match ritz::scene::load_any(&scenes_dir().join(file)).unwrap_or_else(|e| panic!("{e}"))
-            {
-                ritz::scene::SceneFile::Link(scene) => Some(scene),
-                ritz::scene::SceneFile::Chain(_) => None,
-            }
-        })
-        .unwrap_or_else(|| panic!("model {} has no one-link scene", compiled.key))
+/// The first one-link scene file that uses `compiled`'s model (`None` for a model only
+/// chains use: benches/chain.rs measures those).
+fn scene_of(compiled: &CompiledScene) -> Option<Scene> {
+    compiled.scenes.iter().find_map(|file| {
+        match ritz::scene::load_any(&scenes_dir().join(file)).unwrap_or_else(|e| panic!("{e}")) {
+            ritz::scene::SceneFile::Link(scene) => Some(scene),
+            ritz::scene::SceneFile::Chain(_) => None,
+        }
+    })
 }
 
 /// The scene's link on the compiled kinematics, or on the generic evaluator.
@@ -168,6 +164,17 @@ fn bench_link(
             black_box(&matrix);
         });
     });
+    // The exact tangent on every assembly (on the Gauss-point path polarised at each
+    // state, or from the Hessian table).
+    group.bench_function(BenchmarkId::new(path, "exact_tangent"), |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let s = black_box(&states[i]);
+            link.exact_iteration_matrix(s.t, &s.q, &s.v, &s.a, cq, cv, &mut matrix);
+            black_box(&matrix);
+        });
+    });
     group.bench_function(BenchmarkId::new(path, "iteration_matrix_fd"), |b| {
         let mut i = 0;
         b.iter(|| {
@@ -217,8 +224,9 @@ fn bench_link(
 }
 
 /// The compiled model's link on each of its assemblies: `projected` (when the model
-/// carries projected equations), `fused` (order ≤ 2) and `gauss_points` (the reference:
-/// the generated kinematics at every state, the approximate tangent).
+/// carries projected equations), `fused` (order ≤ 2), `gauss_points` (the reference:
+/// the generated kinematics at every state, the approximate tangent) and
+/// `hessian_table` (orders 3 to 6: the Gauss-point path with its table).
 fn bench_assemblies(
     group: &mut BenchmarkGroup<'_, WallTime>,
     mut fast: FlexibleLink,
@@ -237,11 +245,17 @@ fn bench_assemblies(
     let mut gauss = build();
     gauss.use_gauss_points();
     bench_link(group, "gauss_points", &mut gauss, scene, method, states);
+    let mut table = build();
+    if table.use_hessian_table() {
+        bench_link(group, "hessian_table", &mut table, scene, method, states);
+    }
 }
 
 fn dynamics(c: &mut Criterion) {
     for compiled in ritz_scenes::COMPILED.as_slice() {
-        let scene = scene_of(compiled);
+        let Some(scene) = scene_of(compiled) else {
+            continue;
+        };
         let method = GeneralizedAlpha::new(scene.simulation.rho_inf)
             .unwrap_or_else(|e| panic!("{}: {e}", compiled.key));
         let mut fast = link(&scene, compiled, false);
@@ -358,6 +372,16 @@ fn built_dynamics(c: &mut Criterion) {
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             slow.use_gauss_points();
             bench_link(&mut group, "generic", &mut slow, &scene, &method, &states);
+            if slow.use_hessian_table() {
+                bench_link(
+                    &mut group,
+                    "generic_hessian_table",
+                    &mut slow,
+                    &scene,
+                    &method,
+                    &states,
+                );
+            }
             group.finish();
         }
     }

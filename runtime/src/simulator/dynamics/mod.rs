@@ -172,6 +172,8 @@ pub struct FlexibleLink {
     hessian: Option<hessian::HessianTable>,
     /// The second derivatives the Hessian table gives at a state, and its scratch.
     hessian_work: RefCell<hessian::HessianWork>,
+    /// Whether the Hessian table was made (or found over its limit) already.
+    hessian_tried: bool,
     /// Whether the kinematics evaluate all stations in one call (`Kinematics::stations_at`).
     shares_stations: bool,
     /// `stations_at`'s arguments: the stations, poses and Jacobian columns.
@@ -425,6 +427,7 @@ impl FlexibleLink {
             taylor: None,
             hessian: None,
             hessian_work: RefCell::new(Default::default()),
+            hessian_tried: false,
             shares_stations: false,
             stations_work: RefCell::new(Default::default()),
             tip_buffers: RefCell::new((vec![Matrix3::zeros(); n], vec![Vector3::zeros(); n])),
@@ -455,8 +458,9 @@ impl FlexibleLink {
             &mut vec![Matrix3::zeros(); n],
             &mut vec![Vector3::zeros(); n],
         );
-        // Above order 2 off the projected path, the exact tangent's table.
-        if flexible.projected.is_none() && flexible.taylor.is_none() {
+        // At order 3 off the projected path, the exact tangent's table for Newton (at
+        // orders 4 to 6 it is made on first use: `tabulated_exact_tangent`).
+        if flexible.projected.is_none() && flexible.taylor.is_none() && m == 3 {
             flexible.use_hessian_table();
         }
         if tip_rotation != 0.0 {
@@ -486,6 +490,8 @@ impl FlexibleLink {
         self.projected = None;
         self.taylor = None;
         self.hessian = None;
+        // The reference: no table on first use either.
+        self.hessian_tried = true;
         self.station_cache.borrow_mut().2.clear();
     }
 
@@ -495,6 +501,7 @@ impl FlexibleLink {
     pub fn use_hessian_table(&mut self) -> bool {
         if self.hessian.is_none() {
             self.hessian = self.hessian_table();
+            self.hessian_tried = true;
         }
         let Some(table) = &self.hessian else {
             return false;
@@ -505,6 +512,17 @@ impl FlexibleLink {
         self.taylor = None;
         self.station_cache.borrow_mut().2.clear();
         true
+    }
+
+    /// On the Gauss-point path at orders 3 to 6, the Hessian table, made now if it was
+    /// not (once: a table over its limit or failing its check is not tried again).
+    fn tabulated_exact_tangent(&mut self) -> bool {
+        if self.hessian.is_none() && !self.hessian_tried && self.assembly() == Assembly::GaussPoints
+        {
+            self.hessian_tried = true;
+            self.use_hessian_table();
+        }
+        self.hessian.is_some()
     }
 
     /// Whether the Gauss-point path has the Hessian table
@@ -616,7 +634,8 @@ impl FlexibleLink {
     }
 
     /// The exact iteration matrix `S = ∂r/∂q̈ + c_v ∂r/∂q̇ + c_q ∂r/∂q` on every assembly
-    /// (on the Gauss-point path the polarised reference, whatever Newton uses in time).
+    /// (on the Gauss-point path from the Hessian table at orders 3 to 6, made on first
+    /// use, else polarised; whatever Newton uses in time).
     #[allow(clippy::too_many_arguments)]
     pub fn exact_iteration_matrix(
         &mut self,
@@ -632,6 +651,7 @@ impl FlexibleLink {
         if self.projected.is_some() {
             self.projected_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out, None);
         } else {
+            self.tabulated_exact_tangent();
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         }
     }
@@ -890,7 +910,7 @@ impl SecondOrderSystem for FlexibleLink {
         coefficient_v: f64,
         out: &mut DMatrix<f64>,
     ) {
-        if self.hessian.is_some() {
+        if self.tabulated_exact_tangent() {
             self.exact_gauss_iteration_matrix(t, q, v, a, coefficient_q, coefficient_v, out);
         } else {
             crate::simulator::integrator::finite_difference_iteration_matrix(
