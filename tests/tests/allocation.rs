@@ -74,6 +74,30 @@ fn allocations_in<T>(f: impl FnOnce() -> T) -> (usize, T) {
     (after - before, value)
 }
 
+/// The allocations of `steps` steps of `link` from its initial state, each with its
+/// observation and energies (after the initial state and the first step's set-up).
+fn allocations_in_steps(
+    link: &mut ritz::simulator::dynamics::FlexibleLink,
+    integration: &ritz::simulator::Integration,
+    steps: usize,
+) -> usize {
+    use ritz::simulator::integrator::{GeneralizedAlpha, State};
+    let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
+    let (q0, v0) = link.initial_state();
+    let mut state = State::new(0.0, q0, v0, link).expect("initial state");
+    let (count, _) = allocations_in(|| {
+        for _ in 0..steps {
+            method
+                .step(link, &mut state, integration.step, &integration.newton)
+                .expect("step");
+            let o = link.observe(state.t, &state.q, &state.v, &state.a);
+            let e = link.energies(state.t, &state.q, &state.v);
+            assert!(o.hub_torque.is_finite() && e.total().is_finite());
+        }
+    });
+    count
+}
+
 /// On the projected and fused paths a step, its observation and its energies allocate
 /// nothing after set-up; and a run allocates only its samples' buffers, reserved before the first step
 /// (so a run twice as long allocates exactly one buffer more per extra sample).
@@ -81,7 +105,6 @@ fn allocations_in<T>(f: impl FnOnce() -> T) -> (usize, T) {
 fn a_projected_or_fused_step_allocates_nothing() {
     use ritz::simulator::driver;
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
-    use ritz::simulator::integrator::{GeneralizedAlpha, State};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
     let mut checked = 0;
     for compiled in &ritz_scenes::COMPILED {
@@ -123,19 +146,7 @@ fn a_projected_or_fused_step_allocates_nothing() {
                 assert_eq!(link.assembly(), assembly);
                 checked += 1;
                 let integration = scene.integration();
-                let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
-                let (q0, v0) = link.initial_state();
-                let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
-                let (count, _) = allocations_in(|| {
-                    for _ in 0..50 {
-                        method
-                            .step(&mut link, &mut state, integration.step, &integration.newton)
-                            .expect("step");
-                        let o = link.observe(state.t, &state.q, &state.v, &state.a);
-                        let e = link.energies(state.t, &state.q, &state.v);
-                        assert!(o.hub_torque.is_finite() && e.total().is_finite());
-                    }
-                });
+                let count = allocations_in_steps(&mut link, &integration, 50);
                 assert_eq!(
                     count, 0,
                     "{name}, {assembly:?}: {count} allocations in 50 steps"
@@ -163,7 +174,6 @@ fn a_projected_or_fused_step_allocates_nothing() {
 #[test]
 fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
-    use ritz::simulator::integrator::{GeneralizedAlpha, State};
     let model = &ritz_tests::built::demo_arm::MODEL;
     let compiled = model
         .variant(ritz::Path::Recursive, 3)
@@ -206,20 +216,7 @@ fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
                 !name.ends_with("order 4"),
                 "{name}"
             );
-            let integration = scene.integration();
-            let method = GeneralizedAlpha::new(integration.rho_inf).expect("valid");
-            let (q0, v0) = link.initial_state();
-            let mut state = State::new(0.0, q0, v0, &mut link).expect("initial state");
-            let (count, _) = allocations_in(|| {
-                for _ in 0..50 {
-                    method
-                        .step(&mut link, &mut state, integration.step, &integration.newton)
-                        .expect("step");
-                    let o = link.observe(state.t, &state.q, &state.v, &state.a);
-                    let e = link.energies(state.t, &state.q, &state.v);
-                    assert!(o.hub_torque.is_finite() && e.total().is_finite());
-                }
-            });
+            let count = allocations_in_steps(&mut link, &scene.integration(), 50);
             assert_eq!(
                 count, 0,
                 "{name}, {motion}: {count} allocations in 50 steps"

@@ -29,28 +29,16 @@ impl FlexibleLink {
                 // The fused assembly: the Gauss points, then the tip, from the table, into
                 // the cached stations' buffers.
                 Some(table) => {
-                    let n = self.n;
-                    cache.2.resize_with(count, || Station {
-                        pose: Pose::identity(),
-                        d_rotation: vec![Matrix3::zeros(); n],
-                        d_displacement: vec![Vector3::zeros(); n],
-                        rate: Pose::identity(),
-                        convective: Pose::identity(),
-                        second_rate: vec![(Matrix3::zeros(), Vector3::zeros()); n],
-                    });
+                    cache
+                        .2
+                        .resize_with(count, || Station::buffers(self.n, true));
                     super::fused::stations_into(table, q, v, &mut cache.2, self.wide());
                 }
                 // The Gauss-point path: the stations into the cached buffers.
                 None => {
-                    let n = self.n;
-                    cache.2.resize_with(count, || Station {
-                        pose: Pose::identity(),
-                        d_rotation: vec![Matrix3::zeros(); n],
-                        d_displacement: vec![Vector3::zeros(); n],
-                        rate: Pose::identity(),
-                        convective: Pose::identity(),
-                        second_rate: Vec::new(),
-                    });
+                    cache
+                        .2
+                        .resize_with(count, || Station::buffers(self.n, false));
                     if self.shares_stations {
                         self.stations_at_once_into(q, v, &mut cache.2);
                     } else {

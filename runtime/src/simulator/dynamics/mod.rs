@@ -299,6 +299,24 @@ struct Station {
     second_rate: Vec<(Matrix3<f64>, Vector3<f64>)>,
 }
 
+impl Station {
+    /// A station's buffers for `n` coordinates, with `D²X[e_i, q̇]` (`with_rate`: the fused
+    /// stations) or without.
+    fn buffers(n: usize, with_rate: bool) -> Station {
+        Station {
+            pose: Pose::identity(),
+            d_rotation: vec![Matrix3::zeros(); n],
+            d_displacement: vec![Vector3::zeros(); n],
+            rate: Pose::identity(),
+            convective: Pose::identity(),
+            second_rate: match with_rate {
+                true => vec![(Matrix3::zeros(), Vector3::zeros()); n],
+                false => Vec::new(),
+            },
+        }
+    }
+}
+
 /// `vect(skew(Aᵀ B))`, without forming the product: `(Aᵀ B)_{kl} = a_k · b_l` with `a_k`,
 /// `b_l` the columns.
 pub(super) fn axial_of_product(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Vector3<f64> {

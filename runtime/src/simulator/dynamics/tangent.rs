@@ -30,6 +30,29 @@ use crate::Pose;
 use crate::simulator::HubDrive;
 use crate::simulator::motion::BaseMotion;
 
+/// The second derivatives a tangent reads at every station
+/// ([`FlexibleLink::tangent_second_derivatives`]).
+enum Computed<'a> {
+    /// None: the fused table holds them.
+    Fused,
+    /// The Hessian table's, in the link's buffers.
+    Tabulated(std::cell::RefMut<'a, Vec<SecondDerivatives>>),
+    /// Polarised at this state.
+    Polarised(Vec<SecondDerivatives>),
+}
+
+impl std::ops::Deref for Computed<'_> {
+    type Target = [SecondDerivatives];
+
+    fn deref(&self) -> &[SecondDerivatives] {
+        match self {
+            Computed::Fused => &[],
+            Computed::Tabulated(tabulated) => tabulated,
+            Computed::Polarised(polarised) => polarised,
+        }
+    }
+}
+
 /// The second derivatives of the kinematics at one station.
 #[derive(Clone, Debug)]
 pub(super) struct SecondDerivatives {
@@ -174,6 +197,23 @@ impl FlexibleLink {
             self.tangent_stations()
                 .map(|xi| self.second_derivatives_at(xi, q, v))
                 .collect()
+        }
+    }
+
+    /// The second derivatives the exact tangent reads at `(q, q̇)`: none on the fused
+    /// assembly (its table has them), the Hessian table's, else `polarise()`.
+    fn tangent_second_derivatives(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        polarise: impl FnOnce() -> Vec<SecondDerivatives>,
+    ) -> Computed<'_> {
+        match (&self.taylor, &self.hessian) {
+            (Some(_), _) => Computed::Fused,
+            (None, Some(table)) => {
+                Computed::Tabulated(self.tabulated_second_derivatives(table, q, v))
+            }
+            (None, None) => Computed::Polarised(polarise()),
         }
     }
 
@@ -330,18 +370,10 @@ impl FlexibleLink {
         let stations_need = !(at_rest && (cq == 0.0 || still));
         let tip_needs = stations_need || (cq != 0.0 && self.load.is_some());
         let needed = |g: usize| (g < tip && stations_need) || (g == tip && tip_needs);
-        let (owned, tabulated);
-        let computed: &[SecondDerivatives] = match (&self.taylor, &self.hessian) {
-            (Some(_), _) => &[],
-            (None, Some(table)) => {
-                tabulated = self.tabulated_second_derivatives(table, qe, ve);
-                &tabulated
-            }
-            (None, None) => {
-                owned = self.polarised_where_needed(qe, ve, stations_need, needed);
-                &owned
-            }
-        };
+        let computed = self.tangent_second_derivatives(qe, ve, || {
+            self.polarised_where_needed(qe, ve, stations_need, needed)
+        });
+        let computed: &[SecondDerivatives] = &computed;
         let second = |g: usize| self.second_at(computed, g);
         let stations = self.stations(qe, ve);
         let mut scratch = self.tangent_work.borrow_mut();
@@ -405,18 +437,9 @@ impl FlexibleLink {
     ) {
         let n = self.n;
         out.fill(0.0);
-        let (owned, tabulated);
-        let computed: &[SecondDerivatives] = match (&self.taylor, &self.hessian) {
-            (Some(_), _) => &[],
-            (None, Some(table)) => {
-                tabulated = self.tabulated_second_derivatives(table, qe, ve);
-                &tabulated
-            }
-            (None, None) => {
-                owned = self.second_derivatives_everywhere(qe, ve);
-                &owned
-            }
-        };
+        let computed =
+            self.tangent_second_derivatives(qe, ve, || self.second_derivatives_everywhere(qe, ve));
+        let computed: &[SecondDerivatives] = &computed;
         let stations = self.stations(qe, ve);
         let mut scratch = self.tangent_work.borrow_mut();
         scratch.root.fill((Vector3::zeros(), Vector3::zeros()));
