@@ -16,6 +16,22 @@ use ritz::nalgebra::{DVector, Matrix3};
 use ritz::reference::exact::{self, RitzField};
 use ritz::{Coordinate, Pose};
 
+/// `demo_arm`'s compiled kinematics at `order` (recursive).
+pub fn demo_arm_compiled(order: usize) -> &'static (dyn ritz::Kinematics + Sync) {
+    built::demo_arm::MODEL
+        .variant(ritz::Path::Recursive, order)
+        .unwrap_or_else(|| panic!("demo_arm has no order {order}"))
+        .kinematics
+}
+
+/// The generic evaluator on `demo_arm`'s coordinates at `order`.
+pub fn demo_arm_generic(order: usize) -> Box<ritz::reference::generic::GenericKinematics> {
+    Box::new(
+        ritz::reference::generic::GenericKinematics::new(built::demo_arm::MODEL.coordinates, order)
+            .expect("order in range"),
+    )
+}
+
 /// `f64` machine epsilon.
 pub const EPSILON: f64 = f64::EPSILON;
 

@@ -175,10 +175,7 @@ fn a_projected_or_fused_step_allocates_nothing() {
 fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
     use ritz::simulator::dynamics::{Assembly, FlexibleLink};
     let model = &ritz_tests::built::demo_arm::MODEL;
-    let compiled = model
-        .variant(ritz::Path::Recursive, 3)
-        .expect("demo_arm has order 3")
-        .kinematics;
+    let compiled = ritz_tests::demo_arm_compiled(3);
     let motions = [
         r#"{ kind = "spin_up", rate = 4.0, ramp = 3.0 }"#,
         r#"{ kind = "torque", inertia = 0.4, profile = { kind = "constant", amplitude = 1.5 } }"#,
@@ -193,11 +190,12 @@ fn a_gauss_point_step_with_the_hessian_table_allocates_nothing() {
         );
         let scene = ritz::scene::parse(&text, std::path::Path::new("demo.toml")).expect("parses");
         let generic = |order| {
-            let kinematics =
-                ritz::reference::generic::GenericKinematics::new(model.coordinates, order)
-                    .expect("order in range");
-            FlexibleLink::new(&scene.link(), Box::new(kinematics), model.coordinates)
-                .expect("builds")
+            FlexibleLink::new(
+                &scene.link(),
+                ritz_tests::demo_arm_generic(order),
+                model.coordinates,
+            )
+            .expect("builds")
         };
         let mut on_compiled =
             FlexibleLink::new(&scene.link(), Box::new(compiled), model.coordinates)

@@ -1670,16 +1670,8 @@ fn generated_stations_at_once_equal_each_station() {
 #[test]
 fn the_hessian_table_gives_the_polarised_tangent() {
     let model = &ritz_tests::built::demo_arm::MODEL;
-    let compiled = model
-        .variant(ritz::Path::Recursive, 3)
-        .expect("demo_arm has order 3")
-        .kinematics;
-    let generic = |order: usize| {
-        Box::new(
-            ritz::reference::generic::GenericKinematics::new(model.coordinates, order)
-                .expect("order in range"),
-        )
-    };
+    let compiled = ritz_tests::demo_arm_compiled(3);
+    let generic = ritz_tests::demo_arm_generic;
     let mut rng = ritz_tests::rng(21);
     for order in [3, 4, 5] {
         let (mut worst_polarised, mut worst_numeric) = (0.0f64, 0.0f64);

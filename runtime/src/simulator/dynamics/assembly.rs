@@ -63,8 +63,11 @@ impl FlexibleLink {
         let (n, count) = (self.n, out.len());
         let mut work = self.stations_work.borrow_mut();
         let (xis, poses, d_rotation, d_displacement) = &mut *work;
-        xis.clear();
-        xis.extend(self.tangent_stations().take(count));
+        // The stations are the link's: set once.
+        if xis.len() != count {
+            xis.clear();
+            xis.extend(self.tangent_stations().take(count));
+        }
         poses.resize(count, [Pose::identity(); 3]);
         d_rotation.resize(count * n, Matrix3::zeros());
         d_displacement.resize(count * n, Vector3::zeros());

@@ -24,14 +24,14 @@ use super::tangent::SecondDerivatives;
 
 /// Tables above this many numbers are not made (the Gauss-point path then keeps its
 /// approximate tangent): 2²¹ numbers, 16 MiB.
-pub(super) const HESSIAN_TABLE_LIMIT: usize = 1 << 21;
+const HESSIAN_TABLE_LIMIT: usize = 1 << 21;
 
 /// The orders the table is made for: up to 6, a Hessian of degree 4. The monomials'
 /// rounding grows with the amplitude as `|q|^d` (a roll-up to a full circle at order 30
 /// on one coordinate: Newton on the table's tangent did not converge), and the
 /// monomials' count as `C(n + d, d)`: above, the Gauss-point path keeps the approximate
 /// tangent.
-pub(super) const HESSIAN_TABLE_ORDERS: usize = 6;
+const HESSIAN_TABLE_ORDERS: usize = 6;
 
 /// How closely the table must reproduce the polarised second derivatives off its lattice,
 /// relative to their largest entry (orders 3 to 5 on demo_arm: 2e-16; order 30 on one

@@ -504,13 +504,19 @@ impl FlexibleLink {
     /// from now on (the reference assembly; Newton on the approximate tangent, the exact
     /// one polarised at each state).
     pub fn use_gauss_points(&mut self) {
-        self.last_evaluation.get_mut().valid = false;
+        self.forget_evaluations();
         self.projected = None;
         self.taylor = None;
         self.hessian = None;
         // The reference: no table on first use either.
         self.hessian_tried = true;
-        self.station_cache.borrow_mut().2.clear();
+    }
+
+    /// Forgets what the last evaluations left (the last residual's by-products, the
+    /// cached stations): before another assembly or build of the loops takes over.
+    fn forget_evaluations(&mut self) {
+        self.last_evaluation.get_mut().valid = false;
+        self.station_cache.get_mut().2.clear();
     }
 
     /// Assembles at the Gauss points with the exact tangent from the Hessian table
@@ -525,10 +531,9 @@ impl FlexibleLink {
             return false;
         };
         *self.hessian_work.get_mut() = table.work();
-        self.last_evaluation.get_mut().valid = false;
+        self.forget_evaluations();
         self.projected = None;
         self.taylor = None;
-        self.station_cache.borrow_mut().2.clear();
         true
     }
 
@@ -537,7 +542,6 @@ impl FlexibleLink {
     fn tabulated_exact_tangent(&mut self) -> bool {
         if self.hessian.is_none() && !self.hessian_tried && self.assembly() == Assembly::GaussPoints
         {
-            self.hessian_tried = true;
             self.use_hessian_table();
         }
         self.hessian.is_some()
@@ -566,9 +570,8 @@ impl FlexibleLink {
             self.taylor = self.taylor_table();
         }
         if self.taylor.is_some() {
-            self.last_evaluation.get_mut().valid = false;
+            self.forget_evaluations();
             self.projected = None;
-            self.station_cache.borrow_mut().2.clear();
         }
         self.taylor.is_some()
     }
@@ -587,8 +590,7 @@ impl FlexibleLink {
     /// are the same to the bit (`tests/tests/projected.rs`).
     pub fn use_wide_registers(&mut self, on: bool) {
         self.wide_registers = on;
-        self.station_cache.get_mut().2.clear();
-        self.last_evaluation.get_mut().valid = false;
+        self.forget_evaluations();
     }
 
     /// `true` where the Gauss-point loops run their AVX2 build.

@@ -306,22 +306,17 @@ impl FlexibleLink {
         stations_need: bool,
         needed: impl Fn(usize) -> bool,
     ) -> Vec<SecondDerivatives> {
-        let n = self.n;
-        match () {
+        if self.shares_stations && stations_need {
             // Every station is needed then (the tip whenever the others are).
-            () if self.shares_stations && stations_need => {
-                let xis: Vec<f64> = self.tangent_stations().collect();
-                self.second_derivatives_shared(&xis, qe, ve)
-            }
-            () => self
-                .tangent_stations()
-                .enumerate()
-                .map(|(g, xi)| match needed(g) {
-                    true => self.second_derivatives_at(xi, qe, ve),
-                    false => SecondDerivatives::zeros(n),
-                })
-                .collect(),
+            return self.second_derivatives_everywhere(qe, ve);
         }
+        self.tangent_stations()
+            .enumerate()
+            .map(|(g, xi)| match needed(g) {
+                true => self.second_derivatives_at(xi, qe, ve),
+                false => SecondDerivatives::zeros(self.n),
+            })
+            .collect()
     }
 
     /// The second derivatives at station `g`: the fused table's, else `computed[g]`.
